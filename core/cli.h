@@ -1,0 +1,34 @@
+// Command-line front of every binary: CLI11 with the common options (--config, --set,
+// --lcm-url, --log-level), and a guard that turns configuration and usage errors into one line
+// on stderr and exit code 2 (other errors: one line, exit 1).
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "core/config.h"
+
+namespace lane {
+
+struct CommonOptions {
+  std::string config_path;
+  std::vector<std::string> sets;
+  std::string lcm_url;
+  std::string log_level = "info";
+};
+
+void add_common_options(CLI::App& app, CommonOptions& o);
+
+// Loads o.config_path (when given) then applies o.sets; throws ConfigError.
+void apply_config(Config& cfg, const CommonOptions& o);
+
+// The URL to use: --lcm-url, else $LCM_DEFAULT_URL, else the default.
+std::string lcm_url(const CommonOptions& o);
+
+// Parses argv and runs body. --help prints help and returns 0.
+int run_cli(CLI::App& app, int argc, char** argv, const std::function<int()>& body);
+
+}  // namespace lane

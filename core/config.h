@@ -1,0 +1,58 @@
+// YAML configuration with a declared schema: every key is registered with its type, default
+// (the variable's current value), range and help; files and `--set key=value` overrides are
+// checked against it. Keys are `section.name`. A run's config file holds the sections of every
+// service; a binary checks the sections it registered and skips the other known sections.
+// Errors throw ConfigError with one line naming the key and the problem. Not thread-safe.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace lane {
+
+struct ConfigError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// The sections any LaNE config file may hold.
+const std::vector<std::string>& known_config_sections();
+
+class Config {
+ public:
+  void add(const std::string& key, int* v, int64_t lo, int64_t hi, const std::string& help);
+  void add(const std::string& key, int64_t* v, int64_t lo, int64_t hi, const std::string& help);
+  void add(const std::string& key, double* v, double lo, double hi, const std::string& help);
+  void add(const std::string& key, float* v, double lo, double hi, const std::string& help);
+  void add(const std::string& key, bool* v, const std::string& help);
+  // choices empty = any string
+  void add(const std::string& key, std::string* v, const std::string& help,
+           std::vector<std::string> choices = {});
+
+  void load_file(const std::string& path);
+  void load_string(const std::string& yaml, const std::string& origin = "<string>");
+  // "section.key=value"; value parsed as YAML scalar.
+  void set(const std::string& assignment);
+  void set_all(const std::vector<std::string>& assignments) {
+    for (auto& a : assignments) set(a);
+  }
+  bool has(const std::string& key) const { return entries_.count(key) > 0; }
+  // Current values as YAML, section by section (what the run used).
+  std::string dump() const;
+  std::string help() const;
+
+ private:
+  struct Entry {
+    std::string help;
+    std::function<void(const std::string& text, const std::string& origin)> assign;
+    std::function<std::string()> show;
+  };
+  void add_entry(const std::string& key, Entry e);
+  void assign(const std::string& key, const std::string& value, const std::string& origin);
+  std::map<std::string, Entry> entries_;
+};
+
+}  // namespace lane

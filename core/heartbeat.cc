@@ -1,0 +1,41 @@
+#include "core/heartbeat.h"
+
+#include <unistd.h>
+
+#include "core/channels.h"
+#include "core/clock.h"
+#include "lane/heartbeat_t.hpp"
+#include "lane/stats_t.hpp"
+
+namespace lane {
+
+Heartbeat::Heartbeat(Node& node, std::string role, double period_s)
+    : node_(node), role_(std::move(role)), period_s_(period_s), start_s_(mono_s()) {}
+
+bool Heartbeat::tick(bool force) {
+  double now = mono_s();
+  if (!force && now - last_s_ < period_s_) return false;
+  last_s_ = now;
+  heartbeat_t hb;
+  hb.role = role_;
+  hb.pid = static_cast<int32_t>(getpid());
+  hb.state = state_;
+  hb.uptime_s = now - start_s_;
+  hb.detail = detail_;
+  node_.publish(channel::kHeartbeat, hb);
+  return true;
+}
+
+void publish_stats(Node& node, const std::string& role,
+                   const std::vector<std::pair<std::string, double>>& values) {
+  stats_t s;
+  s.role = role;
+  s.n = static_cast<int32_t>(values.size());
+  for (auto& [k, v] : values) {
+    s.names.push_back(k);
+    s.values.push_back(v);
+  }
+  node.publish(channel::kStats, s);
+}
+
+}  // namespace lane

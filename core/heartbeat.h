@@ -1,0 +1,34 @@
+// Periodic LANE_HEARTBEAT and LANE_STATS publisher for a service. tick() is cheap; call it in
+// every loop iteration. Not thread-safe (uses the service's Node).
+#pragma once
+
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "core/node.h"
+
+namespace lane {
+
+class Heartbeat {
+ public:
+  Heartbeat(Node& node, std::string role, double period_s = 1.0);
+  void set_state(const std::string& s) { state_ = s; }
+  void set_detail(const std::string& d) { detail_ = d; }
+  // Publishes when a period elapsed (or force). Returns true when it published.
+  bool tick(bool force = false);
+
+ private:
+  Node& node_;
+  std::string role_;
+  double period_s_;
+  double start_s_;
+  double last_s_ = -1e9;
+  std::string state_ = "starting";
+  std::string detail_;
+};
+
+void publish_stats(Node& node, const std::string& role,
+                   const std::vector<std::pair<std::string, double>>& values);
+
+}  // namespace lane

@@ -1,0 +1,128 @@
+#include "core/sqlite.h"
+
+#include <sqlite3.h>
+
+namespace lane {
+
+static void check(sqlite3* db, int rc, const std::string& what) {
+  if (rc != SQLITE_OK && rc != SQLITE_DONE && rc != SQLITE_ROW)
+    throw StorageError(what + ": " + (db ? sqlite3_errmsg(db) : sqlite3_errstr(rc)));
+}
+
+Stmt::Stmt(sqlite3* db, const std::string& sql) : db_(db), st_(nullptr), sql_(sql) {
+  check(db_, sqlite3_prepare_v2(db_, sql.c_str(), -1, &st_, nullptr), "prepare '" + sql + "'");
+}
+Stmt::~Stmt() {
+  if (st_) sqlite3_finalize(st_);
+}
+Stmt::Stmt(Stmt&& o) noexcept : db_(o.db_), st_(o.st_), sql_(std::move(o.sql_)) { o.st_ = nullptr; }
+
+Stmt& Stmt::bind(int i, int64_t v) {
+  check(db_, sqlite3_bind_int64(st_, i, v), "bind");
+  return *this;
+}
+Stmt& Stmt::bind(int i, double v) {
+  check(db_, sqlite3_bind_double(st_, i, v), "bind");
+  return *this;
+}
+Stmt& Stmt::bind(int i, const std::string& v) {
+  check(db_, sqlite3_bind_text(st_, i, v.data(), static_cast<int>(v.size()), SQLITE_TRANSIENT), "bind");
+  return *this;
+}
+Stmt& Stmt::bind_blob(int i, const void* data, size_t size) {
+  check(db_, sqlite3_bind_blob64(st_, i, size ? data : "", size, SQLITE_TRANSIENT), "bind");
+  return *this;
+}
+Stmt& Stmt::bind_null(int i) {
+  check(db_, sqlite3_bind_null(st_, i), "bind");
+  return *this;
+}
+bool Stmt::step() {
+  int rc = sqlite3_step(st_);
+  if (rc == SQLITE_ROW) return true;
+  if (rc == SQLITE_DONE) return false;
+  std::string msg = sqlite3_errmsg(db_);
+  sqlite3_reset(st_);
+  throw StorageError("step '" + sql_ + "': " + msg);
+}
+void Stmt::reset() {
+  sqlite3_reset(st_);
+  sqlite3_clear_bindings(st_);
+}
+void Stmt::run() {
+  while (step()) {
+  }
+  reset();
+}
+int64_t Stmt::col_int(int i) const { return sqlite3_column_int64(st_, i); }
+double Stmt::col_double(int i) const { return sqlite3_column_double(st_, i); }
+std::string Stmt::col_text(int i) const {
+  auto p = sqlite3_column_text(st_, i);
+  return p ? std::string(reinterpret_cast<const char*>(p), sqlite3_column_bytes(st_, i)) : std::string();
+}
+const uint8_t* Stmt::col_blob_ptr(int i, size_t* size) const {
+  auto p = static_cast<const uint8_t*>(sqlite3_column_blob(st_, i));
+  *size = static_cast<size_t>(sqlite3_column_bytes(st_, i));
+  return p;
+}
+std::vector<uint8_t> Stmt::col_blob(int i) const {
+  size_t n = 0;
+  const uint8_t* p = col_blob_ptr(i, &n);
+  return p ? std::vector<uint8_t>(p, p + n) : std::vector<uint8_t>();
+}
+bool Stmt::col_null(int i) const { return sqlite3_column_type(st_, i) == SQLITE_NULL; }
+
+Db::Db(const std::string& path) : path_(path) {
+  int rc = sqlite3_open_v2(path.c_str(), &db_, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, nullptr);
+  if (rc != SQLITE_OK) {
+    std::string msg = db_ ? sqlite3_errmsg(db_) : sqlite3_errstr(rc);
+    if (db_) sqlite3_close(db_);
+    db_ = nullptr;
+    throw StorageError("cannot open database '" + path + "': " + msg);
+  }
+  sqlite3_busy_timeout(db_, 10000);
+  exec("PRAGMA journal_mode=WAL");
+  exec("PRAGMA synchronous=NORMAL");
+  exec("PRAGMA foreign_keys=ON");
+}
+Db::~Db() {
+  if (db_) sqlite3_close_v2(db_);
+}
+void Db::exec(const std::string& sql) {
+  char* err = nullptr;
+  int rc = sqlite3_exec(db_, sql.c_str(), nullptr, nullptr, &err);
+  if (rc != SQLITE_OK) {
+    std::string msg = err ? err : sqlite3_errstr(rc);
+    sqlite3_free(err);
+    throw StorageError("'" + sql.substr(0, 80) + "': " + msg);
+  }
+}
+int64_t Db::last_insert_id() const { return sqlite3_last_insert_rowid(db_); }
+int Db::changes() const { return sqlite3_changes(db_); }
+int Db::user_version() {
+  Stmt s(db_, "PRAGMA user_version");
+  s.step();
+  return static_cast<int>(s.col_int(0));
+}
+void Db::set_user_version(int v) { exec("PRAGMA user_version=" + std::to_string(v)); }
+bool Db::has_table(const std::string& name) {
+  Stmt s(db_, "SELECT 1 FROM sqlite_master WHERE type='table' AND name=?");
+  s.bind(1, name);
+  return s.step();
+}
+
+Transaction::Transaction(Db& db) : db_(db) { db_.exec("BEGIN IMMEDIATE"); }
+Transaction::~Transaction() {
+  if (!done_) {
+    try {
+      db_.exec("ROLLBACK");
+    } catch (...) {
+    }
+  }
+}
+void Transaction::commit() {
+  db_.exec("COMMIT");
+  done_ = true;
+}
+
+}  // namespace lane

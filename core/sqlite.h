@@ -1,0 +1,91 @@
+// Thin RAII layer over the SQLite C API: a database handle (WAL, busy timeout, foreign keys),
+// prepared statements with typed bind/column, and IMMEDIATE transactions. Errors throw
+// StorageError naming the statement and SQLite's message. A Db is used by one thread.
+#pragma once
+
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+struct sqlite3;
+struct sqlite3_stmt;
+
+namespace lane {
+
+struct StorageError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+class Stmt {
+ public:
+  Stmt(sqlite3* db, const std::string& sql);
+  ~Stmt();
+  Stmt(Stmt&& o) noexcept;
+  Stmt(const Stmt&) = delete;
+  Stmt& operator=(const Stmt&) = delete;
+
+  // 1-based parameter index, as SQLite.
+  Stmt& bind(int i, int64_t v);
+  Stmt& bind(int i, int v) { return bind(i, static_cast<int64_t>(v)); }
+  Stmt& bind(int i, double v);
+  Stmt& bind(int i, const std::string& v);
+  Stmt& bind_blob(int i, const void* data, size_t size);
+  Stmt& bind_null(int i);
+  // true when a row is available; false when done.
+  bool step();
+  void reset();  // reset + clear bindings
+  // Runs to completion (for INSERT/UPDATE), then resets.
+  void run();
+
+  // 0-based column index, as SQLite.
+  int64_t col_int(int i) const;
+  double col_double(int i) const;
+  std::string col_text(int i) const;
+  std::vector<uint8_t> col_blob(int i) const;
+  const uint8_t* col_blob_ptr(int i, size_t* size) const;
+  bool col_null(int i) const;
+
+ private:
+  sqlite3* db_;
+  sqlite3_stmt* st_;
+  std::string sql_;
+};
+
+class Db {
+ public:
+  // Opens (creating) `path` in WAL mode, synchronous=NORMAL (a committed transaction survives a
+  // process kill), busy timeout 10 s so several processes can share one file.
+  explicit Db(const std::string& path);
+  ~Db();
+  Db(const Db&) = delete;
+  Db& operator=(const Db&) = delete;
+
+  void exec(const std::string& sql);
+  Stmt prepare(const std::string& sql) { return Stmt(db_, sql); }
+  int64_t last_insert_id() const;
+  int changes() const;
+  int user_version();
+  void set_user_version(int v);
+  bool has_table(const std::string& name);
+  const std::string& path() const { return path_; }
+  sqlite3* raw() { return db_; }
+
+ private:
+  sqlite3* db_ = nullptr;
+  std::string path_;
+};
+
+// BEGIN IMMEDIATE ... COMMIT; rolls back when destroyed uncommitted.
+class Transaction {
+ public:
+  explicit Transaction(Db& db);
+  ~Transaction();
+  void commit();
+
+ private:
+  Db& db_;
+  bool done_ = false;
+};
+
+}  // namespace lane

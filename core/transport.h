@@ -1,0 +1,79 @@
+// Byte transport behind LCM (Drake's DrakeLcmInterface pattern): the real LCM bus and an
+// in-memory bus, so services can be unit-tested in one process. Not thread-safe: one thread
+// publishes and calls handle(). Handlers run inside handle().
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace lane {
+
+using RawHandler = std::function<void(const std::string& channel, const uint8_t* data, size_t size)>;
+
+class Transport {
+ public:
+  virtual ~Transport() = default;
+  // Returns 0 on success, non-zero when the message could not be sent.
+  virtual int publish(const std::string& channel, const void* data, size_t size) = 0;
+  // `channel` is an exact name (LCM regexes are allowed on the LCM transport). queue_capacity
+  // bounds the messages waiting for handle(); the excess is dropped by the transport.
+  virtual void subscribe(const std::string& channel, RawHandler handler, int queue_capacity) = 0;
+  // Waits up to timeout_ms for messages and dispatches them. Returns >0 when at least one
+  // message was handled, 0 on timeout, <0 on error. Never spins.
+  virtual int handle(int timeout_ms) = 0;
+};
+
+// The default URL: loopback-friendly multicast, ttl 0, a 4 MB receive buffer (CONVENTIONS.md).
+std::string default_lcm_url();
+
+// Real LCM. Throws TransportError when LCM cannot be initialised for `url`.
+std::unique_ptr<Transport> make_lcm_transport(const std::string& url);
+
+// In-process bus: publish() queues to every matching subscriber of every MemoryTransport that
+// shares the same MemoryBus; handle() delivers them. Optional drop hook simulates loss.
+class MemoryBus;
+class MemoryTransport : public Transport {
+ public:
+  explicit MemoryTransport(std::shared_ptr<MemoryBus> bus);
+  ~MemoryTransport() override;
+  int publish(const std::string& channel, const void* data, size_t size) override;
+  void subscribe(const std::string& channel, RawHandler handler, int queue_capacity) override;
+  int handle(int timeout_ms) override;
+  size_t pending() const;
+
+  struct Sub {
+    std::string channel;
+    RawHandler handler;
+    int capacity;
+  };
+  struct Msg {
+    size_t sub;
+    std::string channel;
+    std::vector<uint8_t> bytes;
+  };
+  void deliver(const std::string& channel, const uint8_t* data, size_t size);
+
+ private:
+  std::shared_ptr<MemoryBus> bus_;
+  std::vector<Sub> subs_;
+  std::deque<Msg> queue_;
+};
+
+class MemoryBus {
+ public:
+  // Returns true to drop the message (test hook for loss).
+  std::function<bool(const std::string& channel)> drop;
+  std::vector<MemoryTransport*> members;
+};
+
+struct TransportError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+}  // namespace lane
