@@ -15,6 +15,7 @@ inline constexpr const char* kEpisode = "LANE_EPISODE";
 inline constexpr const char* kStats = "LANE_STATS";
 inline constexpr const char* kHeartbeat = "LANE_HEARTBEAT";
 inline constexpr const char* kControl = "LANE_CONTROL";
+inline constexpr const char* kPriority = "LANE_PRIORITY";  // lane.priority_update_t (PER)
 
 inline constexpr int kStreamQueue = 4096;  // transitions, bonuses, batch chunks
 inline constexpr int kChunkQueue = 1024;   // policy chunks (a few hundred per version)

@@ -13,6 +13,10 @@ namespace lane {
 void add_common_options(CLI::App& app, CommonOptions& o) {
   app.add_option("--config", o.config_path, "YAML config file (sections: run, env, actor, replay, ...)");
   app.add_option("--set", o.sets, "override one config key: section.key=value (repeatable)");
+  add_transport_options(app, o);
+}
+
+void add_transport_options(CLI::App& app, CommonOptions& o) {
   app.add_option("--lcm-url", o.lcm_url, "LCM URL (default: $LCM_DEFAULT_URL or udpm ttl=0)");
   app.add_option("--log-level", o.log_level, "trace, debug, info, warn, error")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));

@@ -20,7 +20,10 @@ struct CommonOptions {
   std::string log_level = "info";
 };
 
+// --config, --set, --lcm-url, --log-level.
 void add_common_options(CLI::App& app, CommonOptions& o);
+// Only --lcm-url and --log-level, for tools without a config.
+void add_transport_options(CLI::App& app, CommonOptions& o);
 
 // Loads o.config_path (when given) then applies o.sets; throws ConfigError.
 void apply_config(Config& cfg, const CommonOptions& o);

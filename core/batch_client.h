@@ -1,0 +1,91 @@
+// Client side of the replay's batch service (learner, embedder): sends LANE_BATCH_REQ, keeps
+// `prefetch` requests in flight so a batch is ready before it is needed, reassembles LANE_BATCH
+// chunks by request id, re-requests missing chunks (and whole requests that got no answer), and
+// publishes PER priority updates on LANE_PRIORITY. Borrows the Node (which must outlive it and
+// stay at the same address); not thread-safe: call it from the thread that spins that Node.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/batch_codec.h"
+#include "core/chunking.h"
+#include "core/node.h"
+#include "lane/batch_chunk_t.hpp"
+#include "lane/batch_request_t.hpp"
+
+namespace lane {
+
+struct BatchClientOptions {
+  std::string client = "learner";  // reply stream name; unique per client process
+  int batch_size = 128;
+  int8_t mode = batch_request_t::MODE_UNIFORM;
+  float demo_fraction = -1;        // < 0: the replay's configured / annealed fraction
+  int prefetch = 2;                // batch requests kept in flight or ready
+  double chunk_timeout_s = 0.1;    // partial batch silent this long -> re-request missing chunks
+  double request_timeout_s = 0.5;  // no chunk at all this long -> re-send the request
+  int max_retries = 30;            // then the request is abandoned (counted) and replaced
+};
+
+struct BatchClientStats {
+  uint64_t requests = 0;        // distinct requests sent
+  uint64_t rerequests = 0;      // missing-chunk re-requests
+  uint64_t request_resends = 0; // whole-request re-sends
+  uint64_t chunks = 0;          // chunks accepted
+  uint64_t completed = 0;
+  uint64_t abandoned = 0;
+  uint64_t bad_payloads = 0;    // reassembled but undecodable, or inconsistent chunks
+};
+
+class BatchClient {
+ public:
+  // first_request_id should differ between runs (default: wall clock us) so a restarted client
+  // never collides with ids the replay still remembers.
+  BatchClient(Node& node, BatchClientOptions o, int64_t first_request_id = -1);
+
+  // Tops up prefetch and handles timeouts. Cheap; call every loop iteration.
+  void poll(double now_s);
+  void poll();
+  // The oldest complete batch, if any (never blocks).
+  std::optional<Batch> try_take();
+  // Spins the node until a batch is ready; nullopt after timeout_s.
+  std::optional<Batch> take(double timeout_s);
+  // Scan mode: up to max_tuples tuples with id > after_id, in id order (not prefetched).
+  // Page through everything with after_id = last id of the previous page until scan_end.
+  std::optional<Batch> scan(int64_t after_id, int max_tuples, double timeout_s);
+  // PER: new priorities |TD error| for the given tuple ids (best effort, one message).
+  void update_priorities(const std::vector<int64_t>& tuple_ids, const std::vector<float>& priorities);
+
+  // Takes effect for requests sent from now on (e.g. an annealed demo fraction).
+  void set_demo_fraction(float f) { o_.demo_fraction = f; }
+  void set_mode(int8_t m) { o_.mode = m; }
+  const BatchClientOptions& options() const { return o_; }
+  const BatchClientStats& stats() const { return stats_; }
+  size_t in_flight() const { return pending_.size(); }
+  size_t ready() const { return done_.size(); }
+
+ private:
+  struct Pending {
+    batch_request_t req;  // as first sent (n_missing = 0)
+    bool scan = false;
+    double sent_s = 0;
+    double last_chunk_s = -1;  // < 0: nothing received yet
+    int retries = 0;
+  };
+  int64_t send_new(bool scan, int64_t scan_after, int size, double now_s);
+  void on_chunk(const batch_chunk_t& c);
+
+  Node& node_;
+  BatchClientOptions o_;
+  int64_t next_id_;
+  std::map<int64_t, Pending> pending_;
+  std::map<int64_t, Batch> done_;       // batch mode, by request id
+  std::map<int64_t, Batch> scan_done_;  // scan mode
+  Reassembler reasm_;
+  BatchClientStats stats_;
+};
+
+}  // namespace lane

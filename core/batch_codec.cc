@@ -1,0 +1,173 @@
+#include "core/batch_codec.h"
+
+#include <cstring>
+#include <string>
+
+namespace lane {
+
+namespace {
+
+constexpr uint32_t kMagic = 0x3142414cu;  // "LAB1"
+constexpr uint32_t kVersion = 1;
+constexpr uint64_t kMaxTuples = 1u << 20;
+
+class Writer {
+ public:
+  template <class T>
+  void put(T v) {
+    raw(&v, sizeof v);
+  }
+  template <class T>
+  void vec(const std::vector<T>& v) {
+    put<uint64_t>(v.size());
+    raw(v.data(), v.size() * sizeof(T));
+  }
+  void raw(const void* p, size_t n) {
+    size_t at = out.size();
+    out.resize(at + n);
+    if (n) std::memcpy(out.data() + at, p, n);
+  }
+  std::vector<uint8_t> out;
+};
+
+class Reader {
+ public:
+  Reader(const uint8_t* p, size_t n) : p_(p), n_(n) {}
+  template <class T>
+  T get() {
+    T v;
+    raw(&v, sizeof v);
+    return v;
+  }
+  // Reads a length-prefixed array that must hold exactly `expect` elements.
+  template <class T>
+  void vec(std::vector<T>& v, uint64_t expect, const char* what) {
+    uint64_t n = get<uint64_t>();
+    if (n != expect)
+      throw BatchFormatError(std::string("batch: ") + what + " has " + std::to_string(n) + " elements, expected " +
+                             std::to_string(expect));
+    if (n > (n_ - at_) / sizeof(T)) throw BatchFormatError(std::string("batch: truncated in ") + what);
+    v.resize(n);
+    raw(v.data(), n * sizeof(T));
+  }
+  void raw(void* dst, size_t n) {
+    if (n > n_ - at_) throw BatchFormatError("batch: truncated");
+    if (n) std::memcpy(dst, p_ + at_, n);
+    at_ += n;
+  }
+  size_t left() const { return n_ - at_; }
+
+ private:
+  const uint8_t* p_;
+  size_t n_;
+  size_t at_ = 0;
+};
+
+}  // namespace
+
+void Batch::resize(size_t n) {
+  ids.resize(n);
+  actor_id.resize(n);
+  episode_id.resize(n);
+  step.resize(n);
+  obs.resize(n * image_bytes());
+  next_obs.resize(n * image_bytes());
+  proprio.resize(n * size_t(proprio_dim));
+  next_proprio.resize(n * size_t(proprio_dim));
+  actions.resize(n * size_t(action_dim));
+  reward.resize(n);
+  bonus.resize(n);
+  reward_dense.resize(n);
+  terminal.resize(n);
+  truncated.resize(n);
+  is_demo.resize(n);
+  weights.resize(n, 1.0f);
+}
+
+int Batch::demo_count() const {
+  int c = 0;
+  for (uint8_t d : is_demo) c += d != 0;
+  return c;
+}
+
+std::vector<uint8_t> encode_batch(const Batch& b) {
+  const uint64_t n = b.size();
+  Writer w;
+  w.out.reserve(128 + n * (2 * b.image_bytes() + 64 + 4 * (b.action_dim + 2 * b.proprio_dim)));
+  w.put(kMagic);
+  w.put(kVersion);
+  w.put(b.request_id);
+  w.put(b.mode);
+  w.put(b.demo_fraction);
+  w.put(b.bonus_version);
+  w.put<uint8_t>(b.scan_end);
+  w.put(b.store_tuples);
+  w.put(b.n_cameras);
+  w.put(b.height);
+  w.put(b.width);
+  w.put(b.action_dim);
+  w.put(b.proprio_dim);
+  w.put(n);
+  w.vec(b.ids);
+  w.vec(b.actor_id);
+  w.vec(b.episode_id);
+  w.vec(b.step);
+  w.vec(b.obs);
+  w.vec(b.next_obs);
+  w.vec(b.proprio);
+  w.vec(b.next_proprio);
+  w.vec(b.actions);
+  w.vec(b.reward);
+  w.vec(b.bonus);
+  w.vec(b.reward_dense);
+  w.vec(b.terminal);
+  w.vec(b.truncated);
+  w.vec(b.is_demo);
+  w.vec(b.weights);
+  return std::move(w.out);
+}
+
+Batch decode_batch(const uint8_t* data, size_t size) {
+  Reader r(data, size);
+  if (r.get<uint32_t>() != kMagic) throw BatchFormatError("batch: bad magic");
+  uint32_t version = r.get<uint32_t>();
+  if (version != kVersion) throw BatchFormatError("batch: unknown format version " + std::to_string(version));
+  Batch b;
+  b.request_id = r.get<int64_t>();
+  b.mode = r.get<int8_t>();
+  b.demo_fraction = r.get<float>();
+  b.bonus_version = r.get<int64_t>();
+  b.scan_end = r.get<uint8_t>() != 0;
+  b.store_tuples = r.get<int64_t>();
+  b.n_cameras = r.get<int32_t>();
+  b.height = r.get<int32_t>();
+  b.width = r.get<int32_t>();
+  b.action_dim = r.get<int32_t>();
+  b.proprio_dim = r.get<int32_t>();
+  if (b.n_cameras < 0 || b.n_cameras > 16 || b.height < 0 || b.height > 4096 || b.width < 0 ||
+      b.width > 4096 || b.action_dim < 0 || b.action_dim > 1024 || b.proprio_dim < 0 || b.proprio_dim > 1024)
+    throw BatchFormatError("batch: dimensions out of range");
+  const uint64_t n = r.get<uint64_t>();
+  if (n > kMaxTuples) throw BatchFormatError("batch: too many tuples");
+  const uint64_t ib = b.image_bytes();
+  r.vec(b.ids, n, "ids");
+  r.vec(b.actor_id, n, "actor_id");
+  r.vec(b.episode_id, n, "episode_id");
+  r.vec(b.step, n, "step");
+  r.vec(b.obs, n * ib, "obs");
+  r.vec(b.next_obs, n * ib, "next_obs");
+  r.vec(b.proprio, n * b.proprio_dim, "proprio");
+  r.vec(b.next_proprio, n * b.proprio_dim, "next_proprio");
+  r.vec(b.actions, n * b.action_dim, "actions");
+  r.vec(b.reward, n, "reward");
+  r.vec(b.bonus, n, "bonus");
+  r.vec(b.reward_dense, n, "reward_dense");
+  r.vec(b.terminal, n, "terminal");
+  r.vec(b.truncated, n, "truncated");
+  r.vec(b.is_demo, n, "is_demo");
+  r.vec(b.weights, n, "weights");
+  if (r.left() != 0) throw BatchFormatError("batch: trailing bytes");
+  return b;
+}
+
+}  // namespace lane

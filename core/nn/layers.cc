@@ -1,0 +1,274 @@
+#include "core/nn/layers.h"
+
+#include <cmath>
+#include <cstring>
+
+namespace lane::nn {
+
+namespace {
+
+template <class T>
+void uniform_fill(Mat<T>& m, T bound, std::mt19937& rng) {
+  std::uniform_real_distribution<double> u(-double(bound), double(bound));
+  for (Eigen::Index i = 0; i < m.size(); ++i) m.data()[i] = T(u(rng));
+}
+
+void check_input(const char* what, Eigen::Index got, Eigen::Index want) {
+  if (got != want)
+    throw ShapeError(std::string(what) + ": input has " + std::to_string(got) + " features, expected " +
+                     std::to_string(want));
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------- Linear
+template <class T>
+Linear<T>::Linear(Eigen::Index in, Eigen::Index out, const std::string& name)
+    : w_(name + ".weight", out, in), b_(name + ".bias", out, 1) {}
+
+template <class T>
+void Linear<T>::init(std::mt19937& rng) {
+  const T bound = T(1) / std::sqrt(T(w_.value.cols()));
+  uniform_fill(w_.value, bound, rng);
+  uniform_fill(b_.value, bound, rng);
+}
+
+template <class T>
+void Linear<T>::forward(CMap<T> x, Mat<T>& y, Cache<T>&) const {
+  check_input("linear", x.rows(), in_size());
+  y.resize(out_size(), x.cols());
+  y.noalias() = w_.value * x;
+  y.colwise() += b_.value.col(0);
+}
+
+template <class T>
+void Linear<T>::backward(CMap<T> x, const Mat<T>&, const Mat<T>& dy, Mat<T>* dx, Cache<T>&) {
+  w_.grad.noalias() += dy * x.transpose();  // dL/dW = dy x^T
+  b_.grad.col(0) += dy.rowwise().sum();
+  if (dx) {
+    dx->resize(in_size(), dy.cols());
+    dx->noalias() = w_.value.transpose() * dy;  // dL/dx = W^T dy
+  }
+}
+
+// ---------------------------------------------------------------- Conv2d
+template <class T>
+Conv2d<T>::Conv2d(ImageShape in, int out_channels, int kernel, int stride, Padding padding,
+                  const std::string& name)
+    : in_(in),
+      k_(kernel),
+      stride_(stride),
+      pad_(padding == Padding::kSame ? (kernel - 1) / 2 : 0),
+      w_(name + ".weight", out_channels, Eigen::Index(kernel) * kernel * in.channels),
+      b_(name + ".bias", out_channels, 1) {
+  if (kernel < 1 || stride < 1 || in.channels < 1) throw ShapeError("conv2d: bad kernel/stride/channels");
+  if (padding == Padding::kSame && kernel % 2 == 0) throw ShapeError("conv2d: same padding needs an odd kernel");
+  out_.height = (in.height + 2 * pad_ - kernel) / stride + 1;
+  out_.width = (in.width + 2 * pad_ - kernel) / stride + 1;
+  out_.channels = out_channels;
+  if (in.height + 2 * pad_ < kernel || in.width + 2 * pad_ < kernel || out_.height < 1 || out_.width < 1)
+    throw ShapeError("conv2d: input " + std::to_string(in.height) + "x" + std::to_string(in.width) +
+                     " smaller than kernel " + std::to_string(kernel));
+}
+
+template <class T>
+void Conv2d<T>::init(std::mt19937& rng) {
+  const T bound = T(1) / std::sqrt(T(w_.value.cols()));
+  uniform_fill(w_.value, bound, rng);
+  uniform_fill(b_.value, bound, rng);
+}
+
+// col(:, b*P + oy*Wo + ox) = the k x k x C patch under output pixel (oy, ox) of sample b, zero
+// where it hangs over the padding. One patch row (fixed ky) is k*C contiguous input values.
+template <class T>
+void Conv2d<T>::im2col(CMap<T> x, Mat<T>& col) const {
+  const int C = in_.channels, H = in_.height, W = in_.width, Ho = out_.height, Wo = out_.width;
+  const Eigen::Index K = w_.value.cols(), P = Eigen::Index(Ho) * Wo, B = x.cols();
+  col.resize(K, B * P);
+  const Eigen::Index in_sz = in_.size();
+#pragma omp parallel for schedule(static) if (B * P * K > 32768)
+  for (Eigen::Index b = 0; b < B; ++b) {
+    const T* xb = x.data() + b * in_sz;
+    for (int oy = 0; oy < Ho; ++oy) {
+      for (int ox = 0; ox < Wo; ++ox) {
+        T* dst = col.data() + (b * P + Eigen::Index(oy) * Wo + ox) * K;
+        const int iy0 = oy * stride_ - pad_, ix0 = ox * stride_ - pad_;
+        const bool inside = iy0 >= 0 && ix0 >= 0 && iy0 + k_ <= H && ix0 + k_ <= W;
+        for (int ky = 0; ky < k_; ++ky) {
+          const int iy = iy0 + ky;
+          T* d = dst + Eigen::Index(ky) * k_ * C;
+          if (inside) {
+            std::memcpy(d, xb + (Eigen::Index(iy) * W + ix0) * C, sizeof(T) * k_ * C);
+            continue;
+          }
+          for (int kx = 0; kx < k_; ++kx) {
+            const int ix = ix0 + kx;
+            if (iy < 0 || iy >= H || ix < 0 || ix >= W)
+              std::memset(d + kx * C, 0, sizeof(T) * C);
+            else
+              std::memcpy(d + kx * C, xb + (Eigen::Index(iy) * W + ix) * C, sizeof(T) * C);
+          }
+        }
+      }
+    }
+  }
+}
+
+template <class T>
+void Conv2d<T>::col2im(const Mat<T>& col, Mat<T>& dx) const {
+  const int C = in_.channels, H = in_.height, W = in_.width, Ho = out_.height, Wo = out_.width;
+  const Eigen::Index K = w_.value.cols(), P = Eigen::Index(Ho) * Wo, B = col.cols() / P;
+  const Eigen::Index in_sz = in_.size();
+  dx.setZero(in_sz, B);
+#pragma omp parallel for schedule(static) if (B * P * K > 32768)
+  for (Eigen::Index b = 0; b < B; ++b) {
+    T* xb = dx.data() + b * in_sz;
+    for (int oy = 0; oy < Ho; ++oy) {
+      for (int ox = 0; ox < Wo; ++ox) {
+        const T* src = col.data() + (b * P + Eigen::Index(oy) * Wo + ox) * K;
+        const int iy0 = oy * stride_ - pad_, ix0 = ox * stride_ - pad_;
+        for (int ky = 0; ky < k_; ++ky) {
+          const int iy = iy0 + ky;
+          if (iy < 0 || iy >= H) continue;
+          for (int kx = 0; kx < k_; ++kx) {
+            const int ix = ix0 + kx;
+            if (ix < 0 || ix >= W) continue;
+            const T* s = src + (Eigen::Index(ky) * k_ + kx) * C;
+            T* d = xb + (Eigen::Index(iy) * W + ix) * C;
+            for (int c = 0; c < C; ++c) d[c] += s[c];
+          }
+        }
+      }
+    }
+  }
+}
+
+template <class T>
+void Conv2d<T>::forward(CMap<T> x, Mat<T>& y, Cache<T>& c) const {
+  check_input("conv2d", x.rows(), in_size());
+  Mat<T>& col = c.m0;
+  im2col(x, col);
+  const Eigen::Index B = x.cols(), P = Eigen::Index(out_.height) * out_.width;
+  y.resize(out_size(), B);
+  MMap<T> yv(y.data(), out_.channels, B * P);  // HWC output: channels fastest
+  yv.noalias() = w_.value * col;
+  yv.colwise() += b_.value.col(0);
+}
+
+template <class T>
+void Conv2d<T>::backward(CMap<T> x, const Mat<T>&, const Mat<T>& dy, Mat<T>* dx, Cache<T>& c) {
+  const Eigen::Index B = dy.cols(), P = Eigen::Index(out_.height) * out_.width;
+  CMap<T> dyv(dy.data(), out_.channels, B * P);
+  const Mat<T>& col = c.m0;
+  w_.grad.noalias() += dyv * col.transpose();
+  b_.grad.col(0) += dyv.rowwise().sum();
+  if (dx) {
+    Mat<T>& dcol = c.m1;
+    dcol.resize(w_.value.cols(), B * P);
+    dcol.noalias() = w_.value.transpose() * dyv;
+    col2im(dcol, *dx);
+  }
+}
+
+// ---------------------------------------------------------------- LayerNorm
+template <class T>
+LayerNorm<T>::LayerNorm(Eigen::Index size, Eigen::Index channels, T eps, const std::string& name)
+    : size_(size), channels_(channels), eps_(eps), gamma_(name + ".gamma", channels, 1), beta_(name + ".beta", channels, 1) {
+  if (channels < 1 || size % channels != 0) throw ShapeError("layernorm: size must be a multiple of channels");
+  gamma_.value.setOnes();
+}
+
+template <class T>
+void LayerNorm<T>::init(std::mt19937&) {
+  gamma_.value.setOnes();
+  beta_.value.setZero();
+}
+
+template <class T>
+void LayerNorm<T>::forward(CMap<T> x, Mat<T>& y, Cache<T>& c) const {
+  check_input("layernorm", x.rows(), size_);
+  const Eigen::Index C = channels_, N = x.size() / C;
+  CMap<T> xv(x.data(), C, N);
+  Mat<T>& xhat = c.m0;  // (C, N) normalized input
+  Mat<T>& rstd = c.m1;  // (1, N) 1/sqrt(var + eps)
+  xhat.resize(C, N);
+  rstd.resize(1, N);
+  for (Eigen::Index j = 0; j < N; ++j) {
+    const T mean = xv.col(j).mean();
+    xhat.col(j) = xv.col(j).array() - mean;
+    const T var = xhat.col(j).squaredNorm() / T(C);
+    const T r = T(1) / std::sqrt(var + eps_);
+    rstd(0, j) = r;
+    xhat.col(j) *= r;
+  }
+  y.resize(x.rows(), x.cols());
+  MMap<T> yv(y.data(), C, N);
+  yv = (xhat.array().colwise() * gamma_.value.col(0).array()).colwise() + beta_.value.col(0).array();
+}
+
+template <class T>
+void LayerNorm<T>::backward(CMap<T>, const Mat<T>&, const Mat<T>& dy, Mat<T>* dx, Cache<T>& c) {
+  const Eigen::Index C = channels_, N = dy.size() / C;
+  CMap<T> dyv(dy.data(), C, N);
+  const Mat<T>& xhat = c.m0;
+  const Mat<T>& rstd = c.m1;
+  gamma_.grad.col(0) += (dyv.array() * xhat.array()).rowwise().sum().matrix();
+  beta_.grad.col(0) += dyv.rowwise().sum();
+  if (!dx) return;
+  dx->resize(dy.rows(), dy.cols());
+  MMap<T> dxv(dx->data(), C, N);
+  const auto g = gamma_.value.col(0).array();
+  // dx = rstd * (dxhat - mean(dxhat) - xhat * mean(dxhat * xhat)), dxhat = gamma * dy
+  for (Eigen::Index j = 0; j < N; ++j) {
+    const auto dxh = dyv.col(j).array() * g;
+    const T m1 = dxh.mean();
+    const T m2 = (dxh * xhat.col(j).array()).mean();
+    dxv.col(j) = (rstd(0, j) * (dxh - m1 - xhat.col(j).array() * m2)).matrix();
+  }
+}
+
+// ---------------------------------------------------------------- Activation
+template <class T>
+std::string Activation<T>::kind() const {
+  switch (act_) {
+    case Act::kRelu: return "relu";
+    case Act::kElu: return "elu";
+    case Act::kTanh: return "tanh";
+    default: return "identity";
+  }
+}
+
+template <class T>
+void Activation<T>::forward(CMap<T> x, Mat<T>& y, Cache<T>&) const {
+  check_input(kind().c_str(), x.rows(), size_);
+  y.resize(x.rows(), x.cols());
+  switch (act_) {
+    case Act::kRelu: y = x.array().max(T(0)); break;
+    case Act::kElu: y = (x.array() > T(0)).select(x.array(), x.array().exp() - T(1)); break;
+    case Act::kTanh: y = x.array().tanh(); break;
+    default: y = x; break;
+  }
+}
+
+template <class T>
+void Activation<T>::backward(CMap<T>, const Mat<T>& y, const Mat<T>& dy, Mat<T>* dx, Cache<T>&) {
+  if (!dx) return;
+  dx->resize(dy.rows(), dy.cols());
+  switch (act_) {
+    case Act::kRelu: *dx = (y.array() > T(0)).select(dy.array(), T(0)); break;
+    case Act::kElu: *dx = (y.array() > T(0)).select(dy.array(), dy.array() * (y.array() + T(1))); break;
+    case Act::kTanh: *dx = dy.array() * (T(1) - y.array().square()); break;
+    default: *dx = dy; break;
+  }
+}
+
+template class Linear<float>;
+template class Linear<double>;
+template class Conv2d<float>;
+template class Conv2d<double>;
+template class LayerNorm<float>;
+template class LayerNorm<double>;
+template class Activation<float>;
+template class Activation<double>;
+
+}  // namespace lane::nn

@@ -1,0 +1,157 @@
+// Layers with forward and hand-written backward passes, templated on the scalar (float for use,
+// double for gradient checks). A layer holds its parameters and their gradients; everything a
+// backward pass needs from its forward pass lives in a caller-owned Cache, so one network can be
+// run on several batches (e.g. Q(h, a) and Q(h, pi(h))) before backward. forward() is const and
+// may run concurrently with separate caches; backward() accumulates into the layer's gradients.
+#pragma once
+
+#include <memory>
+#include <random>
+#include <string>
+
+#include "core/nn/tensor.h"
+
+namespace lane::nn {
+
+// Per-call scratch of one layer (resized on first use, reused afterwards: no allocation in the
+// hot path once shapes are fixed).
+template <class T>
+struct Cache {
+  Mat<T> m0, m1;
+};
+
+template <class T>
+class Layer {
+ public:
+  virtual ~Layer() = default;
+  virtual std::string kind() const = 0;
+  virtual Eigen::Index in_size() const = 0;   // features per sample in
+  virtual Eigen::Index out_size() const = 0;  // features per sample out
+  // x: (in_size, B). Resizes y to (out_size, B). x must stay alive until backward().
+  virtual void forward(CMap<T> x, Mat<T>& y, Cache<T>& c) const = 0;
+  // dy: dL/dy. Accumulates dL/dparams; writes dL/dx into *dx when dx is non-null.
+  virtual void backward(CMap<T> x, const Mat<T>& y, const Mat<T>& dy, Mat<T>* dx, Cache<T>& c) = 0;
+  virtual ParamList<T> params() { return {}; }
+  // Re-initializes parameters from rng (PyTorch's default: U(-1/sqrt(fan_in), 1/sqrt(fan_in))).
+  virtual void init(std::mt19937& rng) {}
+};
+
+// y = W x + b.  W: (out, in), b: (out, 1).
+template <class T>
+class Linear : public Layer<T> {
+ public:
+  Linear(Eigen::Index in, Eigen::Index out, const std::string& name = "linear");
+  std::string kind() const override { return "linear"; }
+  Eigen::Index in_size() const override { return w_.value.cols(); }
+  Eigen::Index out_size() const override { return w_.value.rows(); }
+  void forward(CMap<T> x, Mat<T>& y, Cache<T>& c) const override;
+  void backward(CMap<T> x, const Mat<T>& y, const Mat<T>& dy, Mat<T>* dx, Cache<T>& c) override;
+  ParamList<T> params() override { return {&w_, &b_}; }
+  void init(std::mt19937& rng) override;
+  Param<T>& weight() { return w_; }
+  Param<T>& bias() { return b_; }
+
+ private:
+  Param<T> w_, b_;
+};
+
+// Spatial geometry of an image batch. Samples are stored HWC (channels fastest), which makes the
+// conv output of im2col + GEMM land directly in the next layer's layout.
+struct ImageShape {
+  int height = 0, width = 0, channels = 0;
+  Eigen::Index size() const { return Eigen::Index(height) * width * channels; }
+  bool operator==(const ImageShape& o) const {
+    return height == o.height && width == o.width && channels == o.channels;
+  }
+};
+
+enum class Padding { kValid, kSame };  // kSame: pad (k-1)/2 on each side (odd k)
+
+// 2-D convolution (cross-correlation, as PyTorch) via im2col + GEMM.
+// W: (out_channels, k*k*in_channels) with column index (ky*k + kx)*in_channels + c; b: (out, 1).
+template <class T>
+class Conv2d : public Layer<T> {
+ public:
+  Conv2d(ImageShape in, int out_channels, int kernel, int stride, Padding padding,
+         const std::string& name = "conv");
+  std::string kind() const override { return "conv2d"; }
+  Eigen::Index in_size() const override { return in_.size(); }
+  Eigen::Index out_size() const override { return out_.size(); }
+  void forward(CMap<T> x, Mat<T>& y, Cache<T>& c) const override;
+  void backward(CMap<T> x, const Mat<T>& y, const Mat<T>& dy, Mat<T>* dx, Cache<T>& c) override;
+  ParamList<T> params() override { return {&w_, &b_}; }
+  void init(std::mt19937& rng) override;
+  ImageShape in_shape() const { return in_; }
+  ImageShape out_shape() const { return out_; }
+  Param<T>& weight() { return w_; }
+  Param<T>& bias() { return b_; }
+
+ private:
+  void im2col(CMap<T> x, Mat<T>& col) const;
+  void col2im(const Mat<T>& col, Mat<T>& dx) const;
+  ImageShape in_, out_;
+  int k_, stride_, pad_;
+  Param<T> w_, b_;
+};
+
+// LayerNorm over contiguous groups of `channels` features: channels == size normalizes over all
+// features of a sample; channels == C on an HWC image normalizes each pixel over its channels.
+// y = gamma * (x - mean) / sqrt(var + eps) + beta, gamma and beta of length `channels`.
+template <class T>
+class LayerNorm : public Layer<T> {
+ public:
+  LayerNorm(Eigen::Index size, Eigen::Index channels, T eps = T(1e-5), const std::string& name = "ln");
+  explicit LayerNorm(Eigen::Index size) : LayerNorm(size, size) {}
+  std::string kind() const override { return "layernorm"; }
+  Eigen::Index in_size() const override { return size_; }
+  Eigen::Index out_size() const override { return size_; }
+  void forward(CMap<T> x, Mat<T>& y, Cache<T>& c) const override;
+  void backward(CMap<T> x, const Mat<T>& y, const Mat<T>& dy, Mat<T>* dx, Cache<T>& c) override;
+  ParamList<T> params() override { return {&gamma_, &beta_}; }
+  void init(std::mt19937& rng) override;
+  Param<T>& gamma() { return gamma_; }
+  Param<T>& beta() { return beta_; }
+
+ private:
+  Eigen::Index size_, channels_;
+  T eps_;
+  Param<T> gamma_, beta_;
+};
+
+enum class Act { kNone, kRelu, kElu, kTanh };
+
+// Elementwise activation: ReLU max(0,x); ELU x>0 ? x : exp(x)-1 (alpha 1); Tanh.
+template <class T>
+class Activation : public Layer<T> {
+ public:
+  Activation(Act act, Eigen::Index size) : act_(act), size_(size) {}
+  std::string kind() const override;
+  Eigen::Index in_size() const override { return size_; }
+  Eigen::Index out_size() const override { return size_; }
+  void forward(CMap<T> x, Mat<T>& y, Cache<T>& c) const override;
+  void backward(CMap<T> x, const Mat<T>& y, const Mat<T>& dy, Mat<T>* dx, Cache<T>& c) override;
+
+ private:
+  Act act_;
+  Eigen::Index size_;
+};
+
+// Flatten: an image batch is already stored (H*W*C, B), so this is the identity; it exists to make
+// the change from image to feature vector explicit in a Sequential.
+template <class T>
+class Flatten : public Layer<T> {
+ public:
+  explicit Flatten(Eigen::Index size) : size_(size) {}
+  std::string kind() const override { return "flatten"; }
+  Eigen::Index in_size() const override { return size_; }
+  Eigen::Index out_size() const override { return size_; }
+  void forward(CMap<T> x, Mat<T>& y, Cache<T>&) const override { y = x; }
+  void backward(CMap<T>, const Mat<T>&, const Mat<T>& dy, Mat<T>* dx, Cache<T>&) override {
+    if (dx) *dx = dy;
+  }
+
+ private:
+  Eigen::Index size_;
+};
+
+}  // namespace lane::nn

@@ -1,0 +1,106 @@
+#include "core/nn/optim.h"
+
+#include <cmath>
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+namespace lane::nn {
+
+void set_num_threads(int n) {
+  if (n < 1) n = 1;
+  Eigen::setNbThreads(n);
+#ifdef _OPENMP
+  omp_set_num_threads(n);
+#endif
+}
+
+int num_threads() { return Eigen::nbThreads(); }
+
+template <class T>
+T grad_norm(const ParamList<T>& ps) {
+  double s = 0;
+  for (auto* p : ps) s += double(p->grad.squaredNorm());
+  return T(std::sqrt(s));
+}
+
+namespace {
+template <class T>
+void check_pair(const ParamList<T>& a, const ParamList<T>& b, const char* what) {
+  if (a.size() != b.size())
+    throw ShapeError(std::string(what) + ": " + std::to_string(a.size()) + " vs " + std::to_string(b.size()) +
+                     " tensors");
+  for (size_t i = 0; i < a.size(); ++i)
+    if (a[i]->value.rows() != b[i]->value.rows() || a[i]->value.cols() != b[i]->value.cols())
+      throw ShapeError(std::string(what) + ": tensor " + std::to_string(i) + " '" + a[i]->name + "' is " +
+                       std::to_string(a[i]->value.rows()) + "x" + std::to_string(a[i]->value.cols()) + ", '" +
+                       b[i]->name + "' is " + std::to_string(b[i]->value.rows()) + "x" +
+                       std::to_string(b[i]->value.cols()));
+}
+}  // namespace
+
+template <class T>
+Adam<T>::Adam(ParamList<T> params, Options opt) : params_(std::move(params)), opt_(opt) {
+  for (auto* p : params_) {
+    m_.push_back(Mat<T>::Zero(p->value.rows(), p->value.cols()));
+    v_.push_back(Mat<T>::Zero(p->value.rows(), p->value.cols()));
+  }
+}
+
+template <class T>
+void Adam<T>::step(bool clear) {
+  ++t_;
+  T scale = T(1);
+  if (opt_.clip_norm > T(0)) {
+    last_norm_ = grad_norm(params_);
+    if (last_norm_ > opt_.clip_norm) scale = opt_.clip_norm / (last_norm_ + T(1e-6));
+  }
+  const T b1 = opt_.beta1, b2 = opt_.beta2, eps = opt_.eps;
+  const T bc1 = T(1) - T(std::pow(double(b1), double(t_)));
+  const T bc2 = T(1) - T(std::pow(double(b2), double(t_)));
+  const T step_size = opt_.lr / bc1;
+  const T inv_sqrt_bc2 = T(1) / std::sqrt(bc2);
+  for (size_t k = 0; k < params_.size(); ++k) {
+    T* p = params_[k]->value.data();
+    T* g = params_[k]->grad.data();
+    T* m = m_[k].data();
+    T* v = v_[k].data();
+    const Eigen::Index n = params_[k]->value.size();
+    // One fused pass over p, g, m, v (memory bound: the learner's sets hold millions of scalars).
+#pragma omp parallel for simd schedule(static) if (n > 65536)
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const T gi = g[i] * scale;
+      const T mi = b1 * m[i] + (T(1) - b1) * gi;
+      const T vi = b2 * v[i] + (T(1) - b2) * gi * gi;
+      m[i] = mi;
+      v[i] = vi;
+      p[i] -= step_size * mi / (std::sqrt(vi) * inv_sqrt_bc2 + eps);
+      if (clear) g[i] = T(0);
+    }
+  }
+}
+
+template <class T>
+void polyak_update(const ParamList<T>& target, const ParamList<T>& source, T tau) {
+  check_pair(target, source, "polyak_update");
+  for (size_t i = 0; i < target.size(); ++i)
+    target[i]->value = (T(1) - tau) * target[i]->value + tau * source[i]->value;
+}
+
+template <class T>
+void copy_params(const ParamList<T>& target, const ParamList<T>& source) {
+  check_pair(target, source, "copy_params");
+  for (size_t i = 0; i < target.size(); ++i) target[i]->value = source[i]->value;
+}
+
+template class Adam<float>;
+template class Adam<double>;
+template float grad_norm<float>(const ParamList<float>&);
+template double grad_norm<double>(const ParamList<double>&);
+template void polyak_update<float>(const ParamList<float>&, const ParamList<float>&, float);
+template void polyak_update<double>(const ParamList<double>&, const ParamList<double>&, double);
+template void copy_params<float>(const ParamList<float>&, const ParamList<float>&);
+template void copy_params<double>(const ParamList<double>&, const ParamList<double>&);
+
+}  // namespace lane::nn

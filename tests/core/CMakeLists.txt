@@ -1,0 +1,16 @@
+lane_add_test(core_config_test SOURCES config_test.cc DEPS lane_core)
+lane_add_test(core_chunking_test SOURCES chunking_test.cc DEPS lane_core)
+lane_add_test(core_mac_test SOURCES mac_test.cc DEPS lane_core)
+lane_add_test(core_node_test SOURCES node_test.cc DEPS lane_core)
+lane_add_test(core_lcmtypes_test SOURCES lcmtypes_test.cc DEPS lane_core)
+lane_add_test(core_record_db_test SOURCES record_db_test.cc DEPS lane_core)
+
+lane_add_executable(lane-lcm-probe SOURCES lcm_probe_main.cc DEPS lane_core)
+lane_add_executable(lane-lcm-samples SOURCES lcm_samples_main.cc DEPS lane_core)
+
+lane_add_netns_test(core_two_process_lcm COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/two_process_lcm.sh TIMEOUT 120)
+lane_add_netns_test(core_two_process_lcm_lossy COMMAND env LOSS=0.05 ${CMAKE_CURRENT_SOURCE_DIR}/two_process_lcm.sh TIMEOUT 120)
+add_test(NAME core_types_jar COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/jar_check.sh WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(core_types_jar PROPERTIES TIMEOUT 120 LABELS integration
+  ENVIRONMENT "LANE_BUILD=${CMAKE_BINARY_DIR};LANE_BIN=${CMAKE_BINARY_DIR}/bin")
+lane_add_netns_test(core_spy_starts COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/spy_check.sh TIMEOUT 120)

@@ -1,0 +1,35 @@
+#!/usr/bin/env bash
+# Every binary in build/bin: --help works (exit 0), and a bad argument or bad config prints one
+# line naming the problem and exits 2.
+set -uo pipefail
+bin=${LANE_BIN:?}
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+printf 'replay:\n  no_such_key: 1\n' >"$tmp/bad.yaml"
+fail=0
+check() {  # name, expected exit, args...
+  local name=$1 want=$2; shift 2
+  "$bin/$name" "$@" >"$tmp/out" 2>"$tmp/err"
+  local rc=$?
+  local lines
+  lines=$(wc -l <"$tmp/err")
+  if [ "$rc" != "$want" ]; then
+    echo "FAIL $name $*: exit $rc, want $want"; cat "$tmp/err"; fail=1
+  elif [ "$want" = 2 ] && [ "$lines" != 1 ]; then
+    echo "FAIL $name $*: $lines lines on stderr, want 1"; cat "$tmp/err"; fail=1
+  fi
+}
+n=0
+for b in "$bin"/lane-*; do
+  name=$(basename "$b")
+  n=$((n + 1))
+  check "$name" 0 --help
+  check "$name" 2 --no-such-option
+  if "$b" --help | grep -q -- '--set'; then
+    check "$name" 2 --set nosection=1
+    check "$name" 2 --config "$tmp/missing.yaml"
+  fi
+done
+[ $n -gt 0 ] || { echo "no binaries found in $bin"; exit 1; }
+echo "checked $n binaries"
+exit $fail
