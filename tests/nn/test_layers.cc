@@ -1,0 +1,290 @@
+#include <gtest/gtest.h>
+
+#include "tests/nn/gradcheck.h"
+
+namespace lane::nn {
+namespace {
+
+using testing::check_network;
+using testing::random_mat;
+
+TEST(Linear, ForwardByHand) {
+  Linear<double> fc(2, 2);
+  fc.weight().value << 1, 2, 3, 4;
+  fc.bias().value << 1, -1;
+  Matd x(2, 2);
+  x << 1, 0, 1, 2;  // samples (1,1) and (0,2)
+  Matd y;
+  Cache<double> c;
+  fc.forward(cmap(x), y, c);
+  Matd want(2, 2);
+  want << 4, 5, 6, 7;
+  EXPECT_TRUE(y.isApprox(want)) << y;
+}
+
+TEST(Linear, GradCheck) {
+  std::mt19937 rng(1);
+  Sequential<double> net("n");
+  net.emplace<Linear<double>>(5, 3);
+  net.init(rng);
+  check_network(net, 4, rng);
+}
+
+TEST(Linear, WrongInputSizeThrows) {
+  Linear<float> fc(3, 2);
+  Matf x = Matf::Zero(4, 1), y;
+  Cache<float> c;
+  EXPECT_THROW(fc.forward(cmap(x), y, c), ShapeError);
+}
+
+TEST(Activation, GradCheckEach) {
+  for (Act a : {Act::kRelu, Act::kElu, Act::kTanh}) {
+    std::mt19937 rng(2);
+    Sequential<double> net("n");
+    net.emplace<Linear<double>>(4, 6);
+    net.emplace<Activation<double>>(a, 6);
+    net.emplace<Linear<double>>(6, 2);
+    net.init(rng);
+    check_network(net, 5, rng);
+  }
+}
+
+TEST(Activation, ValuesByHand) {
+  Matd x(4, 1), y;
+  x << -1, 0.5, 2, -0.1;
+  Cache<double> c;
+  Activation<double>(Act::kRelu, 4).forward(cmap(x), y, c);
+  EXPECT_DOUBLE_EQ(y(0), 0);
+  EXPECT_DOUBLE_EQ(y(2), 2);
+  Activation<double>(Act::kElu, 4).forward(cmap(x), y, c);
+  EXPECT_NEAR(y(0), std::exp(-1.0) - 1, 1e-15);
+  EXPECT_DOUBLE_EQ(y(1), 0.5);
+  Activation<double>(Act::kTanh, 4).forward(cmap(x), y, c);
+  EXPECT_NEAR(y(2), std::tanh(2.0), 1e-15);
+}
+
+TEST(LayerNorm, ForwardByHand) {
+  LayerNorm<double> ln(3, 3, 0.0);
+  Matd x(3, 1), y;
+  x << 1, 2, 3;  // mean 2, var 2/3
+  Cache<double> c;
+  ln.forward(cmap(x), y, c);
+  const double s = std::sqrt(1.5);
+  EXPECT_NEAR(y(0), -s, 1e-12);
+  EXPECT_NEAR(y(1), 0, 1e-12);
+  EXPECT_NEAR(y(2), s, 1e-12);
+}
+
+TEST(LayerNorm, OverChannelsNormalizesEachPixel) {
+  // 2 pixels x 2 channels (HWC): pixel 0 = (1, 3), pixel 1 = (10, 20)
+  LayerNorm<double> ln(4, 2, 0.0);
+  ln.gamma().value << 2, 1;
+  ln.beta().value << 0, 5;
+  Matd x(4, 1), y;
+  x << 1, 3, 10, 20;
+  Cache<double> c;
+  ln.forward(cmap(x), y, c);
+  Matd want(4, 1);
+  want << -2, 6, -2, 6;
+  EXPECT_TRUE(y.isApprox(want, 1e-12)) << y;
+}
+
+TEST(LayerNorm, GradCheckFeaturesAndChannels) {
+  std::mt19937 rng(3);
+  for (int channels : {6, 3, 2}) {
+    Sequential<double> net("n");
+    net.emplace<Linear<double>>(4, 6);
+    net.emplace<LayerNorm<double>>(6, channels);
+    net.emplace<Linear<double>>(6, 3);
+    net.init(rng);
+    // non-trivial affine parameters so their gradients matter
+    auto& ln = static_cast<LayerNorm<double>&>(net.layer(1));
+    ln.gamma().value = random_mat(channels, 1, rng);
+    ln.beta().value = random_mat(channels, 1, rng);
+    check_network(net, 3, rng);
+  }
+}
+
+// Direct convolution in HWC, for comparison with im2col + GEMM.
+Matd naive_conv(const Matd& x, ImageShape in, const Matd& w, const Matd& b, int k, int stride, int pad,
+                ImageShape out) {
+  Matd y(out.size(), x.cols());
+  for (Eigen::Index n = 0; n < x.cols(); ++n)
+    for (int oy = 0; oy < out.height; ++oy)
+      for (int ox = 0; ox < out.width; ++ox)
+        for (int o = 0; o < out.channels; ++o) {
+          double s = b(o);
+          for (int ky = 0; ky < k; ++ky)
+            for (int kx = 0; kx < k; ++kx)
+              for (int c = 0; c < in.channels; ++c) {
+                const int iy = oy * stride - pad + ky, ix = ox * stride - pad + kx;
+                if (iy < 0 || ix < 0 || iy >= in.height || ix >= in.width) continue;
+                s += w(o, (ky * k + kx) * in.channels + c) * x((iy * in.width + ix) * in.channels + c, n);
+              }
+          y((oy * out.width + ox) * out.channels + o, n) = s;
+        }
+  return y;
+}
+
+TEST(Conv2d, ForwardByHand) {
+  // 3x3 single-channel image, 2x2 kernel of ones, stride 1: sums of 2x2 windows.
+  Conv2d<double> conv({3, 3, 1}, 1, 2, 1, Padding::kValid);
+  conv.weight().value.setOnes();
+  conv.bias().value << 0.5;
+  Matd x(9, 1), y;
+  x << 1, 2, 3, 4, 5, 6, 7, 8, 9;
+  Cache<double> c;
+  conv.forward(cmap(x), y, c);
+  Matd want(4, 1);
+  want << 12.5, 16.5, 24.5, 28.5;
+  EXPECT_TRUE(y.isApprox(want)) << y;
+  EXPECT_EQ(conv.out_shape().height, 2);
+}
+
+TEST(Conv2d, ShapesMatchPyTorch) {
+  // the reference encoder: 64 -> 31 -> 15 -> 7 -> 3 with k3 s2 valid
+  ImageShape s{64, 64, 6};
+  for (int want : {31, 15, 7, 3}) {
+    Conv2d<float> c(s, 32, 3, 2, Padding::kValid);
+    EXPECT_EQ(c.out_shape().height, want);
+    s = c.out_shape();
+  }
+  Conv2d<float> same({7, 5, 2}, 4, 3, 1, Padding::kSame);
+  EXPECT_EQ(same.out_shape().height, 7);
+  EXPECT_EQ(same.out_shape().width, 5);
+  Conv2d<float> same2({7, 5, 2}, 4, 3, 2, Padding::kSame);  // (7 + 2 - 3)/2 + 1 = 4, (5 + 2 - 3)/2 + 1 = 3
+  EXPECT_EQ(same2.out_shape().height, 4);
+  EXPECT_EQ(same2.out_shape().width, 3);
+  EXPECT_THROW(Conv2d<float>({2, 2, 1}, 1, 3, 1, Padding::kValid), ShapeError);
+}
+
+struct ConvCase {
+  ImageShape in;
+  int out_c, k, stride;
+  Padding pad;
+};
+
+TEST(Conv2d, MatchesDirectConvolutionAndGradChecks) {
+  const ConvCase cases[] = {
+      {{5, 6, 2}, 3, 3, 1, Padding::kValid}, {{7, 7, 3}, 2, 3, 2, Padding::kValid},
+      {{6, 5, 2}, 3, 3, 1, Padding::kSame},  {{7, 6, 2}, 2, 3, 2, Padding::kSame},
+      {{6, 6, 1}, 2, 5, 1, Padding::kSame},  {{8, 7, 2}, 2, 2, 3, Padding::kValid},
+      {{4, 4, 3}, 2, 1, 1, Padding::kValid},
+  };
+  std::mt19937 rng(4);
+  for (const auto& cc : cases) {
+    auto conv = std::make_unique<Conv2d<double>>(cc.in, cc.out_c, cc.k, cc.stride, cc.pad);
+    conv->init(rng);
+    const int pad = cc.pad == Padding::kSame ? (cc.k - 1) / 2 : 0;
+    const Matd x = random_mat(cc.in.size(), 2, rng);
+    Matd y;
+    Cache<double> c;
+    conv->forward(cmap(x), y, c);
+    const Matd want = naive_conv(x, cc.in, conv->weight().value, conv->bias().value, cc.k, cc.stride, pad,
+                                 conv->out_shape());
+    EXPECT_TRUE(y.isApprox(want, 1e-12)) << "k" << cc.k << " s" << cc.stride;
+    Sequential<double> net("n");
+    net.add(std::move(conv));
+    check_network(net, 2, rng);
+  }
+}
+
+TEST(Conv2d, ThreadCountDoesNotChangeResults) {
+  std::mt19937 rng(9);
+  Conv2d<float> conv({20, 20, 6}, 8, 3, 2, Padding::kSame);
+  conv.init(rng);
+  const Matf x = random_mat(conv.in_size(), 16, rng).cast<float>();
+  const Matf dy = random_mat(conv.out_size(), 16, rng).cast<float>();
+  Matf y1, y2, dx1, dx2;
+  Cache<float> c;
+  set_num_threads(2);
+  conv.forward(cmap(x), y2, c);
+  conv.backward(cmap(x), y2, dy, &dx2, c);
+  set_num_threads(1);
+  conv.forward(cmap(x), y1, c);
+  conv.backward(cmap(x), y1, dy, &dx1, c);
+  EXPECT_LT((y1 - y2).cwiseAbs().maxCoeff(), 1e-5);
+  EXPECT_LT((dx1 - dx2).cwiseAbs().maxCoeff(), 1e-5);
+}
+
+TEST(Sequential, ConvEncoderGradCheck) {
+  std::mt19937 rng(5);
+  ConvEncoderSpec spec;
+  spec.input = {11, 10, 2};
+  spec.filters = 3;
+  spec.strides = {2, 1};
+  spec.feature_dim = 4;
+  spec.tanh = true;
+  auto enc = make_conv_encoder<double>("enc", spec);
+  enc.init(rng);
+  EXPECT_EQ(enc.out_size(), 4);
+  check_network(enc, 2, rng);
+}
+
+TEST(Sequential, MlpGradCheckAndNames) {
+  std::mt19937 rng(6);
+  auto mlp = make_mlp<double>("q1", 5, {7, 6}, 2, Act::kElu);
+  mlp.init(rng);
+  auto ps = mlp.params();
+  ASSERT_EQ(ps.size(), 6u);
+  EXPECT_EQ(ps[0]->name, "q1.0.fc.weight");
+  EXPECT_EQ(ps[5]->name, "q1.4.fc.bias");
+  check_network(mlp, 3, rng);
+}
+
+TEST(Sequential, TwoForwardsOneNetworkAccumulateGradients) {
+  // Q(h, a) and Q(h, pi(h)) use the same critic: two workspaces, gradients add up.
+  std::mt19937 rng(7);
+  auto net = make_mlp<double>("q", 3, {4}, 1);
+  net.init(rng);
+  const Matd x1 = random_mat(3, 2, rng), x2 = random_mat(3, 2, rng), r = Matd::Ones(1, 2);
+  Sequential<double>::Workspace w1, w2;
+  net.zero_grad();
+  net.forward(x1, w1);
+  net.forward(x2, w2);
+  net.backward(r, w1);
+  net.backward(r, w2);
+  const Matd both = net.params()[0]->grad;
+  net.zero_grad();
+  Matd x12(3, 4);
+  x12 << x1, x2;
+  Sequential<double>::Workspace w;
+  net.forward(x12, w);
+  net.backward(Matd::Ones(1, 4), w);
+  EXPECT_TRUE(both.isApprox(net.params()[0]->grad, 1e-12));
+}
+
+TEST(Sequential, RejectsMismatchedLayers) {
+  Sequential<float> net("n");
+  net.emplace<Linear<float>>(3, 4);
+  EXPECT_THROW(net.emplace<Linear<float>>(5, 1), ShapeError);
+}
+
+TEST(Float, FloatNetworkAgreesWithDouble) {
+  // The float build of the same layers computes the same function (to float precision).
+  std::mt19937 rng(8);
+  ConvEncoderSpec spec;
+  spec.input = {9, 9, 2};
+  spec.filters = 4;
+  spec.strides = {2, 1};
+  spec.feature_dim = 3;
+  auto ed = make_conv_encoder<double>("e", spec);
+  auto ef = make_conv_encoder<float>("e", spec);
+  ed.init(rng);
+  auto pd = ed.params();
+  auto pf = ef.params();
+  for (size_t i = 0; i < pd.size(); ++i) pf[i]->value = pd[i]->value.cast<float>();
+  const Matd x = random_mat(ed.in_size(), 3, rng);
+  const Matf xf = x.cast<float>();
+  Sequential<double>::Workspace wd;
+  Sequential<float>::Workspace wf;
+  const Matd yd = ed.forward(x, wd);
+  const Matf yf = ef.forward(xf, wf);
+  EXPECT_LT((yf.cast<double>() - yd).cwiseAbs().maxCoeff(), 1e-4);
+  ed.backward(Matd::Ones(3, 3), wd, true);
+  ef.backward(Matf::Ones(3, 3), wf, true);
+  EXPECT_LT((pf[0]->grad.cast<double>() - pd[0]->grad).cwiseAbs().maxCoeff(), 1e-3);
+}
+
+}  // namespace
+}  // namespace lane::nn
