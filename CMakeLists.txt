@@ -56,13 +56,21 @@ include(cmake/lane.cmake)
 
 add_subdirectory(lcmtypes)
 # Components in dependency order; each folder is one library plus thin main(s).
-foreach(dir core controller actor replay embedder learner)
+# -DLANE_ONLY="core;tools" configures a subset (for working on one part while another is broken).
+set(LANE_ONLY "" CACHE STRING "configure only these folders (empty = all)")
+foreach(dir core controller actor replay embedder learner tools)
+  if(LANE_ONLY AND NOT dir IN_LIST LANE_ONLY)
+    continue()
+  endif()
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()
 endforeach()
 # Tests mirror the source folders: tests/<component>/CMakeLists.txt.
 foreach(dir core nn controller actor replay embedder learner system)
+  if(LANE_ONLY AND NOT dir IN_LIST LANE_ONLY)
+    continue()
+  endif()
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/tests/${dir}/CMakeLists.txt)
     add_subdirectory(tests/${dir})
   endif()

@@ -25,9 +25,17 @@ class Node {
 
   template <class T>
   int publish(const std::string& channel, T& msg) {
+    return publish_with(channel, msg, [](T&) {});
+  }
+
+  // As publish, with `finish(msg)` called after the header is filled and before encoding (for a
+  // MAC that covers the header).
+  template <class T, class F>
+  int publish_with(const std::string& channel, T& msg, F&& finish) {
     msg.header.utime = now_us();
     msg.header.sender = sender_;
     msg.header.seq = seq_++;
+    finish(msg);
     int n = msg.getEncodedSize();
     if (n < 0) return -1;
     buf_.resize(static_cast<size_t>(n));

@@ -1,0 +1,44 @@
+#!/usr/bin/env python3
+"""Summary of one run, from its database, as JSON lines (CONVENTIONS.md):
+first_success_step (run env steps at the first successful training episode; -1 if none),
+steps_to_80pct (run env steps at the first evaluation where the last 10 evaluation episodes reach
+>= 80% success; -1 if never), final_success (success of the last 10 evaluation episodes),
+env_steps, wall_s.   Usage: run_summary.py lane.db [window]"""
+import json
+import sqlite3
+import sys
+
+
+def summary(db_path, window=10):
+    db = sqlite3.connect(db_path)
+    has = lambda t: db.execute("SELECT 1 FROM sqlite_master WHERE type='table' AND name=?", (t,)).fetchone()
+    eps = db.execute("SELECT run_env_steps, success, eval, utime FROM episodes ORDER BY utime").fetchall() if has("episodes") else []
+    first = next((s for s, ok, ev, _ in eps if ok and not ev), -1)
+    evals = [(s, ok) for s, ok, ev, _ in eps if ev]
+    to80 = -1
+    for i in range(window - 1, len(evals)):
+        w = evals[i - window + 1:i + 1]
+        if sum(ok for _, ok in w) >= 0.8 * window:
+            to80 = evals[i][0]
+            break
+    last = evals[-window:]
+    final = sum(ok for _, ok in last) / len(last) if last else -1.0
+    steps = max([s for s, *_ in eps], default=0)
+    if has("records"):
+        online = db.execute("SELECT COUNT(*) FROM records WHERE is_demo=0 AND step>0").fetchone()[0]
+        steps = max(steps, online)
+    wall = 0.0
+    if has("run_events"):
+        ev = db.execute("SELECT MIN(CASE WHEN event='start' THEN utime END), MAX(CASE WHEN event='end' THEN utime END) FROM run_events").fetchone()
+        if ev[0] and ev[1]:
+            wall = (ev[1] - ev[0]) / 1e6
+    return {"first_success_step": first, "steps_to_80pct": to80, "final_success": final,
+            "env_steps": steps, "wall_s": wall}
+
+
+if __name__ == "__main__":
+    s = summary(sys.argv[1], int(sys.argv[2]) if len(sys.argv) > 2 else 10)
+    units = {"first_success_step": "steps", "steps_to_80pct": "steps", "final_success": "fraction",
+             "env_steps": "steps", "wall_s": "s"}
+    for k, v in s.items():
+        print(json.dumps({"bench": "run", "name": k, "value": v, "unit": units[k]}))

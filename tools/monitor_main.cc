@@ -1,0 +1,98 @@
+// lane-monitor: `status` prints the heartbeats of a running system; `watch` records episodes and
+// embedder status into the run DB, shows the live progress line, and with --budget ends the run:
+// once the actors reported that many env steps it asks them for a final evaluation, waits for
+// the evaluation episodes and exits 0 (scripts/lane then stops everything).
+#include <unistd.h>
+
+#include <cstdio>
+
+#include "core/channels.h"
+#include "core/cli.h"
+#include "core/control.h"
+#include "core/log.h"
+#include "core/signals.h"
+#include "core/transport.h"
+#include "tools/run_monitor.h"
+
+namespace lane {
+namespace {
+
+int status(Node& node, double wait_s) {
+  RunMonitor m(node, "");
+  double t0 = mono_s();
+  while (mono_s() - t0 < wait_s && !stop_requested()) node.spin_once(100);
+  std::string t = m.status_table();
+  std::fputs(t.c_str(), stdout);
+  if (t.find('\n') == t.size() - 1) {
+    std::fprintf(stderr, "lane-monitor: no heartbeat within %.1f s\n", wait_s);
+    return 1;
+  }
+  return 0;
+}
+
+int watch(Node& node, const std::string& db, int64_t budget, int final_eval, double eval_timeout_s,
+          const std::string& key_file) {
+  auto key = MacKey::load(key_file);
+  RunMonitor m(node, db, final_eval > 0 ? final_eval : 10);
+  bool tty = isatty(STDERR_FILENO);
+  double last_print = 0;
+  double eval_sent = -1;
+  int eval_before = 0;
+  while (!stop_requested()) {
+    node.spin_once(200);
+    double now = mono_s();
+    if (now - last_print >= (tty ? 1.0 : 10.0)) {
+      last_print = now;
+      std::fprintf(stderr, tty ? "\r%s\033[K" : "%s\n", m.progress_line(budget).c_str());
+    }
+    if (budget > 0 && eval_sent < 0 && m.env_steps() >= budget) {
+      if (final_eval <= 0) break;
+      eval_before = m.eval_episodes();
+      publish_control(node, "evaluate", "actor", key);
+      eval_sent = now;
+    }
+    if (eval_sent >= 0) {
+      if (m.eval_episodes() - eval_before >= final_eval) break;
+      if (now - eval_sent > eval_timeout_s) {
+        std::fprintf(stderr, "\nlane-monitor: final evaluation incomplete after %.0f s\n", eval_timeout_s);
+        return 1;
+      }
+    }
+  }
+  std::fprintf(stderr, tty ? "\r%s\033[K\n" : "%s\n", m.progress_line(budget).c_str());
+  if (eval_sent >= 0)
+    std::printf("{\"bench\": \"run\", \"name\": \"final_success\", \"value\": %.3f, \"n\": %d}\n", m.eval_success(),
+                final_eval);
+  return 0;
+}
+
+}  // namespace
+}  // namespace lane
+
+int main(int argc, char** argv) {
+  CLI::App app{"Observe a running LaNE system: heartbeats, progress, episodes into the run DB", "lane-monitor"};
+  lane::CommonOptions common;
+  lane::add_transport_options(app, common);
+  app.require_subcommand(1);
+  double wait_s = 2.5;
+  auto* st = app.add_subcommand("status", "print the heartbeats of a running system");
+  st->add_option("--wait", wait_s, "seconds to listen")->check(CLI::Range(0.1, 60.0));
+  std::string db, key_file;
+  int64_t budget = 0;
+  int final_eval = 10;
+  double eval_timeout = 600;
+  auto* w = app.add_subcommand("watch", "record episodes into the run DB and show progress");
+  w->add_option("--db", db, "run database (episodes, metrics tables)");
+  w->add_option("--budget", budget, "env steps; then a final evaluation and exit")->check(CLI::NonNegativeNumber);
+  w->add_option("--final-eval", final_eval, "evaluation episodes to wait for at the end")->check(CLI::Range(0, 1000));
+  w->add_option("--eval-timeout", eval_timeout, "seconds to wait for them")->check(CLI::PositiveNumber);
+  w->add_option("--key-file", key_file, "MAC key for control messages (default $LANE_KEY_FILE)");
+  return lane::run_cli(app, argc, argv, [&] {
+    lane::init_logging("lane-monitor", common.log_level);
+    lane::install_stop_handlers();
+    auto t = lane::make_lcm_transport(lane::lcm_url(common));
+    lane::Node node(*t, "monitor");
+    if (*st) return lane::status(node, wait_s);
+    return lane::watch(node, db, budget, final_eval, eval_timeout, key_file);
+  });
+}

@@ -1,0 +1,136 @@
+#include "tools/run_monitor.h"
+
+#include <cstdio>
+#include <sstream>
+
+#include "core/channels.h"
+#include "core/clock.h"
+#include "core/record_db.h"
+
+namespace lane {
+
+RunMonitor::RunMonitor(Node& node, const std::string& db_path, int eval_window)
+    : node_(node), eval_window_(eval_window) {
+  if (!db_path.empty()) {
+    db_ = std::make_unique<Db>(db_path);
+    db_->exec(
+        "CREATE TABLE IF NOT EXISTS episodes(actor_id INTEGER NOT NULL, episode_id INTEGER NOT NULL,"
+        " task TEXT NOT NULL, episode_return REAL NOT NULL, length INTEGER NOT NULL, success INTEGER NOT NULL,"
+        " eval INTEGER NOT NULL, policy_version INTEGER NOT NULL, actor_env_steps INTEGER NOT NULL,"
+        " run_env_steps INTEGER NOT NULL, utime INTEGER NOT NULL, PRIMARY KEY(actor_id, episode_id))");
+    db_->exec(
+        "CREATE TABLE IF NOT EXISTS metrics(utime INTEGER NOT NULL, source TEXT NOT NULL, name TEXT NOT NULL,"
+        " value REAL NOT NULL)");
+    db_->exec("CREATE INDEX IF NOT EXISTS metrics_name ON metrics(name, utime)");
+    check_schema_version(*db_, "monitor", 1);
+  }
+  node_.subscribe<episode_t>(channel::kEpisode, [this](const episode_t& e) { on_episode(e); }, channel::kSmallQueue);
+  node_.subscribe<stats_t>(channel::kStats, [this](const stats_t& s) { on_stats(s); }, channel::kSmallQueue);
+  node_.subscribe<heartbeat_t>(channel::kHeartbeat, [this](const heartbeat_t& h) { on_heartbeat(h); },
+                               channel::kSmallQueue);
+  node_.subscribe<embedder_status_t>(channel::kEmbedder, [this](const embedder_status_t& e) { on_embedder(e); },
+                                     channel::kSmallQueue);
+}
+
+void RunMonitor::on_episode(const episode_t& e) {
+  int64_t& steps = actor_steps_[e.header.sender];
+  steps = std::max(steps, e.env_steps);
+  if (e.policy_version > policy_version_) policy_version_ = e.policy_version;
+  if (e.eval) {
+    eval_recent_.push_back(e.success);
+    if (static_cast<int>(eval_recent_.size()) > eval_window_) eval_recent_.erase(eval_recent_.begin());
+    ++eval_count_;
+  }
+  if (!db_) return;
+  Stmt s = db_->prepare(
+      "INSERT OR IGNORE INTO episodes(actor_id, episode_id, task, episode_return, length, success, eval,"
+      " policy_version, actor_env_steps, run_env_steps, utime) VALUES(?,?,?,?,?,?,?,?,?,?,?)");
+  s.bind(1, e.actor_id).bind(2, e.episode_id).bind(3, e.task).bind(4, double(e.episode_return));
+  s.bind(5, e.length).bind(6, int(e.success)).bind(7, int(e.eval)).bind(8, e.policy_version);
+  s.bind(9, e.env_steps).bind(10, env_steps()).bind(11, e.header.utime);
+  s.run();
+}
+
+void RunMonitor::on_stats(const stats_t& s) {
+  for (int i = 0; i < s.n; ++i) {
+    const std::string& k = s.names[i];
+    double v = s.values[i];
+    if (s.role == "actor" && k == "env_steps") {
+      int64_t& steps = actor_steps_[s.header.sender];
+      steps = std::max(steps, static_cast<int64_t>(v));
+    } else if (s.role == "actor" && k == "policy_version") {
+      policy_version_ = std::max(policy_version_, static_cast<int64_t>(v));
+    } else if (s.role == "learner" && k == "updates_per_s") {
+      updates_per_s_ = v;
+    } else if (s.role == "learner" && k == "updates") {
+      updates_ = static_cast<int64_t>(v);
+    }
+  }
+}
+
+void RunMonitor::on_heartbeat(const heartbeat_t& h) { beats_[h.header.sender] = Beat{h, mono_s()}; }
+
+void RunMonitor::on_embedder(const embedder_status_t& e) {
+  epsilon_ = e.epsilon;
+  if (!db_) return;
+  Stmt s = db_->prepare("INSERT INTO metrics(utime, source, name, value) VALUES(?,?,?,?)");
+  for (auto [name, v] : {std::pair<const char*, double>{"embedder_epsilon", e.epsilon},
+                         {"embedder_recon_loss", e.recon_loss},
+                         {"embedder_near_fraction", e.near_fraction},
+                         {"embedder_model_version", double(e.model_version)}}) {
+    s.bind(1, e.header.utime).bind(2, e.header.sender).bind(3, std::string(name)).bind(4, v);
+    s.run();
+  }
+}
+
+int64_t RunMonitor::env_steps() const {
+  int64_t n = 0;
+  for (auto& [k, v] : actor_steps_) n += v;
+  return n;
+}
+double RunMonitor::updates_per_s() const { return updates_per_s_; }
+int64_t RunMonitor::learner_updates() const { return updates_; }
+
+double RunMonitor::eval_success() const {
+  if (eval_recent_.empty()) return -1;
+  int k = 0;
+  for (bool b : eval_recent_) k += b;
+  return double(k) / eval_recent_.size();
+}
+
+int RunMonitor::live_roles(const std::string& role, double within_s) const {
+  int n = 0;
+  double now = mono_s();
+  for (auto& [k, b] : beats_)
+    if (b.hb.role == role && now - b.seen_s <= within_s) ++n;
+  return n;
+}
+
+std::string RunMonitor::progress_line(int64_t budget) const {
+  char buf[256];
+  double ev = eval_success();
+  std::string eval = ev < 0 ? "-" : std::to_string(int(ev * 100 + 0.5)) + "%";
+  std::snprintf(buf, sizeof buf, "steps %lld%s | updates %lld (%.1f/s) | eval %s | epsilon %s | policy v%lld | actors %d",
+                static_cast<long long>(env_steps()),
+                budget > 0 ? ("/" + std::to_string(budget)).c_str() : "", static_cast<long long>(updates_),
+                updates_per_s_, eval.c_str(), epsilon_ < 0 ? "-" : std::to_string(epsilon_).substr(0, 5).c_str(),
+                static_cast<long long>(policy_version_), live_roles("actor", 3.0));
+  return buf;
+}
+
+std::string RunMonitor::status_table() const {
+  std::ostringstream o;
+  char buf[512];
+  std::snprintf(buf, sizeof buf, "%-14s %-9s %-9s %8s %9s  %s\n", "sender", "role", "state", "pid", "uptime_s", "detail");
+  o << buf;
+  double now = mono_s();
+  for (auto& [k, b] : beats_) {
+    std::snprintf(buf, sizeof buf, "%-14s %-9s %-9s %8d %9.1f  %s%s\n", k.c_str(), b.hb.role.c_str(),
+                  b.hb.state.c_str(), b.hb.pid, b.hb.uptime_s, b.hb.detail.c_str(),
+                  now - b.seen_s > 3 ? "  (silent)" : "");
+    o << buf;
+  }
+  return o.str();
+}
+
+}  // namespace lane
