@@ -16,7 +16,9 @@ std::vector<const transition_t*> Outbox::due(double now_s, size_t max) {
   for (Entry& e : q_) {
     if (out.size() >= max) break;
     if (e.sends > 0 && now_s - e.last_sent_s < o_.resend_timeout_s) continue;
+    if (e.sends == 0 && n_sent_ >= o_.max_in_flight) break;  // unsent entries follow: window full
     if (e.sends > 0) ++resends_;
+    else ++n_sent_;
     ++sends_;
     ++e.sends;
     e.last_sent_s = now_s;
@@ -31,7 +33,10 @@ void Outbox::on_ack(const ack_t& ack) {
     int64_t s = ack.acked_seq[i];
     if (s <= acked_) continue;
     acked_ = s;
-    while (!q_.empty() && q_.front().rec.record_seq <= acked_) q_.pop_front();
+    while (!q_.empty() && q_.front().rec.record_seq <= acked_) {
+      if (q_.front().sends > 0) --n_sent_;
+      q_.pop_front();
+    }
   }
 }
 

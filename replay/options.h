@@ -1,0 +1,34 @@
+// Settings of lane-replay (config section `replay`), with their schema registration.
+// Plain value type.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "core/config.h"
+
+namespace lane::replay {
+
+struct ReplayOptions {
+  std::string db_path = "lane.db";
+  int64_t capacity = 100000;      // online tuples kept (FIFO); demos never evicted
+  int commit_records = 256;       // commit when this many records are queued ...
+  double commit_ms = 5;           // ... or the oldest queued one waited this long
+  int n_cameras = 2, height = 64, width = 64, action_dim = 7;  // -1 = from the first record
+  int proprio_dim = -1;
+  double demo_fraction = 0.15;    // p_d when not annealed and the request says < 0
+  double anneal_from = 0.75;      // MoDem annealing p_d: anneal_from -> demo_fraction ...
+  int64_t anneal_steps = 0;       // ... over this many online tuples ingested (0 = off)
+  double per_alpha = 0.6, per_beta = 0.4, per_eps = 1e-6;
+  int64_t seed = 1;
+  int chunk_size = 60000;         // bytes of batch payload per LANE_BATCH message
+  int sent_cache = 8;             // served payloads kept per client for chunk re-requests
+  int max_batch = 4096;
+  double ack_period_ms = 50;      // re-publish LANE_ACK at least this often (acks can be lost)
+  double stats_period_s = 1;
+  int max_pending_bonus = 1 << 20;  // bonuses for records not stored yet
+
+  void add_to(Config& cfg);
+};
+
+}  // namespace lane::replay

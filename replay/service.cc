@@ -1,0 +1,176 @@
+#include "replay/service.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "core/channels.h"
+#include "core/clock.h"
+#include "lane/ack_t.hpp"
+#include "lane/batch_chunk_t.hpp"
+#include "lane/bonus_t.hpp"
+#include "lane/priority_update_t.hpp"
+#include "lane/transition_t.hpp"
+
+namespace lane::replay {
+
+ReplayService::ReplayService(Node& node, ReplayStore& store)
+    : node_(node), store_(store), hb_(node, "replay"), start_s_(mono_s()) {
+  node_.subscribe<transition_t>(
+      channel::kTransition, [this](const transition_t& r) { store_.submit(r); }, channel::kStreamQueue);
+  node_.subscribe<batch_request_t>(
+      channel::kBatchRequest, [this](const batch_request_t& q) { requests_.push_back(q); }, channel::kChunkQueue);
+  node_.subscribe<bonus_t>(
+      channel::kBonus, [this](const bonus_t& m) { store_.apply_bonus(m); }, channel::kStreamQueue);
+  node_.subscribe<priority_update_t>(
+      channel::kPriority, [this](const priority_update_t& m) { store_.apply_priorities(m); },
+      channel::kChunkQueue);
+  hb_.set_state("running");
+}
+
+void ReplayService::publish_acks() {
+  auto acks = store_.acks();
+  last_ack_s_ = mono_s();
+  if (acks.empty()) return;
+  ack_t m;
+  m.n = static_cast<int32_t>(acks.size());
+  for (auto& a : acks) {
+    m.actor_id.push_back(a.actor_id);
+    m.actor_epoch.push_back(a.actor_epoch);
+    m.acked_seq.push_back(a.acked_seq);
+  }
+  node_.publish(channel::kAck, m);
+  ++c_.acks_sent;
+}
+
+void ReplayService::step(int timeout_ms) {
+  const auto& o = store_.options();
+  int wait = timeout_ms;
+  if (store_.queued() > 0 || !requests_.empty()) wait = std::min(wait, static_cast<int>(std::ceil(o.commit_ms)));
+  if (!requests_.empty()) wait = 0;
+  if (node_.spin_once(wait) > 0) {
+    // Drain what is waiting, bounded so commits and batches are not starved.
+    for (int i = 0; i < 2048 && node_.spin_once(0) > 0; ++i) {
+      if (store_.should_commit(mono_s())) break;
+    }
+  }
+  double now = mono_s();
+  if (store_.should_commit(now)) {
+    store_.commit();
+    publish_acks();
+  } else if ((now - last_ack_s_) * 1e3 >= o.ack_period_ms) {
+    publish_acks();
+  }
+  if (!requests_.empty()) {
+    batch_request_t q = std::move(requests_.front());
+    requests_.pop_front();
+    serve(q);
+  }
+  now = mono_s();
+  if (now - last_stats_s_ >= o.stats_period_s) {
+    last_stats_s_ = now;
+    publish_stats(node_, "replay", stats());
+    const auto& c = store_.counters();
+    hb_.set_detail("records " + std::to_string(c.committed) + " tuples " + std::to_string(store_.index().tuples()) +
+                   " rejected " + std::to_string(c.rejected()) + " batches " + std::to_string(c_.batches_served));
+  }
+  hb_.tick();
+}
+
+void ReplayService::run(const std::function<bool()>& stop) {
+  while (!stop()) step(20);
+  store_.commit();
+  publish_acks();
+  hb_.set_state("stopping");
+  hb_.tick(true);
+}
+
+void ReplayService::send_chunks(const std::string& client, int64_t id, const std::vector<uint8_t>& payload,
+                                const std::vector<int>& which) {
+  auto ranges = chunk_ranges(payload.size(), static_cast<size_t>(store_.options().chunk_size));
+  batch_chunk_t m;
+  m.client = client;
+  m.request_id = id;
+  m.count = static_cast<int32_t>(ranges.size());
+  m.total_size = static_cast<int64_t>(payload.size());
+  auto send = [&](size_t i) {
+    m.index = static_cast<int32_t>(i);
+    m.data.assign(payload.begin() + ranges[i].first, payload.begin() + ranges[i].second);
+    m.size = static_cast<int32_t>(m.data.size());
+    node_.publish(channel::kBatch, m);
+    ++c_.chunks_sent;
+  };
+  if (which.empty()) {
+    for (size_t i = 0; i < ranges.size(); ++i) send(i);
+  } else {
+    for (int i : which)
+      if (i >= 0 && static_cast<size_t>(i) < ranges.size()) {
+        send(static_cast<size_t>(i));
+        ++c_.chunks_resent;
+      }
+  }
+}
+
+void ReplayService::serve(const batch_request_t& q) {
+  auto sit = sent_.find(q.client);
+  if (sit == sent_.end())
+    sit = sent_.emplace(q.client, SentPayloads(static_cast<size_t>(store_.options().sent_cache))).first;
+  SentPayloads& cache = sit->second;
+  if (const std::vector<uint8_t>* old = cache.get(q.request_id)) {
+    // A re-request: the chunks it lists, or all of them when it lists none.
+    std::vector<int> which(q.missing.begin(), q.missing.begin() + std::min<size_t>(q.missing.size(), std::max(0, q.n_missing)));
+    if (which.empty()) {
+      auto n = chunk_ranges(old->size(), static_cast<size_t>(store_.options().chunk_size)).size();
+      for (size_t i = 0; i < n; ++i) which.push_back(static_cast<int>(i));
+    }
+    send_chunks(q.client, q.request_id, *old, which);
+    return;
+  }
+  if (q.n_missing > 0) return;  // chunks of a payload we no longer hold: the client gives up
+  Batch b;
+  std::string err;
+  if (!store_.build_batch(q, &b, &err)) {
+    ++c_.bad_requests;
+    return;
+  }
+  std::vector<uint8_t> payload = encode_batch(b);
+  send_chunks(q.client, q.request_id, payload, {});
+  cache.put(q.request_id, std::move(payload));
+  ++c_.batches_served;
+}
+
+std::vector<std::pair<std::string, double>> ReplayService::stats() const {
+  const StoreCounters& c = store_.counters();
+  const TupleIndex& ix = store_.index();
+  return {
+      {"records", double(ix.records())},
+      {"tuples", double(ix.tuples())},
+      {"demo_tuples", double(ix.demo_set().size())},
+      {"online_tuples", double(ix.online_set().size())},
+      {"received", double(c.received)},
+      {"committed", double(c.committed)},
+      {"duplicates", double(c.duplicates)},
+      {"gaps_missing", double(store_.tracker().missing())},
+      {"gap_seqs_total", double(store_.tracker().gap_seqs())},
+      {"rejected", double(c.rejected() + node_.decode_errors(channel::kTransition))},
+      {"rejected_image", double(c.rejected_image)},
+      {"rejected_non_finite", double(c.rejected_non_finite)},
+      {"rejected_action", double(c.rejected_action)},
+      {"rejected_proprio", double(c.rejected_proprio)},
+      {"rejected_key", double(c.rejected_key)},
+      {"rejected_stale_epoch", double(c.rejected_stale_epoch)},
+      {"rejected_undecodable", double(node_.decode_errors(channel::kTransition))},
+      {"commits", double(c.commits)},
+      {"evicted_tuples", double(c.evicted_tuples)},
+      {"bonuses_applied", double(c.bonuses_applied)},
+      {"bonuses_stale", double(c.bonuses_stale)},
+      {"priority_updates", double(c.priority_updates)},
+      {"demos_imported", double(c.demos_imported)},
+      {"demo_fraction", store_.current_demo_fraction()},
+      {"batches_served", double(c_.batches_served)},
+      {"chunks_sent", double(c_.chunks_sent)},
+      {"chunks_resent", double(c_.chunks_resent)},
+      {"bad_requests", double(c_.bad_requests)},
+  };
+}
+
+}  // namespace lane::replay

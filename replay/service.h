@@ -1,0 +1,52 @@
+// lane-replay's LCM front: LANE_TRANSITION -> ReplayStore (commit, then LANE_ACK), LANE_BATCH_REQ
+// -> chunked LANE_BATCH (re-sends missing chunks from a per-client cache), LANE_BONUS and
+// LANE_PRIORITY -> store, LANE_STATS / LANE_HEARTBEAT. Borrows node and store; single thread.
+#pragma once
+
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <map>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "core/chunking.h"
+#include "core/heartbeat.h"
+#include "core/node.h"
+#include "lane/batch_request_t.hpp"
+#include "replay/replay_store.h"
+
+namespace lane::replay {
+
+struct ServiceCounters {
+  uint64_t batches_served = 0, chunks_sent = 0, chunks_resent = 0, bad_requests = 0, acks_sent = 0;
+};
+
+class ReplayService {
+ public:
+  ReplayService(Node& node, ReplayStore& store);
+
+  // One loop iteration: waits up to timeout_ms for messages, drains the queue, commits when due
+  // (then acks), serves at most one batch request, publishes periodic acks/stats/heartbeat.
+  void step(int timeout_ms);
+  // Loops until stop() is true; commits what is queued before returning.
+  void run(const std::function<bool()>& stop);
+  void publish_acks();
+  std::vector<std::pair<std::string, double>> stats() const;
+  const ServiceCounters& counters() const { return c_; }
+
+ private:
+  void serve(const batch_request_t& q);
+  void send_chunks(const std::string& client, int64_t id, const std::vector<uint8_t>& payload,
+                   const std::vector<int>& which);
+  Node& node_;
+  ReplayStore& store_;
+  Heartbeat hb_;
+  std::deque<batch_request_t> requests_;
+  std::map<std::string, SentPayloads> sent_;  // per client
+  ServiceCounters c_;
+  double last_ack_s_ = 0, last_stats_s_ = 0, start_s_;
+};
+
+}  // namespace lane::replay
