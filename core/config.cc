@@ -42,6 +42,7 @@ std::string fmt_num(double x) {
 void Config::add_entry(const std::string& key, Entry e) {
   if (key.find('.') == std::string::npos)
     throw std::logic_error("config key without section: " + key);
+  if (!borrowing_) owned_sections_.insert(section_of(key));
   entries_[key] = std::move(e);
 }
 
@@ -121,8 +122,7 @@ void Config::assign(const std::string& key, const std::string& value, const std:
   if (it == entries_.end()) {
     const auto& known = known_config_sections();
     std::string sec = section_of(key);
-    bool mine = false;
-    for (auto& [k, e] : entries_) mine = mine || section_of(k) == sec;
+    bool mine = owned_sections_.count(sec) > 0;
     if (!mine && key.find('.') != std::string::npos &&
         std::find(known.begin(), known.end(), sec) != known.end())
       return;  // another service's section

@@ -1,13 +1,15 @@
 // YAML configuration with a declared schema: every key is registered with its type, default
 // (the variable's current value), range and help; files and `--set key=value` overrides are
 // checked against it. Keys are `section.name`. A run's config file holds the sections of every
-// service; a binary checks the sections it registered and skips the other known sections.
+// service; a binary checks the sections it owns (registered keys in, not borrowed) and skips the
+// other known sections.
 // Errors throw ConfigError with one line naming the key and the problem. Not thread-safe.
 #pragma once
 
 #include <cstdint>
 #include <functional>
 #include <map>
+#include <set>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -32,6 +34,10 @@ class Config {
   void add(const std::string& key, std::string* v, const std::string& help,
            std::vector<std::string> choices = {});
 
+  // Keys added while borrowing (e.g. the actor reading learner.utd) do not make this binary the
+  // checker of their section: unknown keys there are left to the section's owner.
+  void set_borrowing(bool b) { borrowing_ = b; }
+
   void load_file(const std::string& path);
   void load_string(const std::string& yaml, const std::string& origin = "<string>");
   // "section.key=value"; value parsed as YAML scalar.
@@ -53,6 +59,8 @@ class Config {
   void add_entry(const std::string& key, Entry e);
   void assign(const std::string& key, const std::string& value, const std::string& origin);
   std::map<std::string, Entry> entries_;
+  std::set<std::string> owned_sections_;
+  bool borrowing_ = false;
 };
 
 }  // namespace lane

@@ -81,6 +81,18 @@ TEST(Config, BadFiles) {
             "replay.capacity: expected a single value (s.yaml)");
 }
 
+TEST(Config, BorrowedKeysLeaveTheSectionToItsOwner) {
+  ReplayLike r;
+  double utd = 1;
+  r.cfg.set_borrowing(true);
+  r.cfg.add("learner.utd", &utd, 0.1, 10, "read by the replay too");
+  r.cfg.set_borrowing(false);
+  r.cfg.load_string("learner:\n  utd: 2\n  lr: 0.001\n");  // learner.lr: the learner's to check
+  EXPECT_DOUBLE_EQ(utd, 2);
+  EXPECT_EQ(error_of([&] { r.cfg.set("learner.utd=50"); }), "learner.utd = 50 is out of range [0.1, 10]");
+  EXPECT_EQ(error_of([&] { r.cfg.set("replay.lr=1"); }), "unknown key 'replay.lr' (--set)");
+}
+
 TEST(Config, DumpReloads) {
   ReplayLike a;
   a.cfg.set("replay.capacity=77");
