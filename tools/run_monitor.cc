@@ -22,6 +22,9 @@ RunMonitor::RunMonitor(Node& node, const std::string& db_path, int eval_window)
         "CREATE TABLE IF NOT EXISTS metrics(utime INTEGER NOT NULL, source TEXT NOT NULL, name TEXT NOT NULL,"
         " value REAL NOT NULL)");
     db_->exec("CREATE INDEX IF NOT EXISTS metrics_name ON metrics(name, utime)");
+    db_->exec(
+        "CREATE TABLE IF NOT EXISTS heartbeats(sender TEXT PRIMARY KEY, role TEXT NOT NULL, first_utime INTEGER NOT NULL,"
+        " last_utime INTEGER NOT NULL, count INTEGER NOT NULL, last_state TEXT NOT NULL, last_detail TEXT NOT NULL)");
     check_schema_version(*db_, "monitor", 1);
   }
   node_.subscribe<episode_t>(channel::kEpisode, [this](const episode_t& e) { on_episode(e); }, channel::kSmallQueue);
@@ -68,7 +71,16 @@ void RunMonitor::on_stats(const stats_t& s) {
   }
 }
 
-void RunMonitor::on_heartbeat(const heartbeat_t& h) { beats_[h.header.sender] = Beat{h, mono_s()}; }
+void RunMonitor::on_heartbeat(const heartbeat_t& h) {
+  beats_[h.header.sender] = Beat{h, mono_s()};
+  if (!db_) return;
+  Stmt s = db_->prepare(
+      "INSERT INTO heartbeats(sender, role, first_utime, last_utime, count, last_state, last_detail)"
+      " VALUES(?1, ?2, ?3, ?3, 1, ?4, ?5) ON CONFLICT(sender) DO UPDATE SET last_utime=?3, count=count+1,"
+      " last_state=?4, last_detail=?5");
+  s.bind(1, h.header.sender).bind(2, h.role).bind(3, h.header.utime).bind(4, h.state).bind(5, h.detail);
+  s.run();
+}
 
 void RunMonitor::on_embedder(const embedder_status_t& e) {
   epsilon_ = e.epsilon;
