@@ -1,0 +1,18 @@
+# lane_env: task environments (Bullet Featherstone physics, the six tasks), EGL cameras,
+# simple policies and demo recording; the lane-env tool and the lane-bench-env benchmark.
+# The lane-actor service (added later) links lane_env.
+pkg_check_modules(BULLET REQUIRED IMPORTED_TARGET bullet)
+pkg_check_modules(EGL REQUIRED IMPORTED_TARGET egl)
+pkg_check_modules(OPENGL REQUIRED IMPORTED_TARGET opengl)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio)
+
+lane_add_library(lane_env
+  SOURCES env_config.cc sim_world.cc tasks.cc bullet_env.cc egl_renderer.cc policies.cc
+          demo_recorder.cc
+  DEPS lane_controller lane_core PkgConfig::BULLET PkgConfig::EGL PkgConfig::OPENGL)
+
+lane_add_executable(lane-env SOURCES lane_env_main.cc frame_writer.cc
+  DEPS lane_env ${OpenCV_LIBS})
+target_include_directories(lane-env PRIVATE ${OpenCV_INCLUDE_DIRS})
+
+lane_add_executable(lane-bench-env SOURCES bench_env_main.cc DEPS lane_env)

@@ -1,0 +1,30 @@
+#include "actor/env_config.h"
+
+namespace lane {
+
+const std::vector<std::string>& task_names() {
+  static const std::vector<std::string> names = {"reach", "lift",   "stack",
+                                                 "door",  "drawer", "pickplace"};
+  return names;
+}
+
+void register_env_config(Config& cfg, EnvConfig* c) {
+  cfg.add("env.task", &c->task, "task to run", task_names());
+  cfg.add("env.image_size", &c->image_size, 16, 512, "camera image side, pixels (front + wrist)");
+  cfg.add("env.render", &c->render, "render camera images (false: proprio/state only)");
+  cfg.add("env.proprio", &c->proprio, "add the proprio vector (tool pose, gripper width)");
+  cfg.add("env.policy_hz", &c->policy_hz, 5, 50, "policy steps per second");
+  cfg.add("env.physics_hz", &c->physics_hz, 100, 2000, "physics steps per second");
+  cfg.add("env.r_live", &c->r_live, -100, 0, "reward of every non-goal step");
+  cfg.add("env.r_done", &c->r_done, 0, 10000, "reward of the goal step (episode ends)");
+  cfg.add("env.max_steps", &c->max_steps, 0, 100000, "time limit in policy steps (0 = task's)");
+  cfg.add("env.robot_urdf", &c->robot_urdf, "robot URDF path (empty = shipped Panda-like arm)");
+  cfg.add("env.kp", &c->kp, 1, 2000, "operational-space stiffness, 1/s^2 (critically damped)");
+  cfg.add("env.kp_null", &c->kp_null, 0, 500, "nullspace posture stiffness, 1/s^2");
+  cfg.add("env.max_force", &c->max_force, 1, 500, "Cartesian force clamp, N");
+  cfg.add("env.grip_force", &c->grip_force, 1, 200, "gripper force per finger, N");
+  cfg.add("env.max_translation", &c->max_translation, 0.001, 0.2, "m per step at |a|=1");
+  cfg.add("env.max_rotation", &c->max_rotation, 0.01, 1.5, "rad per axis per step at |a|=1");
+}
+
+}  // namespace lane

@@ -1,0 +1,35 @@
+// Configuration of a task environment (`env.*` keys of the run config). Plain value type;
+// register_env_config() binds its fields to a core Config schema.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "core/config.h"
+
+namespace lane {
+
+struct EnvConfig {
+  std::string task = "lift";     // reach | lift | stack | door | drawer | pickplace
+  int image_size = 64;           // square camera images, pixels
+  bool render = true;            // false: observations carry no images (tests, demos of state)
+  bool proprio = true;           // observation carries the proprio vector
+  double policy_hz = 20;         // policy steps per second
+  double physics_hz = 500;       // physics steps per second
+  double r_live = -1;            // reward of every non-goal step
+  double r_done = 100;           // reward of the goal step (ends the episode)
+  int max_steps = 0;             // 0 = the task's own time limit
+  std::string robot_urdf;        // "" = the URDF the project ships
+  double kp = 150;               // controller stiffness (1/s^2)
+  double kp_null = 10;           // nullspace posture stiffness (1/s^2)
+  double max_force = 40;         // N, Cartesian force clamp
+  double grip_force = 40;        // N per finger
+  double max_translation = 0.05; // m per policy step at |a| = 1
+  double max_rotation = 0.5;     // rad per axis per policy step at |a| = 1
+};
+
+const std::vector<std::string>& task_names();
+
+void register_env_config(Config& cfg, EnvConfig* c);
+
+}  // namespace lane

@@ -1,0 +1,100 @@
+// lane-env: run a task with a scripted, random or zero policy (PNG frames / MP4 optional), or
+// record scripted demonstrations into a record database (`lane-env demos`).
+#include <cstdio>
+#include <iostream>
+
+#include "actor/demo_recorder.h"
+#include "actor/env.h"
+#include "actor/frame_writer.h"
+#include "actor/policies.h"
+#include "core/cli.h"
+#include "core/log.h"
+
+#include <spdlog/spdlog.h>
+
+int main(int argc, char** argv) {
+  CLI::App app{"lane-env: run a LaNE task environment (Bullet + EGL) with a simple policy"};
+  app.name("lane-env");
+  lane::CommonOptions common;
+  lane::add_common_options(app, common);
+  std::string task, policy = "scripted", frames_dir, video;
+  int episodes = 1, scale = 1, n_demos = 5;
+  uint64_t seed = 0;
+  std::string out = "demos.db";
+  app.add_option("--task", task, "task (overrides env.task): reach lift stack door drawer pickplace");
+  app.add_option("--policy", policy, "scripted | random | zero")
+      ->check(CLI::IsMember({"scripted", "random", "zero"}));
+  app.add_option("--episodes", episodes, "episodes to run")->check(CLI::Range(1, 1000000));
+  app.add_option("--seed", seed, "seed of the first episode (episode i uses seed + i)");
+  app.add_option("--frames", frames_dir, "write PNG frames (front | wrist) into this directory");
+  app.add_option("--video", video, "write an MP4 of all episodes");
+  app.add_option("--scale", scale, "integer upscaling of written frames")->check(CLI::Range(1, 16));
+  auto* demos = app.add_subcommand("demos", "record scripted demonstrations into a record DB");
+  demos->add_option("--task", task, "task");
+  demos->add_option("-n", n_demos, "successful demonstrations to record")->check(CLI::Range(1, 100000));
+  demos->add_option("--out", out, "record database (SQLite)");
+  demos->add_option("--seed", seed, "seed of the first demo episode");
+
+  return lane::run_cli(app, argc, argv, [&]() -> int {
+    lane::init_logging("lane-env", common.log_level);
+    lane::Config cfg;
+    lane::EnvConfig ec;
+    lane::register_env_config(cfg, &ec);
+    lane::apply_config(cfg, common);
+    if (!task.empty()) cfg.set("env.task=" + task);  // validated against the task list
+    auto env = lane::make_env(ec);
+    if (demos->parsed()) {
+      // Keep only successful demos; try at most 2n seeds.
+      lane::DemoSummary total;
+      uint64_t s = seed;
+      while (total.successes < n_demos && total.episodes < 2 * n_demos) {
+        auto sum = lane::record_demos(*env, out, 1, s++);
+        total.episodes += sum.episodes;
+        total.successes += sum.successes;
+        total.records += sum.records;
+      }
+      std::printf("{\"name\": \"demos\", \"task\": \"%s\", \"episodes\": %d, \"successes\": %d, "
+                  "\"records\": %lld, \"out\": \"%s\"}\n",
+                  ec.task.c_str(), total.episodes, total.successes,
+                  static_cast<long long>(total.records), out.c_str());
+      return total.successes == n_demos ? 0 : 1;
+    }
+    auto pol = lane::make_policy(policy, ec.task);
+    std::unique_ptr<lane::FrameWriter> writer;
+    if (!frames_dir.empty() || !video.empty())
+      writer = std::make_unique<lane::FrameWriter>(frames_dir, video, ec.policy_hz, scale);
+    int successes = 0;
+    long long steps = 0;
+    for (int e = 0; e < episodes; ++e) {
+      const uint64_t s = seed + static_cast<uint64_t>(e);
+      pol->reset(s);
+      lane::Observation obs = env->reset(s);
+      char name[64];
+      std::snprintf(name, sizeof name, "%s_ep%03d_step%03d", ec.task.c_str(), e, 0);
+      if (writer) writer->write(obs, name);
+      bool success = false;
+      int k = 0;
+      for (k = 1; k <= env->max_steps(); ++k) {
+        lane::StepResult r = env->step(pol->act(*env, obs));
+        obs = std::move(r.obs);
+        std::snprintf(name, sizeof name, "%s_ep%03d_step%03d", ec.task.c_str(), e, k);
+        if (writer) writer->write(obs, name);
+        if (r.terminal || r.truncated) {
+          success = r.success;
+          break;
+        }
+      }
+      steps += std::min(k, env->max_steps());
+      successes += success;
+      spdlog::info("episode {} seed {}: {} after {} steps", e, s, success ? "success" : "failure",
+                   std::min(k, env->max_steps()));
+    }
+    const auto& st = env->stats();
+    std::printf("{\"name\": \"clamped_actions\", \"value\": %lld}\n",
+                static_cast<long long>(st.clamped_actions));
+    std::printf("{\"name\": \"success_rate\", \"value\": %.4f, \"task\": \"%s\", \"policy\": "
+                "\"%s\", \"episodes\": %d, \"steps\": %lld}\n",
+                double(successes) / episodes, ec.task.c_str(), policy.c_str(), episodes, steps);
+    return 0;
+  });
+}

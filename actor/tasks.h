@@ -1,0 +1,32 @@
+// The six manipulation tasks: scene construction (seeded), true-state extraction and the
+// success test. Stateless apart from body ids filled by build(); one Task per Env.
+#pragma once
+
+#include <memory>
+#include <random>
+#include <string>
+
+#include "actor/sim_world.h"
+#include "controller/task_state.h"
+
+namespace lane {
+
+class Task {
+ public:
+  virtual ~Task() = default;
+  virtual const char* name() const = 0;
+  virtual int max_steps() const = 0;
+  // Tool position at reset (the tool points down, fingers along world y).
+  virtual Eigen::Vector3d home() const = 0;
+  virtual void build(SimWorld& w, std::mt19937_64& rng) = 0;
+  virtual void fill(const SimWorld& w, TaskState* s) const = 0;  // bodies, goal, joint
+  virtual bool success(const TaskState& s) const = 0;
+};
+
+// nullptr for an unknown name.
+std::unique_ptr<Task> make_task(const std::string& name);
+
+// Table top at z = 0 (the robot base stands on it).
+void add_table(SimWorld& w);
+
+}  // namespace lane

@@ -1,0 +1,209 @@
+#include "controller/demonstrator.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "controller/osc_controller.h"
+
+namespace lane {
+
+double body_yaw(const Eigen::Quaterniond& q) {
+  const Eigen::Vector3d x = q * Eigen::Vector3d::UnitX();
+  return std::atan2(x.y(), x.x());
+}
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+// Tool pointing down (z to -z world), fingers along world y rotated by `yaw`.
+Eigen::Matrix3d down(double yaw) {
+  return (Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) *
+          Eigen::AngleAxisd(kPi, Eigen::Vector3d::UnitX()))
+      .toRotationMatrix();
+}
+
+// Grasp yaw for a body with 90-degree symmetry, folded into [-pi/4, pi/4].
+double square_yaw(const Eigen::Quaterniond& q) {
+  double y = body_yaw(q);
+  while (y > kPi / 4) y -= kPi / 2;
+  while (y < -kPi / 4) y += kPi / 2;
+  return y;
+}
+
+float clip(double x) { return static_cast<float>(std::clamp(x, -1.0, 1.0)); }
+
+// Proportional move of the tool toward (p, R); `gain` = fraction of the error commanded.
+Action move_to(const TaskState& s, const Eigen::Vector3d& p, const Eigen::Matrix3d& r,
+               double gripper, const ActionLimits& lim, double gain = 1.6) {
+  const Eigen::Vector3d dp = (p - s.tool.translation()) * gain / lim.max_translation;
+  const Eigen::Vector3d dr = rotation_error(r, s.tool.linear()) * gain / lim.max_rotation;
+  return {clip(dp.x()), clip(dp.y()), clip(dp.z()), clip(dr.x()),
+          clip(dr.y()), clip(dr.z()), clip(gripper)};
+}
+
+double xy_dist(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  return (a - b).head<2>().norm();
+}
+
+double rot_dist(const TaskState& s, const Eigen::Matrix3d& r) {
+  return rotation_error(r, s.tool.linear()).norm();
+}
+
+class ReachDemo : public Demonstrator {
+ public:
+  explicit ReachDemo(const ActionLimits& l) : lim_(l) {}
+  void reset() override {}
+  Action act(const TaskState& s) override {
+    return move_to(s, s.goal, down(0), -1, lim_, 2.0);
+  }
+ private:
+  ActionLimits lim_;
+};
+
+// Pick body 0, then (place mode) carry it to a place target and release.
+class PickDemo : public Demonstrator {
+ public:
+  enum class Place { kNone, kOnBody1, kBin };
+  PickDemo(const ActionLimits& l, Place place) : lim_(l), place_(place) {}
+  void reset() override { phase_ = 0; count_ = 0; }
+  Action act(const TaskState& s) override {
+    const BodyState& b = s.bodies.at(0);
+    const bool can = place_ == Place::kBin;
+    const double yaw = can ? 0.0 : square_yaw(b.rot);
+    const Eigen::Matrix3d r = down(yaw);
+    const Eigen::Vector3d tool = s.tool.translation();
+    // Grasp height: cube centre (slightly below for short cubes); can upper half.
+    const double grasp_z = can ? b.pos.z() + 0.015 : std::max(b.pos.z() - 0.002, 0.012);
+    const Eigen::Vector3d above(b.pos.x(), b.pos.y(), grasp_z + 0.07);
+    const Eigen::Vector3d at(b.pos.x(), b.pos.y(), grasp_z);
+    switch (phase_) {
+      case 0:  // hover above, open, aligned
+        if (xy_dist(tool, above) < 0.006 && std::abs(tool.z() - above.z()) < 0.02 &&
+            rot_dist(s, r) < 0.04)
+          next();
+        return move_to(s, above, r, -1, lim_);
+      case 1:  // descend
+        if (std::abs(tool.z() - at.z()) < 0.006 && xy_dist(tool, at) < 0.008) next();
+        return move_to(s, at, r, -1, lim_);
+      case 2:  // close
+        if (++count_ >= 5) { next(); offset_ = b.pos - tool; }
+        return move_to(s, at, r, 1, lim_);
+      case 3: {  // lift
+        const Eigen::Vector3d up(at.x(), at.y(), place_ == Place::kNone ? at.z() + 0.12
+                                                                       : carry_z(s));
+        if (place_ != Place::kNone && tool.z() > up.z() - 0.015) next();
+        return move_to(s, up, r, 1, lim_);
+      }
+      case 4: {  // carry over the place target
+        const Eigen::Vector3d dst = place_xy(s) + Eigen::Vector3d(0, 0, carry_z(s));
+        if (xy_dist(tool, dst) < 0.008) next();
+        return move_to(s, dst, r, 1, lim_);
+      }
+      case 5: {  // lower
+        const Eigen::Vector3d dst = place_xy(s) + Eigen::Vector3d(0, 0, release_z(s));
+        if (std::abs(tool.z() - dst.z()) < 0.006) next();
+        return move_to(s, dst, r, 1, lim_);
+      }
+      case 6: {  // open and hold
+        const Eigen::Vector3d dst = place_xy(s) + Eigen::Vector3d(0, 0, release_z(s));
+        if (++count_ >= 4) next();
+        return move_to(s, dst, r, -1, lim_);
+      }
+      default: {  // retreat upward, open
+        const Eigen::Vector3d dst(tool.x(), tool.y(), release_z(s) + 0.08);
+        return move_to(s, dst, r, -1, lim_);
+      }
+    }
+  }
+
+ private:
+  void next() { ++phase_; count_ = 0; }
+  // Tool xy that puts the held body over the target.
+  Eigen::Vector3d place_xy(const TaskState& s) const {
+    Eigen::Vector3d t = place_ == Place::kOnBody1 ? s.bodies.at(1).pos : s.goal;
+    t -= offset_;
+    t.z() = 0;
+    return t;
+  }
+  double carry_z(const TaskState& s) const {
+    return place_ == Place::kBin ? 0.17 : s.bodies.at(1).pos.z() + 0.12;
+  }
+  // Tool height at release: body bottom just above the support surface.
+  double release_z(const TaskState& s) const {
+    const BodyState& b = s.bodies.at(0);
+    const double half = 0.5 * b.size.z();
+    double support = place_ == Place::kOnBody1
+                         ? s.bodies.at(1).pos.z() + 0.5 * s.bodies.at(1).size.z()
+                         : s.goal.z() + 0.03;
+    return support + half + 0.006 - offset_.z();
+  }
+  ActionLimits lim_;
+  Place place_;
+  int phase_ = 0, count_ = 0;
+  Eigen::Vector3d offset_ = Eigen::Vector3d::Zero();
+};
+
+// Door: push the panel open near its free edge with the closed gripper.
+class DoorDemo : public Demonstrator {
+ public:
+  explicit DoorDemo(const ActionLimits& l) : lim_(l) {}
+  void reset() override { phase_ = 0; }
+  Action act(const TaskState& s) override {
+    const Eigen::Matrix3d r = down(0);
+    const Eigen::Vector3d n = s.goal_normal;
+    const Eigen::Vector3d tool = s.tool.translation();
+    if (phase_ == 0) {
+      const Eigen::Vector3d pre = s.goal - 0.05 * n;
+      if ((tool - pre).norm() < 0.012) phase_ = 1;
+      return move_to(s, pre, r, 1, lim_);
+    }
+    return move_to(s, s.goal + 0.06 * n, r, 1, lim_);
+  }
+ private:
+  ActionLimits lim_;
+  int phase_ = 0;
+};
+
+// Drawer: hook the closed fingers behind the handle bar and pull toward the robot.
+class DrawerDemo : public Demonstrator {
+ public:
+  explicit DrawerDemo(const ActionLimits& l) : lim_(l) {}
+  void reset() override { phase_ = 0; }
+  Action act(const TaskState& s) override {
+    const Eigen::Matrix3d r = down(0);
+    const Eigen::Vector3d tool = s.tool.translation();
+    // Gap between bar and drawer front is on the +x side of the bar.
+    const Eigen::Vector3d hook = s.goal + Eigen::Vector3d(0.022, 0, -0.006);
+    const Eigen::Vector3d above = hook + Eigen::Vector3d(0, 0, 0.06);
+    switch (phase_) {
+      case 0:
+        if (xy_dist(tool, above) < 0.005 && std::abs(tool.z() - above.z()) < 0.02) phase_ = 1;
+        return move_to(s, above, r, 1, lim_);
+      case 1:
+        if (std::abs(tool.z() - hook.z()) < 0.006) phase_ = 2;
+        return move_to(s, hook, r, 1, lim_);
+      default:
+        return move_to(s, hook - Eigen::Vector3d(0.08, 0, 0), r, 1, lim_);
+    }
+  }
+ private:
+  ActionLimits lim_;
+  int phase_ = 0;
+};
+
+}  // namespace
+
+std::unique_ptr<Demonstrator> make_demonstrator(const std::string& task,
+                                                const ActionLimits& lim) {
+  if (task == "reach") return std::make_unique<ReachDemo>(lim);
+  if (task == "lift") return std::make_unique<PickDemo>(lim, PickDemo::Place::kNone);
+  if (task == "stack") return std::make_unique<PickDemo>(lim, PickDemo::Place::kOnBody1);
+  if (task == "pickplace") return std::make_unique<PickDemo>(lim, PickDemo::Place::kBin);
+  if (task == "door") return std::make_unique<DoorDemo>(lim);
+  if (task == "drawer") return std::make_unique<DrawerDemo>(lim);
+  throw std::invalid_argument("unknown task '" + task + "'");
+}
+
+}  // namespace lane

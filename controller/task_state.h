@@ -1,0 +1,35 @@
+// The true (privileged) state of a task episode, filled by the environment each policy step and
+// read by the scripted demonstrators (never by the learning agent). Plain value type.
+#pragma once
+
+#include <Eigen/Geometry>
+
+#include <string>
+#include <vector>
+
+namespace lane {
+
+struct BodyState {
+  Eigen::Vector3d pos = Eigen::Vector3d::Zero();  // centre, world, m
+  Eigen::Quaterniond rot = Eigen::Quaterniond::Identity();
+  Eigen::Vector3d size = Eigen::Vector3d::Zero();  // box: full extents; cylinder: (r, r, height)
+};
+
+struct TaskState {
+  std::string task;
+  int step = 0;  // policy steps since reset
+  Eigen::Isometry3d tool = Eigen::Isometry3d::Identity();  // tool centre point pose
+  double gripper_width = 0;                                // m
+  // Task objects: lift {cube}; stack {cube to move, base cube}; pickplace {can}; others {}.
+  std::vector<BodyState> bodies;
+  // reach: target point; stack: unused; pickplace: bin floor centre; door: push point on the
+  // panel; drawer: handle bar centre.
+  Eigen::Vector3d goal = Eigen::Vector3d::Zero();
+  Eigen::Vector3d goal_normal = Eigen::Vector3d::UnitX();  // door: panel normal (push direction)
+  double joint = 0;  // door: hinge angle (rad); drawer: opening (m)
+};
+
+// Yaw (rad) of a body's x axis about world z.
+double body_yaw(const Eigen::Quaterniond& q);
+
+}  // namespace lane
