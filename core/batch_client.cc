@@ -121,16 +121,23 @@ std::optional<Batch> BatchClient::take(double timeout_s) {
   }
 }
 
+int64_t BatchClient::request_scan(int64_t after_id, int max_tuples) {
+  return send_new(true, after_id, max_tuples, mono_s());
+}
+
+std::optional<Batch> BatchClient::take_scan(int64_t id) {
+  auto it = scan_done_.find(id);
+  if (it == scan_done_.end()) return std::nullopt;
+  Batch b = std::move(it->second);
+  scan_done_.erase(it);
+  return b;
+}
+
 std::optional<Batch> BatchClient::scan(int64_t after_id, int max_tuples, double timeout_s) {
   const double deadline = mono_s() + timeout_s;
-  int64_t id = send_new(true, after_id, max_tuples, mono_s());
+  int64_t id = request_scan(after_id, max_tuples);
   for (;;) {
-    auto it = scan_done_.find(id);
-    if (it != scan_done_.end()) {
-      Batch b = std::move(it->second);
-      scan_done_.erase(it);
-      return b;
-    }
+    if (auto b = take_scan(id)) return b;
     if (mono_s() >= deadline || pending_.count(id) == 0) {
       pending_.erase(id);
       reasm_.drop(id);

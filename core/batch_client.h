@@ -56,6 +56,9 @@ class BatchClient {
   // Scan mode: up to max_tuples tuples with id > after_id, in id order (not prefetched).
   // Page through everything with after_id = last id of the previous page until scan_end.
   std::optional<Batch> scan(int64_t after_id, int max_tuples, double timeout_s);
+  // Non-blocking scan: send the request (re-sent by poll() as needed), later take its page.
+  int64_t request_scan(int64_t after_id, int max_tuples);
+  std::optional<Batch> take_scan(int64_t request_id);
   // PER: new priorities |TD error| for the given tuple ids (best effort, one message).
   void update_priorities(const std::vector<int64_t>& tuple_ids, const std::vector<float>& priorities);
 
