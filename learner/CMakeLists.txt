@@ -1,0 +1,4 @@
+# lane_learner_sac: the transport-free SAC agent (tests drive it in-process).
+lane_add_library(lane_learner_sac
+  SOURCES adam.cc sac_config.cc train_batch.cc sac_agent.cc
+  DEPS lane_policy lane_nn lane_core)

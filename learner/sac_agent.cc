@@ -1,0 +1,338 @@
+#include "learner/sac_agent.h"
+
+#include <cmath>
+#include <cstring>
+#include <sstream>
+
+#include "core/nn/augment.h"
+#include "core/nn/optim.h"
+#include "core/nn/serialize.h"
+
+namespace lane::learner {
+
+namespace {
+
+nn::Sequential<float> make_critic(const PolicySpec& s, const std::string& name) {
+  // Q(h, a): [feature; proprio; action] -> hidden x L -> 1 (paper 7.10).
+  return nn::make_mlp<float>(name, s.head_input() + s.action_dim,
+                             std::vector<int>(size_t(s.hidden_layers), s.hidden), 1);
+}
+
+void check_finite(float v, const char* what, int64_t update) {
+  if (!std::isfinite(v))
+    throw DivergedError(std::string("non-finite ") + what + " at update " + std::to_string(update) +
+                        "; updates stopped, weights unchanged");
+}
+
+// [a; b] into out without reallocating when the shape is unchanged.
+void stack_rows(const nn::Matf& a, const nn::Matf& b, nn::Matf& out) {
+  out.resize(a.rows() + b.rows(), a.cols());
+  out.topRows(a.rows()) = a;
+  out.bottomRows(b.rows()) = b;
+}
+
+constexpr uint32_t kStateMagic = 0x4b434e4cu;  // "LNCK"
+constexpr uint32_t kStateVersion = 1;
+
+void put_block(std::vector<uint8_t>& out, const std::vector<uint8_t>& b) {
+  uint64_t n = b.size();
+  size_t at = out.size();
+  out.resize(at + 8 + b.size());
+  std::memcpy(out.data() + at, &n, 8);
+  if (n) std::memcpy(out.data() + at + 8, b.data(), b.size());
+}
+
+std::vector<uint8_t> get_block(const std::vector<uint8_t>& in, size_t& at) {
+  uint64_t n;
+  if (in.size() - at < 8) throw nn::FormatError("learner state: truncated");
+  std::memcpy(&n, in.data() + at, 8);
+  at += 8;
+  if (n > in.size() - at) throw nn::FormatError("learner state: truncated block");
+  std::vector<uint8_t> b(in.begin() + long(at), in.begin() + long(at + n));
+  at += size_t(n);
+  return b;
+}
+
+}  // namespace
+
+SacAgent::SacAgent(const SacConfig& c)
+    : c_(c),
+      rng_(uint32_t(c.seed)),
+      enc_(make_policy_encoder(c.spec, "encoder")),
+      enc_t_(make_policy_encoder(c.spec, "encoder_target")),
+      q1_(make_critic(c.spec, "q1")),
+      q2_(make_critic(c.spec, "q2")),
+      q1_t_(make_critic(c.spec, "q1_target")),
+      q2_t_(make_critic(c.spec, "q2_target")),
+      actor_(make_policy_actor(c.spec, "actor")),
+      log_alpha_("log_alpha", 1, 1),
+      head_(c.spec.action_dim, c.spec.log_std_min, c.spec.log_std_max) {
+  enc_.init(rng_);
+  q1_.init(rng_);
+  q2_.init(rng_);
+  actor_.init(rng_);
+  if (c.spec.pixels()) nn::copy_params(enc_t_.params(), enc_.params());
+  nn::copy_params(q1_t_.params(), q1_.params());
+  nn::copy_params(q2_t_.params(), q2_.params());
+  log_alpha_.value(0, 0) = std::log(c.init_temperature);
+  critic_opt_ = std::make_unique<Adam>(nn::join(enc_.params(), nn::join(q1_.params(), q2_.params())),
+                                       Adam::Options{c.critic_lr});
+  actor_opt_ = std::make_unique<Adam>(actor_.params(), Adam::Options{c.actor_lr});
+  Adam::Options ao{c.alpha_lr};
+  ao.beta1 = c.alpha_beta1;
+  alpha_opt_ = std::make_unique<Adam>(nn::ParamList<float>{&log_alpha_}, ao);
+  bc_opt_ = std::make_unique<Adam>(nn::join(enc_.params(), actor_.params()), Adam::Options{c.bc_lr});
+}
+
+float SacAgent::temperature() const { return std::exp(log_alpha_.value(0, 0)); }
+
+nn::ParamList<float> SacAgent::all_params() {
+  nn::ParamList<float> ps = nn::join(enc_.params(), enc_t_.params());
+  for (auto* net : {&q1_, &q2_, &q1_t_, &q2_t_, &actor_}) ps = nn::join(ps, net->params());
+  ps.push_back(&log_alpha_);
+  return ps;
+}
+
+void SacAgent::augment(const std::vector<uint8_t>& in, int n, std::vector<uint8_t>& out) {
+  const PolicySpec& s = c_.spec;
+  out.resize(in.size());
+  if (c_.augment && c_.aug_pad > 0)
+    nn::random_shift(in.data(), out.data(), n, s.height, s.width, s.image_channels(), c_.aug_pad, rng_);
+  else
+    out = in;
+}
+
+void SacAgent::encode(const nn::Sequential<float>& enc, const std::vector<uint8_t>& images, const nn::Matf& proprio,
+                      int n, nn::Matf& pixels, nn::Sequential<float>::Workspace& ws, nn::Matf& head_in) {
+  const PolicySpec& s = c_.spec;
+  if (!s.pixels()) {
+    head_in = proprio;
+    return;
+  }
+  nn::images_to_batch(images.data(), n, s.image_bytes(), s.pixel_scale, s.pixel_offset, pixels);
+  const nn::Matf& h = enc.forward(pixels, ws);
+  stack_rows(h, proprio, head_in);
+}
+
+UpdateInfo SacAgent::update(const TrainBatch& b) {
+  const PolicySpec& s = c_.spec;
+  const int n = b.size;
+  const float inv_n = 1.f / float(n);
+  const float alpha = temperature();
+  UpdateInfo info;
+  info.temperature = alpha;
+
+  // --- inputs: augmented o and o' (DrQ), encoded by the online encoder (with grad for o) and
+  // the target encoder (o', for the target critics).
+  if (s.pixels()) {
+    augment(b.obs, n, aug_o_);
+    augment(b.next_obs, n, aug_o2_);
+  }
+  encode(enc_, aug_o_, b.proprio, n, px_o_, ws_enc_, h_);
+  encode(enc_, aug_o2_, b.next_proprio, n, px_o2_, ws_enc2_, h2_);     // actor's view of o' (no grad)
+  encode(enc_t_, aug_o2_, b.next_proprio, n, px_o2t_, ws_enc2t_, h2t_);  // target critics' view of o'
+
+  // --- TD target: y = r_dense + gamma (1 - terminal) (min(Q1', Q2')(o', a') - T log pi(a'|o')),
+  // a' ~ pi(.|o'); clipped to [r_live/(1-gamma), r_done] (paper 4.4). Truncated ends bootstrap.
+  const nn::Matf& out2 = actor_.forward(h2_, ws_pi2_);
+  head_.sample(out2, rng_, a2_, logp2_, tg2_);
+  stack_rows(h2t_, a2_, qin_t_);
+  const nn::Matf& qt1 = q1_t_.forward(qin_t_, ws_q1t_);
+  const nn::Matf& qt2 = q2_t_.forward(qin_t_, ws_q2t_);
+  y_.resize(1, n);
+  int clipped = 0;
+  for (int i = 0; i < n; ++i) {
+    float v = std::min(qt1(0, i), qt2(0, i)) - alpha * logp2_(0, i);
+    float y = b.reward(0, i) + c_.gamma * b.not_done(0, i) * v;
+    if (c_.value_clip) {
+      float yc = std::min(std::max(y, c_.q_low()), c_.q_high());
+      clipped += yc != y;
+      y = yc;
+    }
+    y_(0, i) = y;
+  }
+  info.clipped_fraction = float(clipped) * inv_n;
+  info.target_mean = y_.mean();
+
+  // --- critic loss: sum_i mean_b w_b (Q_i(h, a) - y)^2.
+  stack_rows(h_, b.action, qin_);
+  const nn::Matf& q1 = q1_.forward(qin_, ws_q1_);
+  const nn::Matf& q2 = q2_.forward(qin_, ws_q2_);
+  const nn::Matf e1 = q1 - y_, e2 = q2 - y_;
+  info.critic_loss = (b.weight.array() * (e1.array().square() + e2.array().square())).sum() * inv_n;
+  info.q1_mean = q1.mean();
+  info.q2_mean = q2.mean();
+  check_finite(info.critic_loss, "critic loss", updates_);
+  info.td_error.resize(size_t(n));
+  for (int i = 0; i < n; ++i) info.td_error[size_t(i)] = 0.5f * (std::abs(e1(0, i)) + std::abs(e2(0, i)));
+
+  // Actor step preparation happens before any parameter changes, so a NaN there also leaves
+  // the weights untouched.
+  const bool actor_step = (updates_ + 1) % c_.actor_every == 0;
+  if (actor_step) {
+    // pi on the critic encoder's detached features h (computed before this critic step).
+    const nn::Matf& out = actor_.forward(h_, ws_pi_);
+    head_.sample(out, rng_, a_, logp_, tg_);
+    info.entropy = -logp_.mean();
+    check_finite(info.entropy, "policy log-prob", updates_);
+  }
+
+  // --- critic backward (encoder gets the sum of both critics' feature gradients) and step.
+  dq_ = (2.f * inv_n) * (b.weight.array() * e1.array()).matrix();
+  const nn::Matf* dx1 = q1_.backward(dq_, ws_q1_, s.pixels());
+  if (s.pixels()) dh_ = dx1->topRows(s.feature_dim);
+  dq_ = (2.f * inv_n) * (b.weight.array() * e2.array()).matrix();
+  const nn::Matf* dx2 = q2_.backward(dq_, ws_q2_, s.pixels());
+  if (s.pixels()) {
+    dh_ += dx2->topRows(s.feature_dim);
+    enc_.backward(dh_, ws_enc_, false);
+  }
+  critic_opt_->step();
+
+  if (actor_step) {
+    // --- actor loss: mean(T log pi(a|h) - min(Q1, Q2)(h, a)), a = tanh sample (SAC Eq. 7/9).
+    stack_rows(h_, a_, qin_pi_);
+    const nn::Matf& qp1 = q1_.forward(qin_pi_, ws_q1pi_);
+    const nn::Matf& qp2 = q2_.forward(qin_pi_, ws_q2pi_);
+    float loss = 0;
+    nn::Matf d1 = nn::Matf::Zero(1, n), d2 = nn::Matf::Zero(1, n);
+    for (int i = 0; i < n; ++i) {
+      bool first = qp1(0, i) <= qp2(0, i);
+      loss += alpha * logp_(0, i) - (first ? qp1(0, i) : qp2(0, i));
+      (first ? d1 : d2)(0, i) = -inv_n;
+    }
+    info.actor_loss = loss * inv_n;
+    check_finite(info.actor_loss, "actor loss", updates_);
+    const int off = s.head_input();
+    da_ = q1_.backward(d1, ws_q1pi_, true)->middleRows(off, s.action_dim);
+    da_ += q2_.backward(d2, ws_q2pi_, true)->middleRows(off, s.action_dim);
+    critic_opt_->zero_grad();  // the actor loss must not move the critics
+    dlogp_ = nn::Matf::Constant(1, n, alpha * inv_n);
+    head_.backward(da_, dlogp_, tg_, dout_);
+    actor_.backward(dout_, ws_pi_, false);
+    actor_opt_->step();
+    // --- temperature: loss = mean(T (-log pi - target_entropy)) (DrQ); d/dlog T = T * mean(...).
+    const float gap = info.entropy - c_.entropy_target();
+    info.alpha_loss = alpha * gap;
+    log_alpha_.grad(0, 0) = alpha * gap;
+    alpha_opt_->step();
+    info.actor_updated = true;
+  }
+
+  ++updates_;
+  if (updates_ % c_.target_every == 0) {
+    nn::polyak_update(q1_t_.params(), q1_.params(), c_.critic_tau);
+    nn::polyak_update(q2_t_.params(), q2_.params(), c_.critic_tau);
+    if (s.pixels()) nn::polyak_update(enc_t_.params(), enc_.params(), c_.encoder_tau);
+  }
+  return info;
+}
+
+float SacAgent::bc_update(const TrainBatch& b) {
+  const PolicySpec& s = c_.spec;
+  const int n = b.size;
+  if (s.pixels()) augment(b.obs, n, aug_o_);
+  encode(enc_, aug_o_, b.proprio, n, px_o_, ws_enc_, h_);
+  const nn::Matf& out = actor_.forward(h_, ws_pi_);
+  head_.mean(out, a_);
+  // L = mean over tuples of ||tanh(mu) - a||^2; dL/dmu = 2 (tanh(mu) - a)(1 - tanh(mu)^2) / n.
+  const nn::Matf err = a_ - b.action;
+  const float loss = err.squaredNorm() / float(n);
+  check_finite(loss, "BC loss", bc_updates_);
+  dout_ = nn::Matf::Zero(out.rows(), n);
+  dout_.topRows(s.action_dim) = ((2.f / float(n)) * err.array() * (1.f - a_.array().square())).matrix();
+  const nn::Matf* dh = actor_.backward(dout_, ws_pi_, s.pixels());
+  if (s.pixels()) {
+    dh_ = dh->topRows(s.feature_dim);
+    enc_.backward(dh_, ws_enc_, false);
+  }
+  bc_opt_->step();
+  ++bc_updates_;
+  // The target encoder starts from the pretrained encoder (MoDem pretrains before RL).
+  if (s.pixels()) nn::copy_params(enc_t_.params(), enc_.params());
+  return loss;
+}
+
+float SacAgent::action_error(const TrainBatch& b) {
+  const int n = b.size;
+  encode(enc_, b.obs, b.proprio, n, px_o_, ws_enc_, h_);
+  head_.mean(actor_.forward(h_, ws_pi_), a_);
+  return (a_ - b.action).squaredNorm() / float(n);
+}
+
+void SacAgent::act(const uint8_t* images, const float* proprio, bool deterministic, float* action) {
+  const PolicySpec& s = c_.spec;
+  act_in_.resize(s.head_input(), 1);
+  int row = 0;
+  if (s.pixels()) {
+    act_stacked_.resize(size_t(s.image_bytes()));
+    stack_cameras(images, s.n_cameras, s.height, s.width, act_stacked_.data());
+    nn::images_to_batch(act_stacked_.data(), 1, s.image_bytes(), s.pixel_scale, s.pixel_offset, act_px_);
+    act_in_.topRows(s.feature_dim) = enc_.forward(act_px_, ws_act_enc_);
+    row = s.feature_dim;
+  }
+  for (int i = 0; i < s.proprio_dim; ++i) act_in_(row + i, 0) = proprio[i];
+  const nn::Matf& out = actor_.forward(act_in_, ws_act_);
+  nn::Matf a, logp;
+  if (deterministic) {
+    head_.mean(out, a);
+  } else {
+    nn::TanhGaussian<float>::Cache cache;
+    head_.sample(out, rng_, a, logp, cache);
+  }
+  for (int i = 0; i < s.action_dim; ++i) action[i] = a(i, 0);
+}
+
+std::vector<uint8_t> SacAgent::policy_bytes() {
+  return encode_policy(c_.spec, nn::join(enc_.params(), actor_.params()));
+}
+
+std::vector<uint8_t> SacAgent::save_state() {
+  std::vector<uint8_t> out(8);
+  std::memcpy(out.data(), &kStateMagic, 4);
+  std::memcpy(out.data() + 4, &kStateVersion, 4);
+  put_block(out, nn::serialize_params(all_params()));
+  for (auto* o : {critic_opt_.get(), actor_opt_.get(), alpha_opt_.get(), bc_opt_.get()}) put_block(out, o->save());
+  std::vector<uint8_t> counters(16);
+  std::memcpy(counters.data(), &updates_, 8);
+  std::memcpy(counters.data() + 8, &bc_updates_, 8);
+  put_block(out, counters);
+  std::ostringstream rs;
+  rs << rng_;
+  std::string r = rs.str();
+  put_block(out, std::vector<uint8_t>(r.begin(), r.end()));
+  return out;
+}
+
+void SacAgent::load_state(const std::vector<uint8_t>& in) {
+  uint32_t magic = 0, version = 0;
+  if (in.size() < 8) throw nn::FormatError("learner state: truncated");
+  std::memcpy(&magic, in.data(), 4);
+  std::memcpy(&version, in.data() + 4, 4);
+  if (magic != kStateMagic || version != kStateVersion) throw nn::FormatError("learner state: bad magic or version");
+  size_t at = 8;
+  // Parse everything before touching the agent.
+  std::vector<std::vector<uint8_t>> blocks;
+  for (int i = 0; i < 7; ++i) blocks.push_back(get_block(in, at));
+  if (blocks[5].size() != 16) throw nn::FormatError("learner state: bad counters");
+  std::istringstream rs(std::string(blocks[6].begin(), blocks[6].end()));
+  std::mt19937 rng;
+  rs >> rng;
+  if (rs.fail()) throw nn::FormatError("learner state: bad RNG state");
+  SacAgent check(c_);  // validate shapes on a scratch agent first: this one stays intact on error
+  nn::deserialize_params(blocks[0], check.all_params());
+  check.critic_opt_->load(blocks[1]);
+  check.actor_opt_->load(blocks[2]);
+  check.alpha_opt_->load(blocks[3]);
+  check.bc_opt_->load(blocks[4]);
+  nn::deserialize_params(blocks[0], all_params());
+  critic_opt_->load(blocks[1]);
+  actor_opt_->load(blocks[2]);
+  alpha_opt_->load(blocks[3]);
+  bc_opt_->load(blocks[4]);
+  std::memcpy(&updates_, blocks[5].data(), 8);
+  std::memcpy(&bc_updates_, blocks[5].data() + 8, 8);
+  rng_ = rng;
+}
+
+}  // namespace lane::learner
