@@ -2,10 +2,14 @@
 // two cameras), one JSON object per figure per line.
 #include <chrono>
 #include <cstdio>
+#include <random>
 
 #include "actor/egl_renderer.h"
 #include "actor/env.h"
 #include "actor/policies.h"
+#include "actor/sim_world.h"
+#include "actor/tasks.h"
+#include "controller/robot_paths.h"
 #include "core/cli.h"
 
 namespace {
@@ -60,32 +64,36 @@ int main(int argc, char** argv) {
     // Combined.
     auto env = lane::make_env(ec);
     const double combined = measure(*env, seconds, &n);
-    // Render only: the two cameras of a fixed scene.
-    lane::Renderer renderer(ec.image_size, ec.image_size);
-    env->reset(1);
-    std::vector<uint8_t> buf;
-    const auto t0 = std::chrono::steady_clock::now();
-    long long r = 0;
-    // Re-render through env-equivalent work: a step's scene from the env's own observation path
-    // is not exposed, so measure a zero-action step minus physics via the renderer directly.
+    // Render only: the scene of a reset episode from the front and a wrist-like camera.
+    const lane::RobotModel model = lane::RobotModel::load_file(
+        ec.robot_urdf.empty() ? lane::default_robot_urdf() : ec.robot_urdf);
+    lane::SimWorld world(model, 1.0 / ec.physics_hz);
+    lane::add_table(world);
+    std::mt19937_64 rng(1);
+    auto task = lane::make_task(ec.task);
+    if (!task) throw lane::ConfigError("unknown task '" + ec.task + "'");
+    task->build(world, rng);
     lane::Scene scene;
-    {
-      // A representative scene: render what the env shows after reset.
-      auto probe = lane::make_env(ec);
-      probe->reset(1);
-    }
-    (void)scene;
-    lane::EnvConfig rc = ec;
-    rc.physics_hz = rc.policy_hz;  // one physics substep per env step: rendering dominates
-    auto render_env = lane::make_env(rc);
-    render_env->reset(1);
+    world.scene(&scene);
+    lane::Renderer renderer(ec.image_size, ec.image_size);
+    lane::Camera front, wrist;
+    wrist.eye = Eigen::Vector3d(0.5, 0.0, 0.3);
+    wrist.target = Eigen::Vector3d(0.5, 0.0, 0.0);
+    wrist.up = Eigen::Vector3d::UnitX();
+    wrist.fovy_deg = 75;
+    std::vector<uint8_t> buf;
+    long long r = 0;
+    const auto t0 = std::chrono::steady_clock::now();
     while (seconds_since(t0) < seconds) {
-      render_env->step(lane::Action{});
+      buf.clear();
+      world.scene(&scene);
+      renderer.render(scene, front, &buf);
+      renderer.render(scene, wrist, &buf);
       ++r;
     }
     const double render = r / seconds_since(t0);
     std::printf("{\"bench\": \"env\", \"name\": \"render_steps_per_s\", \"value\": %.1f, "
-                "\"unit\": \"1/s\", \"n\": %lld, \"config\": \"%s (1 physics substep)\", "
+                "\"unit\": \"1/s\", \"n\": %lld, \"config\": \"%s (scene + 2 renders)\", "
                 "\"gl\": \"%s\"}\n", render, r, conf, lane::Renderer::gl_renderer_name().c_str());
     std::printf("{\"bench\": \"env\", \"name\": \"env_steps_per_s\", \"value\": %.1f, "
                 "\"unit\": \"1/s\", \"n\": %lld, \"baseline\": 300, \"ratio\": %.2f, "

@@ -139,6 +139,7 @@ class BulletEnv : public Env {
     state_.step = step_;
     state_.tool = frames_[model_->tcp_link()];
     state_.gripper_width = s.fingers.sum();
+    state_.q = s.q;
     task_->fill(*world_, &state_);
   }
 

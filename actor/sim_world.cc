@@ -137,8 +137,8 @@ struct SimWorld::Impl {
     robot->setBaseWorldTransform(bt(translation(base.com)));
     for (int i = 1; i <= n; ++i) {
       const auto& l = links[i];
-      const double mass = l.mass > 0 ? l.mass : 1e-3;
-      const btVector3 inertia = l.mass > 0 ? bt(l.inertia) : btVector3(1e-7, 1e-7, 1e-7);
+      const double mass = l.mass > 0 ? l.mass : 1e-6;
+      const btVector3 inertia = l.mass > 0 ? bt(l.inertia) : btVector3(1e-9, 1e-9, 1e-9);
       const btQuaternion rot = bt(Eigen::Quaterniond(l.joint_origin.linear()).inverse());
       const btVector3 d = bt(Eigen::Vector3d(l.joint_origin.translation() - links[l.parent].com));
       const btVector3 e = bt(l.com);

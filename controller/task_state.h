@@ -20,6 +20,7 @@ struct TaskState {
   int step = 0;  // policy steps since reset
   Eigen::Isometry3d tool = Eigen::Isometry3d::Identity();  // tool centre point pose
   double gripper_width = 0;                                // m
+  Eigen::Matrix<double, 7, 1> q = Eigen::Matrix<double, 7, 1>::Zero();  // arm joints, rad
   // Task objects: lift {cube}; stack {cube to move, base cube}; pickplace {can}; others {}.
   std::vector<BodyState> bodies;
   // reach: target point; stack: unused; pickplace: bin floor centre; door: push point on the

@@ -1,0 +1,89 @@
+// Scripted demonstrators succeed in >= 95% of 20 seeded episodes for every task (state only,
+// no rendering), the goal step is terminal with r_done, and recorded demos land in a RecordDb
+// in the replay's step-record format.
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <cstdio>
+
+#include "actor/demo_recorder.h"
+#include "actor/env.h"
+#include "controller/demonstrator.h"
+#include "core/record_db.h"
+
+namespace lane {
+namespace {
+
+class DemoSuccess : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(DemoSuccess, AtLeast95PercentOver20Seeds) {
+  EnvConfig c;
+  c.task = GetParam();
+  c.render = false;
+  auto env = make_env(c);
+  auto demo = make_demonstrator(c.task);
+  int ok = 0;
+  for (uint64_t seed = 100; seed < 120; ++seed) {
+    demo->reset();
+    env->reset(seed);
+    for (int k = 0; k < env->max_steps(); ++k) {
+      const StepResult r = env->step(demo->act(env->true_state()));
+      if (r.terminal) {
+        EXPECT_TRUE(r.success);
+        EXPECT_EQ(r.reward, 100.f);
+        ++ok;
+        break;
+      }
+      EXPECT_EQ(r.reward, -1.f);
+      if (r.truncated) break;
+    }
+  }
+  EXPECT_GE(ok, 19) << c.task;
+}
+
+INSTANTIATE_TEST_SUITE_P(AllTasks, DemoSuccess,
+                         ::testing::Values("reach", "lift", "stack", "door", "drawer",
+                                           "pickplace"),
+                         [](const auto& info) { return info.param; });
+
+TEST(DemoRecorder, WritesStepRecordsInReplayFormat) {
+  char path[] = "/tmp/lane_env_demo_XXXXXX";
+  const int fd = mkstemp(path);
+  ASSERT_GE(fd, 0);
+  close(fd);
+  std::remove(path);
+  EnvConfig c;
+  c.task = "reach";
+  c.image_size = 32;
+  auto env = make_env(c);
+  const DemoSummary s = record_demos(*env, path, 2, 5);
+  EXPECT_EQ(s.episodes, 2);
+  EXPECT_EQ(s.successes, 2);
+  RecordDb db(path);
+  EXPECT_EQ(db.count(true), s.records);
+  int64_t terminals = 0, resets = 0;
+  db.for_each([&](int64_t, const transition_t& r) {
+    EXPECT_TRUE(r.is_demo);
+    EXPECT_EQ(r.actor_id, -1);
+    EXPECT_EQ(r.policy_version, -1);
+    EXPECT_EQ(r.task, "reach");
+    EXPECT_EQ(r.n_cameras, 2);
+    EXPECT_EQ(r.images.size(), 2u * 32 * 32 * 3);
+    EXPECT_EQ(r.action.size(), 7u);
+    EXPECT_EQ(r.proprio.size(), 8u);
+    resets += r.step == 0;
+    terminals += r.terminal;
+    return true;
+  });
+  EXPECT_EQ(resets, 2);
+  EXPECT_EQ(terminals, 2);
+  // Recording the same seeds again adds nothing (idempotent episode ids).
+  EXPECT_EQ(record_demos(*env, path, 2, 5).records, 0);
+  std::remove(path);
+  std::remove((std::string(path) + "-wal").c_str());
+  std::remove((std::string(path) + "-shm").c_str());
+}
+
+}  // namespace
+}  // namespace lane
