@@ -25,6 +25,10 @@ void ReplayOptions::add_to(Config& c) {
   c.add("replay.max_batch", &max_batch, 1, 1 << 20, "largest batch / scan page");
   c.add("replay.ack_period_ms", &ack_period_ms, 1.0, 60000.0, "LANE_ACK re-published at least this often");
   c.add("replay.stats_period_s", &stats_period_s, 0.01, 3600.0, "LANE_STATS period");
+  c.add("replay.wal_autocheckpoint", &wal_autocheckpoint_pages, 0, 1 << 24,
+        "SQLite WAL auto-checkpoint in pages (0 = never; larger = fewer syncs, bigger WAL)");
+  c.add("replay.page_size", &page_size, 0, 65536, "SQLite page size of a new database file (0: default 4096)");
+  c.add("replay.sqlite_cache_mb", &sqlite_cache_mb, 1, 1 << 16, "SQLite page cache (MB)");
   c.add("replay.max_pending_bonus", &max_pending_bonus, 0, 1 << 30, "bonuses kept for records not stored yet");
 }
 

@@ -27,6 +27,9 @@ struct ReplayOptions {
   double ack_period_ms = 50;      // re-publish LANE_ACK at least this often (acks can be lost)
   double stats_period_s = 1;
   int max_pending_bonus = 1 << 20;  // bonuses for records not stored yet
+  int wal_autocheckpoint_pages = 1000;  // SQLite default 1000 pages (4 MB)
+  int sqlite_cache_mb = 64;
+  int page_size = 32768;              // for a new database file (0 = SQLite's 4096)
 
   void add_to(Config& cfg);
 };

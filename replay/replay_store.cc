@@ -28,6 +28,25 @@ ReplayStore::ReplayStore(const ReplayOptions& o)
 
 void ReplayStore::create_tables() {
   Db& db = rdb_.db();
+  // A fresh file gets larger pages (a 24 KB image blob then spans 1 page instead of 6 overflow
+  // pages); the page size of a WAL database can only change while it is empty, out of WAL mode.
+  if (o_.page_size > 0 && rdb_.count() == 0) {
+    int64_t have = 0;
+    {
+      Stmt ps = db.prepare("PRAGMA page_size");
+      ps.step();
+      have = ps.col_int(0);
+    }
+    if (have != o_.page_size) {
+      db.exec("PRAGMA journal_mode=DELETE");
+      db.exec("PRAGMA page_size=" + std::to_string(o_.page_size));
+      db.exec("VACUUM");
+      db.exec("PRAGMA journal_mode=WAL");
+    }
+  }
+  // Fewer, larger WAL checkpoints: each checkpoint syncs the main file (docs/STORAGE.md).
+  db.exec("PRAGMA wal_autocheckpoint=" + std::to_string(o_.wal_autocheckpoint_pages));
+  db.exec("PRAGMA cache_size=-" + std::to_string(o_.sqlite_cache_mb * 1024));
   db.exec(
       "CREATE TABLE IF NOT EXISTS replay_acks(actor_id INTEGER NOT NULL, actor_epoch INTEGER NOT NULL,"
       " acked_seq INTEGER NOT NULL, PRIMARY KEY(actor_id, actor_epoch))");

@@ -29,7 +29,9 @@ transition_t make_record(int32_t actor, int64_t episode, int32_t step, const Syn
   r.width = static_cast<int16_t>(shape.width);
   r.image_bytes = static_cast<int32_t>(shape.image_bytes());
   r.images.resize(shape.image_bytes());
-  for (size_t i = 0; i < r.images.size(); ++i) r.images[i] = synthetic_pixel(actor, episode, step, i);
+  const uint8_t base = synthetic_pixel(actor, episode, step, 0);
+  for (size_t i = 0, m = 0; i < r.images.size(); ++i, m = m == 250 ? 0 : m + 1)
+    r.images[i] = static_cast<uint8_t>(base + m);  // == synthetic_pixel(actor, episode, step, i)
   const int pd = shape.proprio_dim < 0 ? 0 : shape.proprio_dim;
   r.proprio_dim = static_cast<int8_t>(pd);
   r.proprio.resize(pd);
