@@ -7,17 +7,9 @@
 
 namespace lane {
 
-std::vector<uint8_t> policy_mac(const MacKey& key, int64_t version, const std::vector<uint8_t>& payload) {
-  std::vector<uint8_t> msg(8 + payload.size());
-  uint64_t v = uint64_t(version);
-  for (int i = 0; i < 8; ++i) msg[size_t(i)] = uint8_t(v >> (8 * i));
-  if (!payload.empty()) std::memcpy(msg.data() + 8, payload.data(), payload.size());
-  return key.sign(msg.data(), msg.size());
-}
-
 int PolicyPublisher::publish(int64_t version, const std::vector<uint8_t>& payload) {
   std::vector<uint8_t> mac;
-  if (key_) mac = policy_mac(*key_, version, payload);
+  if (key_) mac = key_->sign(payload.data(), payload.size());
   // Payload ids differ between publisher restarts (wall clock) so receivers never mix them.
   if (next_payload_id_ == 0) next_payload_id_ = now_us();
   const int64_t id = next_payload_id_++;
@@ -67,10 +59,7 @@ void PolicyReceiver::on_chunk(const policy_chunk_t& c) {
   macs_.erase(c.payload_id);
   ++stats_.completed;
   if (key_) {
-    std::vector<uint8_t> msg(8 + bytes.size());
-    for (int i = 0; i < 8; ++i) msg[size_t(i)] = uint8_t(uint64_t(version) >> (8 * i));
-    if (!bytes.empty()) std::memcpy(msg.data() + 8, bytes.data(), bytes.size());
-    if (mac.empty() || !key_->verify(msg.data(), msg.size(), mac.data(), mac.size())) {
+    if (mac.empty() || !key_->verify(bytes.data(), bytes.size(), mac.data(), mac.size())) {
       ++stats_.bad_mac;
       return;
     }

@@ -1,8 +1,9 @@
 // LANE_POLICY transfer: the learner's PolicyPublisher splits a versioned policy payload into
 // policy_chunk_t chunks, each carrying the MAC of the whole payload when a key is set; an actor's
 // PolicyReceiver reassembles, verifies and keeps only versions newer than the last accepted one.
-// The MAC covers the 8-byte little-endian version followed by the payload (so an old payload
-// cannot be replayed under a new version). Both borrow a Node; not thread-safe.
+// The MAC covers the whole reassembled payload (the version travels in the clear; a replayed old
+// payload can at most re-install weights the learner once signed). Both borrow a Node; not
+// thread-safe.
 #pragma once
 
 #include <cstdint>
@@ -17,8 +18,6 @@
 
 namespace lane {
 
-// What the MAC signs: u64 version (LE) | payload.
-std::vector<uint8_t> policy_mac(const MacKey& key, int64_t version, const std::vector<uint8_t>& payload);
 
 class PolicyPublisher {
  public:

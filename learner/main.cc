@@ -1,0 +1,66 @@
+// lane-learner: SAC from pixels for LaNE (docs/LEARNER.md).
+#include <spdlog/spdlog.h>
+
+#include "core/cli.h"
+#include "core/log.h"
+#include "core/nn/optim.h"
+#include "core/node.h"
+#include "core/signals.h"
+#include "core/transport.h"
+#include "learner/service.h"
+
+namespace {
+
+void register_options(lane::Config& cfg, lane::learner::LearnerOptions& o, std::string* db, std::string* key,
+                      int* threads) {
+  cfg.add("learner.db", db, "run database (checkpoints, metrics); --db overrides");
+  cfg.add("learner.utd", &o.utd, 0.0, 1000.0, "max updates per online env step (paper 1; 0: unlimited)");
+  cfg.add("learner.learning_starts", &o.learning_starts, 0, INT64_MAX, "online env steps before SAC updates");
+  cfg.add("learner.publish_every", &o.publish_every, 0, 1 << 30, "updates between LANE_POLICY versions");
+  cfg.add("learner.checkpoint_every", &o.checkpoint_every, 0, 1 << 30, "updates between checkpoints");
+  cfg.add("learner.keep_checkpoints", &o.keep_checkpoints, 1, 1000, "checkpoints kept in the run DB");
+  cfg.add("learner.demo_fraction", &o.demo_fraction, -1.0, 1.0,
+          "demo fraction p_d requested per batch (< 0: the replay's, possibly annealed)");
+  cfg.add("learner.prioritized", &o.prioritized, "prioritized replay: PER batches, |TD| priorities back (MoDem)");
+  cfg.add("learner.bc_steps", &o.bc_steps, 0, 1 << 30, "MoDem BC pretraining updates on demos before RL (0: off)");
+  cfg.add("learner.stats_period_s", &o.stats_period_s, 0.01, 3600.0, "LANE_STATS / metrics period");
+  cfg.add("learner.prefetch", &o.prefetch, 1, 64, "batch requests kept in flight");
+  cfg.add("learner.threads", threads, 1, 64, "threads of the numeric kernels");
+  cfg.add("learner.key_file", key, "MAC key file for LANE_POLICY / LANE_CONTROL (else $LANE_KEY_FILE)");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"lane-learner: SAC from pixels (LaNE), batches from lane-replay, weights on LANE_POLICY",
+               "lane-learner"};
+  lane::CommonOptions common;
+  lane::add_common_options(app, common);
+  std::string db_flag;
+  app.add_option("--db", db_flag, "run database (overrides learner.db)");
+  return lane::run_cli(app, argc, argv, [&] {
+    lane::Config cfg;
+    lane::learner::SacConfig sac;
+    lane::learner::LearnerOptions o;
+    int64_t seed = 1;
+    std::string db = "lane.db", key_file;
+    int threads = 2;
+    lane::learner::register_sac_config(cfg, sac, &seed);
+    register_options(cfg, o, &db, &key_file, &threads);
+    lane::apply_config(cfg, common);
+    sac.seed = uint64_t(seed);
+    if (!db_flag.empty()) db = db_flag;
+    lane::init_logging("learner", common.log_level);
+    lane::install_stop_handlers();
+    lane::nn::set_num_threads(threads);
+    auto key = lane::MacKey::load(key_file);
+    lane::Db database(db);
+    auto transport = lane::make_lcm_transport(lane::lcm_url(common));
+    lane::Node node(*transport, "learner");
+    lane::learner::LearnerService service(node, database, sac, o, key);
+    spdlog::info("learner: {} cameras {}x{}, proprio {}, hidden {}, batch {}, utd {}, policy {}", sac.spec.n_cameras,
+                 sac.spec.height, sac.spec.width, sac.spec.proprio_dim, sac.spec.hidden, sac.batch_size, o.utd,
+                 key ? "signed" : "unsigned");
+    return service.run();
+  });
+}

@@ -1,0 +1,179 @@
+// SAC with the learner's own code (agent + batch conversion) on a tiny continuous task from
+// state: a 2-D point reaching a random goal, in-process, with a few scripted demos mixed into
+// every batch at p_d as the replay does.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <deque>
+
+#include "core/nn/optim.h"
+#include "core/policy.h"
+#include "learner/sac_agent.h"
+#include "test_util.h"
+
+namespace lane::learner {
+namespace {
+
+struct Step {
+  float s[4], a[2], s2[4], r;
+  bool terminal, truncated, demo;
+};
+
+class PointEnv {
+ public:
+  static constexpr int kMaxSteps = 30;
+  static constexpr float kGoalRadius = 0.2f;
+  explicit PointEnv(uint32_t seed) : rng_(seed) {}
+  void reset() {
+    std::uniform_real_distribution<float> u(-1.f, 1.f);
+    p_[0] = u(rng_), p_[1] = u(rng_), g_[0] = u(rng_), g_[1] = u(rng_);
+    t_ = 0;
+  }
+  void obs(float* s) const { s[0] = p_[0], s[1] = p_[1], s[2] = g_[0], s[3] = g_[1]; }
+  // Returns the stored transition; r = r_done at the goal (terminal) else r_live.
+  Step step(const float* a, bool demo) {
+    Step st;
+    obs(st.s);
+    for (int i = 0; i < 2; ++i) {
+      st.a[i] = std::clamp(a[i], -1.f, 1.f);
+      p_[i] = std::clamp(p_[i] + 0.15f * st.a[i], -1.f, 1.f);
+    }
+    ++t_;
+    obs(st.s2);
+    st.terminal = std::hypot(p_[0] - g_[0], p_[1] - g_[1]) < kGoalRadius;
+    st.truncated = !st.terminal && t_ >= kMaxSteps;
+    st.r = st.terminal ? 100.f : -1.f;
+    st.demo = demo;
+    return st;
+  }
+  void scripted(float* a) const {
+    for (int i = 0; i < 2; ++i) a[i] = std::clamp((g_[i] - p_[i]) / 0.15f, -1.f, 1.f);
+  }
+  bool done(const Step& s) const { return s.terminal || s.truncated; }
+
+ private:
+  std::mt19937 rng_;
+  float p_[2], g_[2];
+  int t_ = 0;
+};
+
+// Demos never evicted; online FIFO; every batch holds floor(B p_d) demos.
+class TinyReplay {
+ public:
+  TinyReplay(float p_d, uint32_t seed) : p_d_(p_d), rng_(seed) {}
+  void add(const Step& s) {
+    if (s.demo) {
+      demos_.push_back(s);
+    } else {
+      online_.push_back(s);
+      if (online_.size() > 100000) online_.pop_front();
+    }
+  }
+  Batch sample(int n) {
+    Batch b;
+    b.action_dim = 2;
+    b.proprio_dim = 4;
+    b.demo_fraction = p_d_;
+    b.resize(size_t(n));
+    const int n_demo = int(std::floor(n * p_d_));
+    for (int i = 0; i < n; ++i) {
+      const bool demo = i < n_demo;
+      const size_t m = demo ? demos_.size() : online_.size();
+      const size_t k = std::uniform_int_distribution<size_t>(0, m - 1)(rng_);
+      const Step& s = demo ? demos_[k] : online_[k];
+      std::copy(s.s, s.s + 4, b.proprio.begin() + 4 * i);
+      std::copy(s.s2, s.s2 + 4, b.next_proprio.begin() + 4 * i);
+      std::copy(s.a, s.a + 2, b.actions.begin() + 2 * i);
+      b.ids[size_t(i)] = i;
+      b.reward[size_t(i)] = b.reward_dense[size_t(i)] = s.r;
+      b.terminal[size_t(i)] = s.terminal;
+      b.truncated[size_t(i)] = s.truncated;
+      b.is_demo[size_t(i)] = s.demo;
+      b.weights[size_t(i)] = 1.f;
+    }
+    return b;
+  }
+
+ private:
+  float p_d_;
+  std::mt19937 rng_;
+  std::vector<Step> demos_;
+  std::deque<Step> online_;
+};
+
+double success_rate(Policy& policy, int episodes, uint32_t seed) {
+  PointEnv env(seed);
+  std::mt19937 rng(seed);
+  int ok = 0;
+  for (int e = 0; e < episodes; ++e) {
+    env.reset();
+    for (;;) {
+      float s[4], a[2];
+      env.obs(s);
+      policy.act(nullptr, s, true, rng, a);
+      Step st = env.step(a, false);
+      if (st.terminal) ++ok;
+      if (env.done(st)) break;
+    }
+  }
+  return double(ok) / episodes;
+}
+
+TEST(PointReach, SacFromStateReachesTheGoalWithinAFewThousandUpdates) {
+  nn::set_num_threads(1);
+  SacConfig c = testing::state_config(4, 2, 64);
+  c.seed = 3;
+  SacAgent agent(c);
+  const float p_d = 0.15f;
+  TinyReplay replay(p_d, 11);
+  PointEnv demo_env(5);
+  for (int e = 0; e < 5; ++e) {  // 5 scripted demos
+    demo_env.reset();
+    for (;;) {
+      float a[2];
+      demo_env.scripted(a);
+      Step st = demo_env.step(a, true);
+      replay.add(st);
+      if (demo_env.done(st)) break;
+    }
+  }
+  {
+    Policy before = Policy::from_bytes(agent.policy_bytes());
+    EXPECT_LT(success_rate(before, 50, 77), 0.3);  // the untrained policy does not solve it
+  }
+  PointEnv env(1);
+  std::mt19937 rng(2);
+  std::uniform_real_distribution<float> u(-1.f, 1.f);
+  env.reset();
+  const int kWarmup = 300, kSteps = 5000;
+  TrainBatch tb;
+  int short_batches = 0;
+  for (int t = 0; t < kWarmup + kSteps; ++t) {
+    float s[4], a[2];
+    env.obs(s);
+    if (t < kWarmup) {
+      a[0] = u(rng), a[1] = u(rng);
+    } else {
+      agent.act(nullptr, s, false, a);
+    }
+    Step st = env.step(a, false);
+    replay.add(st);
+    if (env.done(st)) env.reset();
+    if (t < kWarmup) continue;
+    std::string why;
+    ASSERT_TRUE(from_batch(replay.sample(c.batch_size), c.spec, tb, &why)) << why;
+    short_batches += tb.demos < int(std::floor(c.batch_size * p_d));  // demo fraction honoured
+    agent.update(tb);  // UTD 1: one update per env step
+  }
+  EXPECT_EQ(short_batches, 0);
+  EXPECT_EQ(agent.updates(), kSteps);
+  // Evaluate through the bytes an actor would receive.
+  Policy policy = Policy::from_bytes(agent.policy_bytes());
+  // Measured over agent seeds 1-5: 0.78-1.0 after 5000 updates (untrained: < 0.2).
+  EXPECT_GE(success_rate(policy, 50, 123), 0.7);
+}
+
+}  // namespace
+}  // namespace lane::learner
