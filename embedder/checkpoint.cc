@@ -1,0 +1,47 @@
+#include "embedder/checkpoint.h"
+
+#include "core/clock.h"
+#include "core/record_db.h"
+
+namespace lane::embedder {
+
+CheckpointStore::CheckpointStore(const std::string& path) : db_(std::make_unique<Db>(path)) {
+  check_schema_version(*db_, "embedder", kSchemaVersion);
+  db_->exec(
+      "CREATE TABLE IF NOT EXISTS embedder_checkpoints ("
+      " model_version INTEGER PRIMARY KEY, utime INTEGER NOT NULL, env_steps INTEGER NOT NULL,"
+      " epsilon REAL NOT NULL, specs TEXT NOT NULL, params BLOB NOT NULL)");
+}
+
+void CheckpointStore::save(const Checkpoint& c, int keep) {
+  Transaction tx(*db_);
+  auto st = db_->prepare(
+      "INSERT OR REPLACE INTO embedder_checkpoints (model_version, utime, env_steps, epsilon, specs, params)"
+      " VALUES (?, ?, ?, ?, ?, ?)");
+  st.bind(1, c.model_version).bind(2, c.utime ? c.utime : now_us()).bind(3, c.env_steps).bind(4, c.epsilon);
+  st.bind(5, c.specs).bind_blob(6, c.params.data(), c.params.size());
+  st.run();
+  auto del = db_->prepare(
+      "DELETE FROM embedder_checkpoints WHERE model_version NOT IN"
+      " (SELECT model_version FROM embedder_checkpoints ORDER BY model_version DESC LIMIT ?)");
+  del.bind(1, int64_t(keep));
+  del.run();
+  tx.commit();
+}
+
+std::optional<Checkpoint> CheckpointStore::latest() {
+  auto st = db_->prepare(
+      "SELECT model_version, utime, env_steps, epsilon, specs, params FROM embedder_checkpoints"
+      " ORDER BY model_version DESC LIMIT 1");
+  if (!st.step()) return std::nullopt;
+  Checkpoint c;
+  c.model_version = st.col_int(0);
+  c.utime = st.col_int(1);
+  c.env_steps = st.col_int(2);
+  c.epsilon = st.col_double(3);
+  c.specs = st.col_text(4);
+  c.params = st.col_blob(5);
+  return c;
+}
+
+}  // namespace lane::embedder

@@ -1,0 +1,36 @@
+// Embedder checkpoints in SQLite (DESIGN.md 5): model parameters (lane::nn format), the model and
+// feature specs, model version, env-step counter and epsilon; the newest `keep` are kept.
+// Owns its Db; one thread. Errors throw lane::StorageError (I/O) or nn::FormatError (shapes).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/sqlite.h"
+
+namespace lane::embedder {
+
+struct Checkpoint {
+  int64_t model_version = 0;
+  int64_t utime = 0;
+  int64_t env_steps = 0;
+  double epsilon = 0;
+  std::string specs;             // encode_specs()
+  std::vector<uint8_t> params;   // nn::serialize_params
+};
+
+class CheckpointStore {
+ public:
+  static constexpr int kSchemaVersion = 1;
+  explicit CheckpointStore(const std::string& path);
+  void save(const Checkpoint& c, int keep);
+  std::optional<Checkpoint> latest();
+
+ private:
+  std::unique_ptr<Db> db_;
+};
+
+}  // namespace lane::embedder

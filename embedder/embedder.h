@@ -1,0 +1,111 @@
+// The embedder's schedule and state without any transport (DESIGN.md 2): caches frozen features
+// of every record, trains the model every `embed_every` env steps in bounded slices (so the
+// service keeps serving while a round runs), then recomputes the demo latents, epsilon and every
+// transition's nearest demo and bonus. New records get a bonus from the current model at once.
+// Owns the extractor, cache and models; not thread-safe (one service thread).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "core/batch_codec.h"
+#include "embedder/feature_cache.h"
+#include "embedder/features.h"
+#include "embedder/model.h"
+#include "embedder/relabel.h"
+#include "embedder/trainer.h"
+#include "lane/transition_t.hpp"
+
+namespace lane::embedder {
+
+struct EmbedderOptions {
+  FeatureSpec features;
+  ModelSpec model;      // feature_dim is set from the extractor
+  TrainOptions train;
+  BonusParams bonus;
+  int aug_views = 2;    // augmented views cached per record (plus the unaugmented one)
+  int embed_every = 300;  // env steps (non-demo transitions) between training rounds
+  uint32_t seed = 1;
+};
+
+struct BonusEntry {
+  RecordKey key;  // of the reached observation o'
+  float bonus = 0;
+};
+
+struct EmbedderStatus {
+  int64_t model_version = 0;  // 0: untrained (no bonuses published)
+  double epsilon = 0;
+  LossTerms loss;             // means over the end of the last round
+  double near_fraction = 0;   // fraction of transitions within epsilon of a demo state
+  int64_t n_transitions = 0;
+  int n_demos = 0;
+  int train_iters = 0;        // steps of the last round
+};
+
+class Embedder {
+ public:
+  // Throws FeatureError (extractor cannot be built, e.g. the ONNX file does not load).
+  explicit Embedder(const EmbedderOptions& o);
+
+  const EmbedderOptions& options() const { return o_; }
+  int feature_dim() const { return extractor_->dim(); }
+  FeatureExtractor& extractor() { return *extractor_; }
+  const FeatureCache& cache() const { return cache_; }
+  EmbedModel<float>& model() { return serving_; }
+
+  // Adds one record; validates first and changes nothing on bad input (throws FeatureError:
+  // wrong sizes, NaN features or actions). Returns the cache index, -1 for a duplicate.
+  int64_t add_record(const RecordKey& key, const ObservationView& obs, const float* action, int action_dim,
+                     bool is_demo, bool terminal, bool from_stream);
+  int64_t add_transition(const transition_t& t, bool from_stream = true);
+  // Both observations of every tuple of a replay scan page (o has step - 1). Returns records added.
+  int add_scan(const Batch& b);
+
+  // Bonuses of the given records under the current model (empty before the first trained
+  // model); only records with step > 0.
+  std::vector<BonusEntry> bonus_now(const std::vector<int64_t>& records);
+
+  // True when a training round should start (enough new env steps and transitions).
+  bool round_due() const;
+  // Runs up to max_steps training steps, starting a round when due. Returns true when a round
+  // ended in this call: the serving model was replaced; call relabel() next.
+  bool work(int max_steps);
+  // Recomputes the demo latents, epsilon and the bonus of every cached transition (Eq. 11-13)
+  // with the serving model; updates the status.
+  std::vector<BonusEntry> relabel();
+
+  const EmbedderStatus& status() const { return status_; }
+  int64_t env_steps() const { return env_steps_; }
+  bool training() const { return trainer_.active(); }
+
+  // Latent means of records (view 0), (latent_dim, n).
+  void latents(const std::vector<int64_t>& records, nn::Matf& out);
+  // Checkpoint support: the serving model's parameters and counters.
+  nn::ParamList<float> params() { return serving_.params(); }
+  void restore(int64_t model_version, int64_t env_steps);  // after params were loaded
+
+ private:
+  void check_action(const float* a, int n) const;
+  EmbedderOptions o_;
+  std::unique_ptr<FeatureExtractor> extractor_;
+  FeatureCache cache_;
+  std::mt19937 rng_;
+  EmbedModel<float> serving_, training_;
+  Trainer trainer_;
+  DemoLatents demo_;
+  double epsilon_ = 0;
+  EmbedderStatus status_;
+  int64_t env_steps_ = 0, steps_at_round_ = 0;
+  std::vector<float> views_;
+  EmbedModel<float>::EncodeWorkspace ws_;
+};
+
+// Model spec with feature_dim from the extractor (helper for the CLI tools and tests).
+ModelSpec model_spec_for(const EmbedderOptions& o, int feature_dim);
+
+}  // namespace lane::embedder

@@ -1,0 +1,136 @@
+#include "embedder/embedder_config.h"
+
+#include <map>
+#include <sstream>
+
+namespace lane::embedder {
+
+void register_config(Config& cfg, EmbedderConfig& c) {
+  cfg.add("embedder.features", &c.features, "frozen features w: pixels | onnx | state", {"pixels", "onnx", "state"});
+  cfg.add("embedder.cameras", &c.cameras, 1, 8, "cameras per observation (pixels, onnx)");
+  cfg.add("embedder.pixel_size", &c.pixel_size, 2, 256, "pixels: side each camera is resized to (16: 1536 dims for 2)");
+  cfg.add("embedder.aug_pad", &c.aug_pad, 0, 32, "random-shift augmentation pad in pixels (0: none)");
+  cfg.add("embedder.aug_views", &c.aug_views, 0, 16, "augmented feature views cached per record for training");
+  cfg.add("embedder.onnx_model", &c.onnx_model, "onnx: model file (e.g. an exported DINOv2), run per camera");
+  cfg.add("embedder.onnx_input", &c.onnx_input, 1, 1024, "onnx: square input size");
+  cfg.add("embedder.onnx_imagenet_norm", &c.onnx_imagenet_norm, "onnx: normalize with ImageNet mean/std");
+  cfg.add("embedder.state_dim", &c.state_dim, 0, 4096, "state: proprio dims (tests)");
+  cfg.add("embedder.latent_dim", &c.latent_dim, 1, 256, "latent dims (paper: 16)");
+  cfg.add("embedder.hidden", &c.hidden, 1, 4096, "hidden width of encoder, decoder, transition (paper: 512)");
+  cfg.add("embedder.layers", &c.layers, 1, 8, "hidden layers of each MLP (paper: 3)");
+  cfg.add("embedder.action_dim", &c.action_dim, 0, 64, "action dims");
+  cfg.add("embedder.dynamics", &c.dynamics, "latent transition: locally_linear (A = I + u v^T) | mlp (ablation)",
+          {"locally_linear", "mlp"});
+  cfg.add("embedder.transition_noise", &c.transition_noise, 0.0, 10.0, "variance added to A Sigma A^T");
+  cfg.add("embedder.recon_std", &c.recon_std, 1e-4, 100.0, "sigma of the Gaussian decoder p(w|z)");
+  cfg.add("embedder.lr", &c.lr, 1e-7, 1.0, "Adam learning rate (paper 4e-3; authors' code 1e-4)");
+  cfg.add("embedder.lambda", &c.lambda, 0.0, 1e3, "weight of the dynamics KL (Eq. 9)");
+  cfg.add("embedder.stop_mse", &c.stop_mse, 0.0, 1e3, "early stop: recon MSE per feature below this");
+  cfg.add("embedder.plateau", &c.plateau, 0.0, 1.0, "early stop: relative recon improvement per 100 steps below this");
+  cfg.add("embedder.batch", &c.batch, 1, 65536, "training batch size");
+  cfg.add("embedder.embed_every", &c.embed_every, 1, 100000000, "env steps between training rounds");
+  cfg.add("embedder.embed_iters", &c.embed_iters, 1, 100000000, "max gradient steps per round");
+  cfg.add("embedder.alpha", &c.alpha, 0.0, 1.0, "bonus discount per step to success (Eq. 13)");
+  cfg.add("embedder.r_e", &c.r_e, 0.0, 1000.0, "nominal exploration reward; keep r_e <= |r_live| (paper 4.4)");
+  cfg.add("embedder.bonus", &c.bonus, "progress (Eq. 13) | l2_inverse | none (ablations)",
+          {"progress", "l2_inverse", "none"});
+  cfg.add("embedder.seed", &c.seed, 0, 2147483647, "RNG seed");
+  cfg.add("embedder.threads", &c.threads, 1, 64, "threads of the numeric kernels");
+  cfg.add("embedder.bonus_chunk", &c.bonus_chunk, 1, 100000, "bonuses per LANE_BONUS message");
+  cfg.add("embedder.slice_ms", &c.slice_ms, 1, 10000, "training time slice between message handling (ms)");
+  cfg.add("embedder.keep_checkpoints", &c.keep_checkpoints, 1, 1000, "checkpoints kept in the db");
+  cfg.add("embedder.scan_page", &c.scan_page, 1, 65536, "tuples per replay scan page");
+  cfg.add("embedder.db", &c.db, "SQLite file of the embedder's checkpoints");
+  cfg.add("embedder.demo_db", &c.demo_db, "optional RecordDb file with demonstrations");
+  cfg.add("embedder.scan_on_start", &c.scan_on_start, "fill the cache from the replay's scan mode at start");
+}
+
+EmbedderOptions to_options(const EmbedderConfig& c) {
+  EmbedderOptions o;
+  o.features.kind = c.features;
+  o.features.cameras = c.cameras;
+  o.features.pixel_size = c.pixel_size;
+  o.features.aug_pad = c.aug_pad;
+  o.features.onnx_path = c.onnx_model;
+  o.features.onnx_input = c.onnx_input;
+  o.features.onnx_imagenet_norm = c.onnx_imagenet_norm;
+  o.features.state_dim = c.state_dim;
+  if (c.features == "onnx" && c.onnx_model.empty()) throw ConfigError("embedder.onnx_model: required with features=onnx");
+  if (c.features == "state" && c.state_dim <= 0) throw ConfigError("embedder.state_dim: required with features=state");
+  o.model.latent_dim = c.latent_dim;
+  o.model.action_dim = c.action_dim;
+  o.model.hidden.assign(size_t(c.layers), c.hidden);
+  o.model.dynamics = c.dynamics == "mlp" ? Dynamics::kNonLinear : Dynamics::kLocallyLinear;
+  o.model.transition_noise = c.transition_noise;
+  o.model.recon_std = c.recon_std;
+  o.train.batch = c.batch;
+  o.train.max_iters = c.embed_iters;
+  o.train.lr = c.lr;
+  o.train.lambda = c.lambda;
+  o.train.stop_mse = c.stop_mse;
+  o.train.plateau = c.plateau;
+  o.bonus.alpha = c.alpha;
+  o.bonus.r_e = c.r_e;
+  o.bonus.kind = c.bonus == "none" ? BonusKind::kNone : c.bonus == "l2_inverse" ? BonusKind::kL2Inverse : BonusKind::kProgress;
+  o.aug_views = c.aug_views;
+  o.embed_every = c.embed_every;
+  o.seed = uint32_t(c.seed);
+  return o;
+}
+
+std::string encode_specs(const ModelSpec& m, const FeatureSpec& f) {
+  std::ostringstream s;
+  s.precision(17);
+  s << "feature_dim=" << m.feature_dim << "\nlatent_dim=" << m.latent_dim << "\naction_dim=" << m.action_dim
+    << "\nhidden=";
+  for (size_t i = 0; i < m.hidden.size(); ++i) s << (i ? "," : "") << m.hidden[i];
+  s << "\ndynamics=" << (m.dynamics == Dynamics::kNonLinear ? "mlp" : "locally_linear")
+    << "\ntransition_noise=" << m.transition_noise << "\nrecon_std=" << m.recon_std
+    << "\nlog_std_min=" << m.log_std_min << "\nlog_std_max=" << m.log_std_max << "\nfeatures=" << f.kind
+    << "\ncameras=" << f.cameras << "\npixel_size=" << f.pixel_size << "\naug_pad=" << f.aug_pad
+    << "\nonnx_model=" << f.onnx_path << "\nonnx_input=" << f.onnx_input
+    << "\nonnx_imagenet_norm=" << int(f.onnx_imagenet_norm) << "\nstate_dim=" << f.state_dim << "\n";
+  return s.str();
+}
+
+void decode_specs(const std::string& text, ModelSpec& m, FeatureSpec& f) {
+  std::map<std::string, std::string> kv;
+  std::istringstream in(text);
+  std::string line;
+  while (std::getline(in, line)) {
+    auto eq = line.find('=');
+    if (eq != std::string::npos) kv[line.substr(0, eq)] = line.substr(eq + 1);
+  }
+  auto get = [&](const char* k) {
+    auto it = kv.find(k);
+    if (it == kv.end()) throw ConfigError(std::string("checkpoint spec: missing '") + k + "'");
+    return it->second;
+  };
+  try {
+    m.feature_dim = std::stoi(get("feature_dim"));
+    m.latent_dim = std::stoi(get("latent_dim"));
+    m.action_dim = std::stoi(get("action_dim"));
+    m.hidden.clear();
+    std::istringstream hs(get("hidden"));
+    std::string h;
+    while (std::getline(hs, h, ','))
+      if (!h.empty()) m.hidden.push_back(std::stoi(h));
+    m.dynamics = get("dynamics") == "mlp" ? Dynamics::kNonLinear : Dynamics::kLocallyLinear;
+    m.transition_noise = std::stod(get("transition_noise"));
+    m.recon_std = std::stod(get("recon_std"));
+    m.log_std_min = std::stod(get("log_std_min"));
+    m.log_std_max = std::stod(get("log_std_max"));
+    f.kind = get("features");
+    f.cameras = std::stoi(get("cameras"));
+    f.pixel_size = std::stoi(get("pixel_size"));
+    f.aug_pad = std::stoi(get("aug_pad"));
+    f.onnx_path = get("onnx_model");
+    f.onnx_input = std::stoi(get("onnx_input"));
+    f.onnx_imagenet_norm = get("onnx_imagenet_norm") == "1";
+    f.state_dim = std::stoi(get("state_dim"));
+  } catch (const std::logic_error& e) {
+    throw ConfigError(std::string("checkpoint spec: bad value (") + e.what() + ")");
+  }
+}
+
+}  // namespace lane::embedder

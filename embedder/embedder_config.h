@@ -1,0 +1,45 @@
+// The `embedder.*` config keys (registered on a lane::Config) and their translation into the
+// library's option structs. Plain data; not thread-safe.
+#pragma once
+
+#include <string>
+
+#include "core/config.h"
+#include "embedder/embedder.h"
+
+namespace lane::embedder {
+
+struct EmbedderConfig {
+  // Features (paper 4.2): pixels | onnx | state.
+  std::string features = "pixels";
+  int cameras = 2, pixel_size = 16, aug_pad = 4, aug_views = 2;
+  std::string onnx_model;
+  int onnx_input = 224;
+  bool onnx_imagenet_norm = true;
+  int state_dim = 0;
+  // Model (paper 7.10).
+  int latent_dim = 16, hidden = 256, layers = 3, action_dim = 7;
+  std::string dynamics = "locally_linear";  // | mlp (ablation)
+  double transition_noise = 1e-3, recon_std = 0.1;
+  // Training (paper 7.9, DESIGN.md 2).
+  double lr = 4e-3, lambda = 1.0, stop_mse = 0.0, plateau = 0.005;
+  int batch = 128, embed_every = 300, embed_iters = 1000;
+  // Bonus (Eq. 13).
+  double alpha = 0.98, r_e = 1.0;
+  std::string bonus = "progress";  // | l2_inverse | none
+  // Service.
+  int seed = 1, threads = 1, bonus_chunk = 2500, slice_ms = 50, keep_checkpoints = 3, scan_page = 256;
+  std::string db = "embedder.db";  // checkpoints
+  std::string demo_db;             // optional RecordDb with demonstrations (lane-env demos --out)
+  bool scan_on_start = true;       // fill the cache from the replay's scan mode at start
+};
+
+void register_config(Config& cfg, EmbedderConfig& c);
+// Throws ConfigError on inconsistent values (e.g. onnx without a model path).
+EmbedderOptions to_options(const EmbedderConfig& c);
+
+// "key=value" lines of the model and feature specs stored with a checkpoint, and back.
+std::string encode_specs(const ModelSpec& m, const FeatureSpec& f);
+void decode_specs(const std::string& text, ModelSpec& m, FeatureSpec& f);
+
+}  // namespace lane::embedder

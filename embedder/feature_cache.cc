@@ -1,0 +1,90 @@
+#include "embedder/feature_cache.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace lane::embedder {
+
+FeatureCache::FeatureCache(int feature_dim, int aug_views, int action_dim, bool store_bytes)
+    : dim_(feature_dim), views_(1 + aug_views), action_dim_(action_dim), bytes_(store_bytes) {}
+
+int64_t FeatureCache::find(const RecordKey& k) const {
+  auto it = index_.find(k);
+  return it == index_.end() ? -1 : it->second;
+}
+
+int64_t FeatureCache::add(const RecordKey& key, const float* views, const float* action, bool is_demo,
+                          bool terminal) {
+  if (index_.count(key)) return -1;
+  const int64_t i = static_cast<int64_t>(records_.size());
+  const size_t n = size_t(views_) * dim_;
+  if (bytes_) {
+    const size_t at = byte_views_.size();
+    byte_views_.resize(at + n);
+    for (size_t j = 0; j < n; ++j)
+      byte_views_[at + j] = static_cast<uint8_t>(std::lround(std::clamp(views[j], 0.0f, 1.0f) * 255.0f));
+  } else {
+    float_views_.insert(float_views_.end(), views, views + n);
+  }
+  if (action && key.step > 0) {
+    actions_.insert(actions_.end(), action, action + action_dim_);
+  } else {
+    actions_.insert(actions_.end(), size_t(action_dim_), 0.0f);
+  }
+  CachedRecord r;
+  r.key = key;
+  r.is_demo = is_demo;
+  r.terminal = terminal;
+  records_.push_back(r);
+  index_[key] = i;
+  if (key.step > 0) {
+    const int64_t p = find({key.actor_id, key.episode_id, key.step - 1});
+    if (p >= 0) link(p, i);
+  }
+  const int64_t nx = find({key.actor_id, key.episode_id, key.step + 1});
+  if (nx >= 0) link(i, nx);
+  if (is_demo) demo_eps_[{key.actor_id, key.episode_id}].push_back(i);
+  return i;
+}
+
+void FeatureCache::link(int64_t prev, int64_t next) {
+  records_[size_t(next)].prev = prev;
+  transitions_.push_back(next);
+}
+
+void FeatureCache::copy_view(int64_t i, int v, float* out) const {
+  const size_t at = (size_t(i) * views_ + size_t(v)) * dim_;
+  if (bytes_) {
+    const uint8_t* p = byte_views_.data() + at;
+    for (int j = 0; j < dim_; ++j) out[j] = float(p[j]) * (1.0f / 255.0f);
+  } else {
+    std::copy(float_views_.data() + at, float_views_.data() + at + dim_, out);
+  }
+}
+
+std::vector<DemoTrajectory> FeatureCache::demos() const {
+  std::vector<DemoTrajectory> out;
+  for (const auto& [ep, idx] : demo_eps_) {
+    std::vector<int64_t> by_step = idx;
+    std::sort(by_step.begin(), by_step.end(),
+              [&](int64_t a, int64_t b) { return records_[size_t(a)].key.step < records_[size_t(b)].key.step; });
+    bool complete = !by_step.empty();
+    for (size_t t = 0; t < by_step.size() && complete; ++t) complete = records_[size_t(by_step[t])].key.step == int(t);
+    if (!complete || by_step.size() < 2) continue;
+    DemoTrajectory d;
+    d.actor_id = ep.first;
+    d.episode_id = ep.second;
+    d.records = std::move(by_step);
+    out.push_back(std::move(d));
+  }
+  return out;
+}
+
+uint64_t FeatureCache::gaps() const {
+  uint64_t g = 0;
+  for (const auto& r : records_)
+    if (r.key.step > 0 && r.prev < 0) ++g;
+  return g;
+}
+
+}  // namespace lane::embedder

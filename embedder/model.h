@@ -1,0 +1,84 @@
+// The LaNE embedding model (paper 4.2, Fig. 3): encoder E(w) -> (mu, log_sigma), decoder
+// D(z) -> w_hat, transition M(z) -> (u, v, B, c) with A = I + u v^T (or a non-linear MLP
+// ablation), and the training loss of Eq. 7-9 with a hand-written backward pass. Templated on
+// the scalar (float in use, double for gradient checks). Owns its networks; not thread-safe
+// (encode_mean is const and may run concurrently with distinct workspaces).
+#pragma once
+
+#include <random>
+#include <string>
+#include <vector>
+
+#include "core/nn/nn.h"
+
+namespace lane::embedder {
+
+enum class Dynamics { kLocallyLinear, kNonLinear };
+
+struct ModelSpec {
+  int feature_dim = 0;               // dims of w (frozen features)
+  int latent_dim = 16;               // paper 7.10
+  int action_dim = 7;
+  std::vector<int> hidden{256, 256, 256};  // encoder / decoder / transition hidden layers
+  Dynamics dynamics = Dynamics::kLocallyLinear;
+  nn::Act activation = nn::Act::kRelu;  // hidden activation (tanh in gradient checks: no kinks)
+  double transition_noise = 1e-3;    // eta: variance added to A Sigma A^T
+  double recon_std = 0.1;            // sigma of p(w|z) = N(D(z), sigma^2 I)
+  double log_std_min = -6, log_std_max = 2;  // encoder log-std squashing range (tanh, as DrQ)
+};
+
+// Weights of the four loss terms (1, 1, 1, lambda in Eq. 9); zero a term to check it alone.
+struct LossWeights {
+  double recon = 1, recon_next = 1, kl_prior = 1, dynamics = 1;
+};
+
+// Per-sample means over the batch.
+struct LossTerms {
+  double total = 0;
+  double recon = 0;       // -log p(w|z) up to a constant: ||w - D(z)||^2 / (2 sigma^2)
+  double recon_next = 0;  // -log p(w'|z_hat')
+  double kl_prior = 0;    // KL(q(z|w) || N(0, I))
+  double dynamics = 0;    // KL(q(z_hat'|z, a) || q(z'|w'))
+  double recon_mse = 0;   // mean squared error per feature of D(z) (early stopping)
+};
+
+template <class T>
+class EmbedModel {
+ public:
+  using MatT = nn::Mat<T>;
+  struct EncodeWorkspace {
+    typename nn::Sequential<T>::Workspace ws;
+  };
+
+  EmbedModel(const ModelSpec& spec, std::mt19937& rng);
+  const ModelSpec& spec() const { return spec_; }
+  nn::ParamList<T> params();
+  // Output size of M.
+  int transition_out() const;
+
+  // mu of q(z|w) for a batch w (feature_dim, B) -> (latent_dim, B). The distance uses mu (Eq. 10).
+  void encode_mean(nn::CMap<T> w, MatT& mu, EncodeWorkspace& ws) const;
+  // mu and log_sigma.
+  void encode(nn::CMap<T> w, MatT& mu, MatT& log_std, EncodeWorkspace& ws) const;
+  // Decoder on a latent batch.
+  void decode(const MatT& z, MatT& w_hat) const;
+
+  // Loss of Eq. 9 on a batch of transitions (w, a, w'), with the reparameterization noise eps
+  // (latent_dim, B) for z = mu + sigma * eps. With backward, accumulates dL/dparams (call
+  // zero_grad first). Throws nn::ShapeError on inconsistent shapes.
+  LossTerms loss(const MatT& w, const MatT& a, const MatT& w_next, const MatT& eps, const LossWeights& lw,
+                 bool backward);
+  void zero_grad() { nn::zero_grad(params()); }
+
+ private:
+  void split_encoder(const MatT& out, MatT& mu, MatT& log_std, MatT* dsquash) const;
+  ModelSpec spec_;
+  nn::Sequential<T> enc_, dec_, trans_;
+  // Workspaces of the training loss (enc w, enc w', dec z, dec z_hat', transition).
+  typename nn::Sequential<T>::Workspace ws_e_, ws_e2_, ws_d_, ws_d2_, ws_m_;
+};
+
+extern template class EmbedModel<float>;
+extern template class EmbedModel<double>;
+
+}  // namespace lane::embedder

@@ -1,0 +1,83 @@
+#include "embedder/trainer.h"
+
+#include <cmath>
+
+namespace lane::embedder {
+
+Trainer::Trainer(EmbedModel<float>& model, TrainOptions o, uint32_t seed) : model_(model), o_(o), rng_(seed) {
+  nn::Adam<float>::Options ao;
+  ao.lr = float(o.lr);
+  adam_ = std::make_unique<nn::Adam<float>>(model_.params(), ao);
+}
+
+void Trainer::begin_round() {
+  active_ = true;
+  iters_ = 0;
+  ema_ = last_check_ = -1;
+  acc_ = recent_ = LossTerms{};
+  acc_n_ = 0;
+}
+
+bool Trainer::step(const FeatureCache& cache) {
+  if (!active_) return false;
+  const auto& tr = cache.transitions();
+  if (tr.empty() || iters_ >= o_.max_iters) {
+    active_ = false;
+    return false;
+  }
+  const int n = o_.batch, d = cache.feature_dim(), na = cache.action_dim(), k = model_.spec().latent_dim;
+  w_.resize(d, n);
+  w2_.resize(d, n);
+  a_.resize(na, n);
+  eps_.resize(k, n);
+  std::uniform_int_distribution<size_t> pick(0, tr.size() - 1);
+  const int v = cache.views();
+  std::uniform_int_distribution<int> view(v > 1 ? 1 : 0, v - 1);  // augmented views f(o)
+  std::normal_distribution<float> n01(0.0f, 1.0f);
+  for (int b = 0; b < n; ++b) {
+    const int64_t next = tr[pick(rng_)];
+    const int64_t prev = cache.record(next).prev;
+    cache.copy_view(prev, view(rng_), w_.col(b).data());
+    cache.copy_view(next, view(rng_), w2_.col(b).data());
+    const float* act = cache.action(next);
+    for (int j = 0; j < na; ++j) a_(j, b) = act[j];
+  }
+  for (Eigen::Index i = 0; i < eps_.size(); ++i) eps_.data()[i] = n01(rng_);
+  LossWeights lw;
+  lw.dynamics = o_.lambda;
+  model_.zero_grad();
+  const LossTerms t = model_.loss(w_, a_, w2_, eps_, lw, true);
+  if (!std::isfinite(t.total)) {  // keep the last good parameters; the round ends here
+    model_.zero_grad();
+    active_ = false;
+    recent_ = t;
+    return false;
+  }
+  adam_->step(true);
+  ++iters_;
+  acc_.total += t.total;
+  acc_.recon += t.recon;
+  acc_.recon_next += t.recon_next;
+  acc_.kl_prior += t.kl_prior;
+  acc_.dynamics += t.dynamics;
+  acc_.recon_mse += t.recon_mse;
+  ++acc_n_;
+  ema_ = ema_ < 0 ? t.recon_mse : 0.95 * ema_ + 0.05 * t.recon_mse;
+  if (acc_n_ >= o_.check_every || iters_ >= o_.max_iters) {
+    const double inv = 1.0 / acc_n_;
+    recent_ = {acc_.total * inv, acc_.recon * inv, acc_.recon_next * inv, acc_.kl_prior * inv,
+               acc_.dynamics * inv, acc_.recon_mse * inv};
+    acc_ = LossTerms{};
+    acc_n_ = 0;
+    // Early stop on the reconstruction error: below stop_mse, or no longer improving.
+    if (iters_ >= o_.min_iters) {
+      if (ema_ < o_.stop_mse) active_ = false;
+      if (last_check_ > 0 && ema_ > last_check_ * (1.0 - o_.plateau)) active_ = false;
+    }
+    last_check_ = ema_;
+  }
+  if (iters_ >= o_.max_iters) active_ = false;
+  return true;
+}
+
+}  // namespace lane::embedder

@@ -1,0 +1,146 @@
+// Feature extractors: pixel downsampling, a tiny hand-written ONNX model, state, and bad input.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <random>
+#include <vector>
+
+#include "embedder/features.h"
+#include "tests/embedder/onnx_writer.h"
+
+namespace lane::embedder {
+namespace {
+
+std::vector<uint8_t> image(int cams, int h, int w, uint8_t base) {
+  std::vector<uint8_t> v(size_t(cams) * h * w * 3);
+  for (size_t i = 0; i < v.size(); ++i) v[i] = uint8_t(base + i % 7);
+  return v;
+}
+
+TEST(PixelFeatures, DownsamplesEachCameraByAreaMean) {
+  FeatureSpec s;
+  s.cameras = 2;
+  s.pixel_size = 2;
+  auto fx = make_feature_extractor(s);
+  EXPECT_EQ(fx->dim(), 2 * 2 * 2 * 3);
+  EXPECT_TRUE(fx->byte_exact());
+  // Camera 0 is 4x4 with value 40 in its top-left 2x2 block and 0 elsewhere; camera 1 all 200.
+  std::vector<uint8_t> img(2 * 4 * 4 * 3, 0);
+  for (int y = 0; y < 2; ++y)
+    for (int x = 0; x < 2; ++x)
+      for (int c = 0; c < 3; ++c) img[(y * 4 + x) * 3 + c] = 40;
+  for (size_t i = 48; i < img.size(); ++i) img[i] = 200;
+  ObservationView o{2, 4, 4, img.data(), nullptr, 0};
+  std::vector<float> f(size_t(fx->dim()));
+  fx->extract(o, nullptr, f.data());
+  EXPECT_FLOAT_EQ(f[0], 40.0f / 255);  // top-left pixel of camera 0: mean of the 2x2 block
+  EXPECT_FLOAT_EQ(f[3], 0.0f);         // top-right
+  EXPECT_FLOAT_EQ(f[12], 200.0f / 255);  // camera 1
+}
+
+TEST(PixelFeatures, AugmentedViewsDifferButStayClose) {
+  FeatureSpec s;
+  s.cameras = 1;
+  s.pixel_size = 8;
+  s.aug_pad = 4;
+  auto fx = make_feature_extractor(s);
+  std::vector<uint8_t> img(32 * 32 * 3);
+  for (int y = 0; y < 32; ++y)
+    for (int x = 0; x < 32; ++x)
+      for (int c = 0; c < 3; ++c) img[(y * 32 + x) * 3 + c] = uint8_t(x * 8);
+  ObservationView o{1, 32, 32, img.data(), nullptr, 0};
+  std::vector<float> a(192), b(192);
+  fx->extract(o, nullptr, a.data());
+  std::mt19937 rng(5);
+  double diff = 0;
+  for (int k = 0; k < 8; ++k) {
+    fx->extract(o, &rng, b.data());
+    for (int i = 0; i < 192; ++i) diff += std::abs(a[i] - b[i]);
+  }
+  EXPECT_GT(diff, 0.1);             // the random shift changes the view
+  EXPECT_LT(diff / (8 * 192), 0.2);  // but only by a few pixels
+}
+
+TEST(PixelFeatures, WrongCameraCountIsAnError) {
+  FeatureSpec s;
+  s.cameras = 2;
+  auto fx = make_feature_extractor(s);
+  auto img = image(1, 8, 8, 0);
+  ObservationView o{1, 8, 8, img.data(), nullptr, 0};
+  std::vector<float> f(size_t(fx->dim()));
+  EXPECT_THROW(fx->extract(o, nullptr, f.data()), FeatureError);
+}
+
+TEST(OnnxFeatures, TinyModelMatchesHandComputation) {
+  const int side = 4, out = 3, in = 3 * side * side;
+  std::vector<float> w(size_t(in) * out), b{0.5f, -1.0f, 2.0f};
+  for (int i = 0; i < in; ++i)
+    for (int j = 0; j < out; ++j) w[size_t(i) * out + j] = float((i * 7 + j * 3) % 11) / 10.0f - 0.5f;
+  const std::string path = ::testing::TempDir() + "lane_tiny.onnx";
+  testing::write_linear_onnx(path, side, out, w, b);
+  FeatureSpec s;
+  s.kind = "onnx";
+  s.cameras = 2;
+  s.onnx_path = path;
+  s.onnx_input = side;
+  s.onnx_imagenet_norm = false;
+  s.aug_pad = 0;
+  auto fx = make_feature_extractor(s);
+  ASSERT_EQ(fx->dim(), 2 * out);
+  auto img = image(2, side, side, 10);
+  ObservationView o{2, side, side, img.data(), nullptr, 0};
+  std::vector<float> f(size_t(fx->dim()));
+  fx->extract(o, nullptr, f.data());
+  for (int cam = 0; cam < 2; ++cam)
+    for (int j = 0; j < out; ++j) {
+      // NCHW input x[c][y][x] = pixel / 255.
+      double y = b[size_t(j)];
+      for (int c = 0; c < 3; ++c)
+        for (int py = 0; py < side; ++py)
+          for (int px = 0; px < side; ++px) {
+            const int flat = (c * side + py) * side + px;
+            const double v = img[size_t(cam) * side * side * 3 + size_t(py * side + px) * 3 + c] / 255.0;
+            y += v * w[size_t(flat) * out + j];
+          }
+      EXPECT_NEAR(f[size_t(cam * out + j)], y, 1e-4) << "camera " << cam << " output " << j;
+    }
+  std::remove(path.c_str());
+}
+
+TEST(OnnxFeatures, FileThatDoesNotLoadIsAClearError) {
+  const std::string path = ::testing::TempDir() + "lane_garbage.onnx";
+  std::ofstream(path) << "this is not a protobuf";
+  FeatureSpec s;
+  s.kind = "onnx";
+  s.onnx_path = path;
+  try {
+    make_feature_extractor(s);
+    FAIL() << "expected FeatureError";
+  } catch (const FeatureError& e) {
+    EXPECT_NE(std::string(e.what()).find("cannot load model"), std::string::npos) << e.what();
+  }
+  s.onnx_path = "/nonexistent/model.onnx";
+  EXPECT_THROW(make_feature_extractor(s), FeatureError);
+  std::remove(path.c_str());
+}
+
+TEST(StateFeatures, CopiesStateAndRejectsNaNAndSize) {
+  FeatureSpec s;
+  s.kind = "state";
+  s.state_dim = 2;
+  auto fx = make_feature_extractor(s);
+  float st[2] = {1.5f, -2.0f}, f[2];
+  fx->extract({0, 0, 0, nullptr, st, 2}, nullptr, f);
+  EXPECT_EQ(f[0], 1.5f);
+  EXPECT_EQ(f[1], -2.0f);
+  st[1] = NAN;
+  EXPECT_THROW(fx->extract({0, 0, 0, nullptr, st, 2}, nullptr, f), FeatureError);
+  EXPECT_THROW(fx->extract({0, 0, 0, nullptr, st, 1}, nullptr, f), FeatureError);
+  s.kind = "nope";
+  EXPECT_THROW(make_feature_extractor(s), FeatureError);
+}
+
+}  // namespace
+}  // namespace lane::embedder

@@ -1,0 +1,112 @@
+// Gradient checks of every term of the LaNE loss (Eq. 7-9), both dynamics variants.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "embedder/model.h"
+
+namespace lane::embedder {
+namespace {
+
+using Md = nn::Matd;
+
+Md randm(Eigen::Index r, Eigen::Index c, std::mt19937& rng, double s = 1) {
+  std::normal_distribution<double> n(0, s);
+  Md m(r, c);
+  for (Eigen::Index i = 0; i < m.size(); ++i) m.data()[i] = n(rng);
+  return m;
+}
+
+struct Case {
+  Dynamics dyn;
+  LossWeights lw;
+  const char* name;
+  nn::Act act = nn::Act::kTanh;  // smooth: finite differences never straddle a ReLU kink
+  double tol = 1e-5;  // relative, floor 1e-2: FD round-off on a loss of ~100 is ~1e-8 absolute; a wrong term ~1e-1
+};
+
+void gradcheck(const Case& cs) {
+  std::mt19937 rng(11);
+  ModelSpec spec;
+  spec.feature_dim = 6;
+  spec.latent_dim = 3;
+  spec.action_dim = 2;
+  spec.hidden = {5, 4};
+  spec.dynamics = cs.dyn;
+  spec.activation = cs.act;
+  spec.recon_std = 0.5;
+  spec.transition_noise = 1e-2;
+  EmbedModel<double> m(spec, rng);
+  // Larger transition weights than the identity-like init, so A = I + u v^T is exercised.
+  for (auto* p : m.params())
+    if (p->name.rfind("trans", 0) == 0) p->value = randm(p->value.rows(), p->value.cols(), rng, 0.4);
+  const int n = 4;
+  Md w = randm(6, n, rng), a = randm(2, n, rng), w2 = randm(6, n, rng), eps = randm(3, n, rng);
+  m.zero_grad();
+  const LossTerms t = m.loss(w, a, w2, eps, cs.lw, true);
+  ASSERT_TRUE(std::isfinite(t.total));
+  ASSERT_GT(std::abs(t.total), 1e-3) << cs.name;
+  for (auto* p : m.params()) {
+    const Md analytic = p->grad;
+    double worst = 0;
+    for (Eigen::Index i = 0; i < p->value.size(); ++i) {
+      const double keep = p->value.data()[i], h = 1e-6;
+      p->value.data()[i] = keep + h;
+      const double fp = m.loss(w, a, w2, eps, cs.lw, false).total;
+      p->value.data()[i] = keep - h;
+      const double fm = m.loss(w, a, w2, eps, cs.lw, false).total;
+      p->value.data()[i] = keep;
+      const double num = (fp - fm) / (2 * h), an = analytic.data()[i];
+      worst = std::max(worst, std::abs(an - num) / std::max(1e-2, std::abs(an) + std::abs(num)));
+    }
+    EXPECT_LT(worst, cs.tol) << cs.name << ": " << p->name;
+  }
+}
+
+TEST(ModelGrad, Reconstruction) { gradcheck({Dynamics::kLocallyLinear, {1, 0, 0, 0}, "recon"}); }
+TEST(ModelGrad, ReconstructionNext) { gradcheck({Dynamics::kLocallyLinear, {0, 1, 0, 0}, "recon_next"}); }
+TEST(ModelGrad, KlPrior) { gradcheck({Dynamics::kLocallyLinear, {0, 0, 1, 0}, "kl_prior"}); }
+TEST(ModelGrad, DynamicsKlFullCovariance) { gradcheck({Dynamics::kLocallyLinear, {0, 0, 0, 1}, "dynamics"}); }
+TEST(ModelGrad, AllTerms) { gradcheck({Dynamics::kLocallyLinear, {1, 1, 1, 0.7}, "all"}); }
+TEST(ModelGrad, NonLinearAblation) { gradcheck({Dynamics::kNonLinear, {1, 1, 1, 0.7}, "nonlinear"}); }
+TEST(ModelGrad, NonLinearDynamicsKl) { gradcheck({Dynamics::kNonLinear, {0, 0, 0, 1}, "nonlinear dyn"}); }
+// ReLU (the default): kinks allow ~1e-5 finite-difference error; a wrong gradient scores ~1e-1.
+TEST(ModelGrad, AllTermsRelu) { gradcheck({Dynamics::kLocallyLinear, {1, 1, 1, 0.7}, "relu", nn::Act::kRelu, 1e-3}); }
+
+TEST(Model, KlPriorHandValue) {
+  // With a zero encoder (mu = 0, raw log-std 0 -> log sigma = (lo+hi)/2), KL = k/2 (s^2 - 1 - 2 log s).
+  std::mt19937 rng(1);
+  ModelSpec spec;
+  spec.feature_dim = 3;
+  spec.latent_dim = 2;
+  spec.action_dim = 1;
+  spec.hidden = {4};
+  spec.log_std_min = -1;
+  spec.log_std_max = 1;  // log sigma = 0 -> KL prior 0
+  EmbedModel<double> m(spec, rng);
+  for (auto* p : m.params())
+    if (p->name.rfind("enc", 0) == 0) p->value.setZero();
+  Md w = Md::Ones(3, 2), a = Md::Zero(1, 2), eps = Md::Zero(2, 2);
+  EXPECT_NEAR(m.loss(w, a, w, eps, {}, false).kl_prior, 0.0, 1e-12);
+  spec.log_std_min = -2;
+  spec.log_std_max = 0;  // log sigma = -1: per dim 0.5 (e^-2 - 1 + 2)
+  EmbedModel<double> m2(spec, rng);
+  for (auto* p : m2.params())
+    if (p->name.rfind("enc", 0) == 0) p->value.setZero();
+  EXPECT_NEAR(m2.loss(w, a, w, eps, {}, false).kl_prior, 2 * 0.5 * (std::exp(-2.0) + 1), 1e-12);
+}
+
+TEST(Model, ShapeMismatchThrows) {
+  std::mt19937 rng(1);
+  ModelSpec spec;
+  spec.feature_dim = 4;
+  spec.hidden = {8};
+  EmbedModel<float> m(spec, rng);
+  nn::Matf w = nn::Matf::Zero(5, 2), mu;
+  EmbedModel<float>::EncodeWorkspace ws;
+  EXPECT_THROW(m.encode_mean(nn::cmap(w), mu, ws), nn::ShapeError);
+}
+
+}  // namespace
+}  // namespace lane::embedder
