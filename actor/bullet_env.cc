@@ -27,15 +27,15 @@ class BulletEnv : public Env {
  public:
   explicit BulletEnv(const EnvConfig& cfg) : cfg_(cfg) {
     task_ = make_task(cfg.task);
-    if (!task_) throw EnvError("unknown task '" + cfg.task + "'");
+    if (!task_) throw EnvError("unknown task '" + cfg.task + "'", true);
     try {
       model_ = std::make_unique<RobotModel>(RobotModel::load_file(
           cfg.robot_urdf.empty() ? default_robot_urdf() : cfg.robot_urdf));
     } catch (const RobotModelError& e) {
-      throw EnvError(e.what());
+      throw EnvError(e.what(), true);
     }
     if (!(cfg.policy_hz > 0) || cfg.physics_hz < cfg.policy_hz)
-      throw EnvError("env.physics_hz must be >= env.policy_hz > 0");
+      throw EnvError("env.physics_hz must be >= env.policy_hz > 0", true);
     substeps_ = std::max(1, static_cast<int>(std::lround(cfg.physics_hz / cfg.policy_hz)));
     lim_.max_translation = cfg.max_translation;
     lim_.max_rotation = cfg.max_rotation;

@@ -7,6 +7,7 @@
 #include <GL/glext.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <mutex>
 #include <string>
@@ -25,6 +26,10 @@ EglContext& egl() {
   static EglContext ctx;
   static std::once_flag once;
   std::call_once(once, [] {
+    // llvmpipe: rasterise in the calling thread. For 64x64 images the hand-off to worker
+    // threads costs more than it saves (measured 5x), and an actor should use one core.
+    // An LP_NUM_THREADS already set by the user wins.
+    setenv("LP_NUM_THREADS", "0", 0);
     auto get_display = reinterpret_cast<PFNEGLGETPLATFORMDISPLAYEXTPROC>(
         eglGetProcAddress("eglGetPlatformDisplayEXT"));
     if (!get_display) { ctx.error = "EGL: no eglGetPlatformDisplayEXT"; return; }

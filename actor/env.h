@@ -51,7 +51,9 @@ class Env {
 };
 
 struct EnvError : std::runtime_error {
-  using std::runtime_error::runtime_error;
+  explicit EnvError(const std::string& what, bool bad_config = false)
+      : std::runtime_error(what), bad_config(bad_config) {}
+  bool bad_config;  // caused by a configuration value (unknown task, URDF that does not load)
 };
 
 // Throws EnvError for an unknown task, a robot URDF that does not load, or no EGL/OpenGL when

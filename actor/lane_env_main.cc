@@ -42,7 +42,13 @@ int main(int argc, char** argv) {
     lane::register_env_config(cfg, &ec);
     lane::apply_config(cfg, common);
     if (!task.empty()) cfg.set("env.task=" + task);  // validated against the task list
-    auto env = lane::make_env(ec);
+    std::unique_ptr<lane::Env> env;
+    try {
+      env = lane::make_env(ec);
+    } catch (const lane::EnvError& e) {
+      if (e.bad_config) throw lane::ConfigError(e.what());  // exit 2
+      throw;
+    }
     if (demos->parsed()) {
       // Keep only successful demos; try at most 2n seeds.
       lane::DemoSummary total;
@@ -59,7 +65,7 @@ int main(int argc, char** argv) {
                   static_cast<long long>(total.records), out.c_str());
       return total.successes == n_demos ? 0 : 1;
     }
-    auto pol = lane::make_policy(policy, ec.task);
+    auto pol = lane::make_env_policy(policy, ec.task);
     std::unique_ptr<lane::FrameWriter> writer;
     if (!frames_dir.empty() || !video.empty())
       writer = std::make_unique<lane::FrameWriter>(frames_dir, video, ec.policy_hz, scale);

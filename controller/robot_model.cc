@@ -1,5 +1,6 @@
 #include "controller/robot_model.h"
 
+#include <console_bridge/console.h>
 #include <urdf_parser/urdf_parser.h>
 
 #include <fstream>
@@ -61,6 +62,8 @@ RobotModel RobotModel::load_file(const std::string& path, const std::string& tcp
 
 RobotModel RobotModel::load_string(const std::string& xml, const std::string& tcp_link) {
   urdf::ModelInterfaceSharedPtr m;
+  // urdfdom reports parse details through console_bridge on stderr; our error is one line.
+  console_bridge::setLogLevel(console_bridge::CONSOLE_BRIDGE_LOG_NONE);
   try {
     m = urdf::parseURDF(xml);
   } catch (const std::exception& e) {
