@@ -5,13 +5,13 @@
 namespace lane {
 namespace {
 
-class ZeroPolicy : public Policy {
+class ZeroPolicy : public EnvPolicy {
  public:
   void reset(uint64_t) override {}
   Action act(const Env&, const Observation&) override { return Action{}; }
 };
 
-class RandomPolicy : public Policy {
+class RandomPolicy : public EnvPolicy {
  public:
   void reset(uint64_t seed) override { rng_.seed(seed ^ 0x9e3779b97f4a7c15ull); }
   Action act(const Env&, const Observation&) override {
@@ -24,7 +24,7 @@ class RandomPolicy : public Policy {
   std::mt19937_64 rng_;
 };
 
-class ScriptedPolicy : public Policy {
+class ScriptedPolicy : public EnvPolicy {
  public:
   explicit ScriptedPolicy(const std::string& task) : demo_(make_demonstrator(task)) {}
   void reset(uint64_t) override { demo_->reset(); }
@@ -37,7 +37,7 @@ class ScriptedPolicy : public Policy {
 
 Action scripted_act(Demonstrator& demo, const Env& env) { return demo.act(env.true_state()); }
 
-std::unique_ptr<Policy> make_policy(const std::string& name, const std::string& task) {
+std::unique_ptr<EnvPolicy> make_env_policy(const std::string& name, const std::string& task) {
   if (name == "zero") return std::make_unique<ZeroPolicy>();
   if (name == "random") return std::make_unique<RandomPolicy>();
   if (name == "scripted") return std::make_unique<ScriptedPolicy>(task);

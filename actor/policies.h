@@ -1,5 +1,5 @@
 // Non-learning policies for tools and tests: zero, uniform random (seeded local engine) and the
-// scripted demonstrator (privileged true state). One Policy per episode stream; not thread-safe.
+// scripted demonstrator (privileged true state). One EnvPolicy per episode stream; not thread-safe.
 #pragma once
 
 #include <memory>
@@ -11,15 +11,15 @@
 
 namespace lane {
 
-class Policy {
+class EnvPolicy {
  public:
-  virtual ~Policy() = default;
+  virtual ~EnvPolicy() = default;
   virtual void reset(uint64_t seed) = 0;
   virtual Action act(const Env& env, const Observation& obs) = 0;
 };
 
 // "zero" | "random" | "scripted"; throws std::invalid_argument otherwise.
-std::unique_ptr<Policy> make_policy(const std::string& name, const std::string& task);
+std::unique_ptr<EnvPolicy> make_env_policy(const std::string& name, const std::string& task);
 
 // The scripted demonstrator acting on the env's true state.
 Action scripted_act(Demonstrator& demo, const Env& env);

@@ -87,7 +87,7 @@ TEST(Controller, OneStepMovesAtMostTheActionLimit) {
 TEST(Controller, JointLimitsHoldUnderRandomActions) {
   const RobotModel model = RobotModel::load_file(default_robot_urdf());
   auto env = make_env(state_cfg("lift"));
-  auto pol = make_policy("random", "lift");
+  auto pol = make_env_policy("random", "lift");
   const double tol = 0.02;  // rad: constraint softness
   for (uint64_t seed = 0; seed < 4; ++seed) {
     pol->reset(seed);
