@@ -1,0 +1,170 @@
+#include "embedder/service.h"
+
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+
+#include "core/batch_client.h"
+#include "core/channels.h"
+#include "core/clock.h"
+#include "core/record_db.h"
+#include "core/signals.h"
+#include "lane/bonus_t.hpp"
+#include "lane/embedder_status_t.hpp"
+
+namespace lane::embedder {
+
+EmbedderService::EmbedderService(Node& node, const EmbedderConfig& cfg)
+    : node_(node), cfg_(cfg), emb_(std::make_unique<Embedder>(to_options(cfg))) {
+  if (!cfg.db.empty()) store_ = std::make_unique<CheckpointStore>(cfg.db);
+}
+
+void EmbedderService::start(bool scan_replay) {
+  node_.subscribe<transition_t>(
+      channel::kTransition, [this](const transition_t& t) { pending_.push_back(t); }, channel::kStreamQueue);
+  if (store_) {
+    if (auto c = store_->latest()) {
+      ModelSpec m;
+      FeatureSpec f;
+      decode_specs(c->specs, m, f);
+      if (m.feature_dim != emb_->feature_dim() || f.kind != cfg_.features)
+        throw ConfigError("checkpoint in " + cfg_.db + " has " + f.kind + " features of " +
+                          std::to_string(m.feature_dim) + " dims, config gives " + cfg_.features + " of " +
+                          std::to_string(emb_->feature_dim()));
+      nn::deserialize_params(c->params, emb_->params());
+      emb_->restore(c->model_version, c->env_steps);
+      spdlog::info("resumed model version {} ({} env steps) from {}", c->model_version, c->env_steps, cfg_.db);
+    }
+  }
+  if (!cfg_.demo_db.empty()) {
+    RecordDb demos(cfg_.demo_db);
+    int n = 0;
+    demos.for_each(
+        [&](int64_t, const transition_t& t) {
+          n += emb_->add_transition(t, false) >= 0;
+          return true;
+        },
+        0, -1, true);
+    spdlog::info("loaded {} demo records from {}", n, cfg_.demo_db);
+  }
+  if (scan_replay) {
+    BatchClientOptions bo;
+    bo.client = "embedder";
+    bo.mode = batch_request_t::MODE_SCAN;
+    BatchClient client(node_, bo);
+    int64_t after = 0;
+    int64_t added = 0;
+    for (;;) {
+      auto page = client.scan(after, cfg_.scan_page, 2.0);
+      if (!page) {
+        spdlog::warn("replay scan: no answer after id {}; continuing with the live stream", after);
+        break;
+      }
+      try {
+        added += emb_->add_scan(*page);
+      } catch (const FeatureError& e) {
+        spdlog::error("replay scan: rejected a page: {}", e.what());
+      }
+      if (!page->ids.empty()) after = page->ids.back();
+      if (page->scan_end || page->ids.empty()) break;
+    }
+    spdlog::info("replay scan: {} records cached", added);
+  }
+  ingest_pending();
+  if (emb_->status().model_version > 0) {
+    publish_bonuses(emb_->relabel());
+    publish_status();
+  }
+}
+
+void EmbedderService::ingest_pending() {
+  std::vector<int64_t> added;
+  for (const auto& t : pending_) {
+    try {
+      const int64_t i = emb_->add_transition(t, true);
+      if (i < 0) {
+        ++stats_.duplicates;
+      } else {
+        ++stats_.records;
+        added.push_back(i);
+      }
+    } catch (const FeatureError& e) {
+      ++stats_.rejected;
+      spdlog::error("rejected record actor {} episode {} step {}: {}", t.actor_id, t.episode_id, t.step, e.what());
+    }
+  }
+  pending_.clear();
+  if (!added.empty()) publish_bonuses(emb_->bonus_now(added));
+}
+
+void EmbedderService::step(int timeout_ms) {
+  node_.spin_once(timeout_ms);
+  ingest_pending();
+  const double until = mono_s() + cfg_.slice_ms / 1000.0;
+  bool ended = false;
+  while (!ended && mono_s() < until && (emb_->training() || emb_->round_due())) ended = emb_->work(10);
+  if (ended) {
+    ++stats_.rounds;
+    const auto all = emb_->relabel();
+    publish_bonuses(all);
+    publish_status();
+    save_checkpoint();
+    const auto& s = emb_->status();
+    spdlog::info("model {}: {} iters, recon mse {:.5f}, epsilon {:.4f}, near {:.3f}, {} transitions, {} demos",
+                 s.model_version, s.train_iters, s.loss.recon_mse, s.epsilon, s.near_fraction, s.n_transitions,
+                 s.n_demos);
+  }
+}
+
+void EmbedderService::run() {
+  while (!stop_requested()) step(emb_->training() ? 0 : 20);
+}
+
+void EmbedderService::publish_bonuses(const std::vector<BonusEntry>& b) {
+  if (b.empty()) return;
+  const size_t chunk = size_t(std::max(1, cfg_.bonus_chunk));
+  const int parts = int((b.size() + chunk - 1) / chunk);
+  for (int p = 0; p < parts; ++p) {
+    bonus_t m;
+    m.model_version = emb_->status().model_version;
+    const size_t lo = size_t(p) * chunk, hi = std::min(b.size(), lo + chunk);
+    m.n = int32_t(hi - lo);
+    for (size_t i = lo; i < hi; ++i) {
+      m.actor_id.push_back(b[i].key.actor_id);
+      m.episode_id.push_back(b[i].key.episode_id);
+      m.step.push_back(b[i].key.step);
+      m.bonus.push_back(b[i].bonus);
+    }
+    m.part = p;
+    m.parts = parts;
+    if (node_.publish(channel::kBonus, m) == 0) ++stats_.bonus_messages;
+  }
+}
+
+void EmbedderService::publish_status() {
+  const auto& s = emb_->status();
+  embedder_status_t m;
+  m.model_version = s.model_version;
+  m.epsilon = float(s.epsilon);
+  m.recon_loss = float(s.loss.recon_mse);
+  m.kl_loss = float(s.loss.kl_prior);
+  m.dynamics_loss = float(s.loss.dynamics);
+  m.near_fraction = float(s.near_fraction);
+  m.n_transitions = s.n_transitions;
+  m.n_demos = s.n_demos;
+  m.train_iters = s.train_iters;
+  if (node_.publish(channel::kEmbedder, m) == 0) ++stats_.status_messages;
+}
+
+void EmbedderService::save_checkpoint() {
+  if (!store_) return;
+  Checkpoint c;
+  c.model_version = emb_->status().model_version;
+  c.env_steps = emb_->env_steps();
+  c.epsilon = emb_->status().epsilon;
+  c.specs = encode_specs(emb_->model().spec(), emb_->options().features);
+  c.params = nn::serialize_params(emb_->params());
+  store_->save(c, cfg_.keep_checkpoints);
+}
+
+}  // namespace lane::embedder

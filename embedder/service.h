@@ -1,0 +1,51 @@
+// The embedder service loop over LCM: LANE_TRANSITION in (the same stream the replay reads), the
+// replay's scan mode at start (cache fill after a restart), training in time slices between
+// message handling, LANE_BONUS (chunked) and LANE_EMBEDDER status out, SQLite checkpoints.
+// Borrows the Node; owns the Embedder. Handlers only queue; records are processed (and bad ones
+// rejected with a log line, nothing published) outside LCM's callback. One thread.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "core/node.h"
+#include "embedder/checkpoint.h"
+#include "embedder/embedder.h"
+#include "embedder/embedder_config.h"
+
+namespace lane::embedder {
+
+struct ServiceStats {
+  uint64_t records = 0, rejected = 0, duplicates = 0, bonus_messages = 0, status_messages = 0, rounds = 0;
+};
+
+class EmbedderService {
+ public:
+  // Throws FeatureError / ConfigError (bad features, a checkpoint of other sizes), StorageError.
+  EmbedderService(Node& node, const EmbedderConfig& cfg);
+  // Subscribes, restores the newest checkpoint, loads demo_db, scans the replay (when enabled)
+  // and, with a trained model, relabels everything once.
+  void start(bool scan_replay);
+  // One iteration: handle messages up to timeout_ms, ingest, bonus new records, train a slice,
+  // relabel + publish + checkpoint when a round ends.
+  void step(int timeout_ms);
+  void run();  // until stop_requested()
+
+  Embedder& embedder() { return *emb_; }
+  const ServiceStats& stats() const { return stats_; }
+
+ private:
+  void ingest_pending();
+  void publish_bonuses(const std::vector<BonusEntry>& b);
+  void publish_status();
+  void save_checkpoint();
+  Node& node_;
+  EmbedderConfig cfg_;
+  std::unique_ptr<Embedder> emb_;
+  std::unique_ptr<CheckpointStore> store_;
+  std::vector<transition_t> pending_;
+  ServiceStats stats_;
+};
+
+}  // namespace lane::embedder

@@ -1,0 +1,108 @@
+#include "embedder/tools.h"
+
+#include <Eigen/Eigenvalues>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "core/config.h"
+#include "core/nn/serialize.h"
+#include "embedder/checkpoint.h"
+#include "embedder/embedder_config.h"
+
+namespace lane::embedder {
+
+LoadedModel load_model(const std::string& db_path) {
+  CheckpointStore store(db_path);
+  auto c = store.latest();
+  if (!c) throw ConfigError("no embedder checkpoint in " + db_path);
+  LoadedModel m;
+  decode_specs(c->specs, m.spec, m.features);
+  m.version = c->model_version;
+  std::mt19937 rng(0);
+  m.model = std::make_unique<EmbedModel<float>>(m.spec, rng);
+  nn::deserialize_params(c->params, m.model->params());
+  m.extractor = make_feature_extractor(m.features);
+  if (m.extractor->dim() != m.spec.feature_dim)
+    throw FeatureError("checkpoint features give " + std::to_string(m.extractor->dim()) + " dims, model expects " +
+                       std::to_string(m.spec.feature_dim));
+  return m;
+}
+
+nn::Matf LoadedModel::embed(const nn::Matf& w) const {
+  EmbedModel<float>::EncodeWorkspace ws;
+  nn::Matf mu;
+  model->encode_mean(nn::cmap(w), mu, ws);
+  return mu;
+}
+
+std::vector<float> png_features(const LoadedModel& m, const std::string& path) {
+  cv::Mat bgr = cv::imread(path, cv::IMREAD_COLOR);
+  if (bgr.empty()) throw FeatureError("cannot read image '" + path + "'");
+  const int cams = m.features.cameras;
+  if (bgr.cols % cams != 0)
+    throw FeatureError("'" + path + "': width " + std::to_string(bgr.cols) + " is not " + std::to_string(cams) +
+                       " cameras side by side");
+  const int w = bgr.cols / cams, h = bgr.rows;
+  std::vector<uint8_t> buf(size_t(cams) * h * w * 3);
+  for (int c = 0; c < cams; ++c) {
+    cv::Mat rgb(h, w, CV_8UC3, buf.data() + size_t(c) * h * w * 3);
+    cv::cvtColor(bgr(cv::Rect(c * w, 0, w, h)), rgb, cv::COLOR_BGR2RGB);
+  }
+  std::vector<float> f(size_t(m.extractor->dim()));
+  m.extractor->extract({cams, h, w, buf.data(), nullptr, 0}, nullptr, f.data());
+  return f;
+}
+
+std::vector<float> maze_features(const LoadedModel& m, const PointMaze& maze, const MazeState& s) {
+  std::vector<uint8_t> img;
+  maze.render(s, img);
+  std::vector<float> f(size_t(m.extractor->dim()));
+  m.extractor->extract({1, maze.height_px(), maze.width_px(), img.data(), nullptr, 0}, nullptr, f.data());
+  return f;
+}
+
+nn::Matf pairwise_distances(const nn::Matf& z) {
+  nn::Matf d(z.cols(), z.cols());
+  for (Eigen::Index i = 0; i < z.cols(); ++i)
+    for (Eigen::Index j = 0; j < z.cols(); ++j) d(i, j) = (z.col(i) - z.col(j)).norm();
+  return d;
+}
+
+void write_projection_png(const std::string& path, const nn::Matf& demo_z, const std::vector<float>& demo_progress,
+                          const std::vector<int>& demo_id, const nn::Matf& other_z, int size) {
+  const Eigen::Index k = std::max(demo_z.rows(), other_z.rows());
+  nn::Matf all(k, demo_z.cols() + other_z.cols());
+  if (demo_z.cols()) all.leftCols(demo_z.cols()) = demo_z;
+  if (other_z.cols()) all.rightCols(other_z.cols()) = other_z;
+  if (all.cols() < 2) throw FeatureError("project: fewer than two latents to project");
+  const Eigen::VectorXf mean = all.rowwise().mean();
+  const nn::Matf c = all.colwise() - mean;
+  Eigen::SelfAdjointEigenSolver<nn::Matf> es(c * c.transpose() / float(all.cols()));
+  // Eigenvalues ascending: the last two columns are the principal axes.
+  nn::Matf axes(k, 2);
+  axes.col(0) = es.eigenvectors().col(k - 1);
+  axes.col(1) = k > 1 ? es.eigenvectors().col(k - 2) : es.eigenvectors().col(k - 1);
+  const nn::Matf p = axes.transpose() * c;
+  const float lo0 = p.row(0).minCoeff(), hi0 = p.row(0).maxCoeff(), lo1 = p.row(1).minCoeff(), hi1 = p.row(1).maxCoeff();
+  const int margin = 30;
+  auto px = [&](Eigen::Index j) {
+    const float x = (p(0, j) - lo0) / std::max(1e-6f, hi0 - lo0), y = (p(1, j) - lo1) / std::max(1e-6f, hi1 - lo1);
+    return cv::Point(margin + int(x * (size - 2 * margin)), size - margin - int(y * (size - 2 * margin)));
+  };
+  cv::Mat img(size, size, CV_8UC3, cv::Scalar(255, 255, 255));
+  for (Eigen::Index j = demo_z.cols(); j < all.cols(); ++j)
+    cv::circle(img, px(j), 2, cv::Scalar(170, 170, 170), cv::FILLED, cv::LINE_AA);
+  for (Eigen::Index j = 0; j < demo_z.cols(); ++j) {
+    if (j > 0 && demo_id[size_t(j)] == demo_id[size_t(j - 1)])
+      cv::line(img, px(j - 1), px(j), cv::Scalar(120, 120, 120), 1, cv::LINE_AA);
+  }
+  for (Eigen::Index j = 0; j < demo_z.cols(); ++j) {
+    const float t = demo_progress[size_t(j)];
+    cv::circle(img, px(j), 4, cv::Scalar(255 * (1 - t), 40, 255 * t), cv::FILLED, cv::LINE_AA);  // BGR
+  }
+  cv::putText(img, "PCA of latents: demos blue (start) -> red (goal), episodes grey", cv::Point(10, 18),
+              cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+  if (!cv::imwrite(path, img)) throw FeatureError("cannot write '" + path + "'");
+}
+
+}  // namespace lane::embedder

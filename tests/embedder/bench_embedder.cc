@@ -1,0 +1,61 @@
+// lane-bench-embedder: relabel_100k_s (recompute latents + nearest demo + bonuses for 100k cached
+// transitions and 5 demos of 40 steps, default pixel features and model) and train_step_ms (one
+// Adam step of the full loss, batch 128). One JSON object per figure per line.
+#include <chrono>
+#include <cstdio>
+#include <random>
+
+#include "core/cli.h"
+#include "core/nn/optim.h"
+#include "embedder/embedder.h"
+#include "embedder/embedder_config.h"
+
+using namespace lane;
+using namespace lane::embedder;
+
+int main(int argc, char** argv) {
+  CLI::App app{"lane-bench-embedder: relabel and training-step timings"};
+  int n = 100000, threads = 2, steps = 30;
+  app.add_option("--transitions", n, "cached transitions");
+  app.add_option("--threads", threads, "numeric threads");
+  app.add_option("--train-steps", steps, "training steps timed");
+  return run_cli(app, argc, argv, [&]() -> int {
+    nn::set_num_threads(threads);
+    EmbedderConfig ec;  // defaults: pixels (2 cameras, 16 px: 1536 dims), 3 x 256 hidden, 16-d latent
+    EmbedderOptions o = to_options(ec);
+    o.aug_views = 0;  // relabel reads only the unaugmented view; keeps the 100k fill fast
+    Embedder e(o);
+    std::mt19937 rng(1);
+    std::uniform_int_distribution<int> px(0, 255);
+    const int h = 64, w = 64, ib = 2 * h * w * 3;
+    std::vector<uint8_t> img(static_cast<size_t>(ib), uint8_t(0));
+    float a[7] = {0, 0, 0, 0, 0, 0, 0};
+    auto add = [&](int actor, int64_t ep, int step, bool demo, bool term) {
+      for (int i = 0; i < ib; i += 97) img[size_t(i)] = uint8_t(px(rng));
+      e.add_record({actor, ep, step}, {2, h, w, img.data(), nullptr, 0}, a, 7, demo, term, !demo);
+    };
+    for (int d = 0; d < 5; ++d)
+      for (int t = 0; t <= 40; ++t) add(-1, d, t, true, t == 40);
+    for (int ep = 0; int64_t(e.cache().n_transitions()) < n + 200; ++ep)
+      for (int t = 0; t <= 40 && int64_t(e.cache().n_transitions()) < n + 200; ++t) add(0, ep, t, false, false);
+    e.restore(1, 0);  // treat the initial model as trained
+    auto t0 = std::chrono::steady_clock::now();
+    const auto b = e.relabel();
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    std::printf("{\"bench\": \"embedder\", \"name\": \"relabel_100k_s\", \"value\": %.4f, \"unit\": \"s\", "
+                "\"baseline\": 2.0, \"ratio\": %.3f, \"n\": %zu, \"config\": \"pixels 1536-d, 3x256, 5 demos x 40, "
+                "%d threads\"}\n",
+                s, s / 2.0, b.size(), threads);
+    Trainer tr(e.model(), o.train, 3);
+    tr.begin_round();
+    tr.step(e.cache());  // warm-up (allocation)
+    t0 = std::chrono::steady_clock::now();
+    int done = 0;
+    for (int i = 0; i < steps && tr.step(e.cache()); ++i) ++done;
+    const double ms = 1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / std::max(1, done);
+    std::printf("{\"bench\": \"embedder\", \"name\": \"train_step_ms\", \"value\": %.3f, \"unit\": \"ms\", \"n\": %d, "
+                "\"config\": \"batch 128, pixels 1536-d, 3x256, %d threads\"}\n",
+                ms, done, threads);
+    return 0;
+  });
+}

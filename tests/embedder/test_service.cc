@@ -1,0 +1,122 @@
+// The service over the in-memory bus: transitions in, bonuses and status out, a NaN record
+// rejected with nothing published for it, and resume from the SQLite checkpoint.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <set>
+
+#include "core/channels.h"
+#include "core/node.h"
+#include "core/transport.h"
+#include "embedder/service.h"
+#include "lane/bonus_t.hpp"
+#include "lane/embedder_status_t.hpp"
+
+namespace lane::embedder {
+namespace {
+
+transition_t record(int actor, int64_t ep, int step, float x, float y, bool demo, bool terminal) {
+  transition_t t{};
+  t.actor_id = actor;
+  t.episode_id = ep;
+  t.step = step;
+  t.is_demo = demo;
+  t.terminal = terminal;
+  t.action_dim = 2;
+  t.action = {0.1f, -0.1f};
+  t.n_cameras = 0;
+  t.height = t.width = 0;
+  t.image_bytes = 0;
+  t.proprio_dim = 2;
+  t.proprio = {x, y};
+  return t;
+}
+
+TEST(EmbedderService, BonusesStatusRejectAndResume) {
+  const std::string db = ::testing::TempDir() + "lane_embedder_service_test.db";
+  std::remove(db.c_str());
+  EmbedderConfig c;
+  c.features = "state";
+  c.state_dim = 2;
+  c.action_dim = 2;
+  c.hidden = 16;
+  c.layers = 1;
+  c.embed_every = 20;
+  c.embed_iters = 40;
+  c.batch = 16;
+  c.db = db;
+  auto bus = std::make_shared<MemoryBus>();
+  MemoryTransport ts(bus), tc(bus);
+  Node svc_node(ts, "embedder"), client(tc, "test");
+  std::vector<bonus_t> bonuses;
+  std::vector<embedder_status_t> status;
+  client.subscribe<bonus_t>(channel::kBonus, [&](const bonus_t& b) { bonuses.push_back(b); }, 4096);
+  client.subscribe<embedder_status_t>(channel::kEmbedder, [&](const embedder_status_t& s) { status.push_back(s); }, 64);
+  {
+    EmbedderService svc(svc_node, c);
+    svc.start(false);
+    // One demo of 4 steps along x, then 24 env steps of an episode near the demo.
+    for (int t = 0; t <= 4; ++t) {
+      auto r = record(-1, 0, t, 0.25f * t, 0, true, t == 4);
+      client.publish(channel::kTransition, r);
+    }
+    for (int t = 0; t <= 24; ++t) {
+      auto r = record(0, 1, t, 0.04f * t, 0.01f * (t % 3), false, false);
+      client.publish(channel::kTransition, r);
+    }
+    auto bad = record(0, 2, 1, NAN, 0, false, false);
+    client.publish(channel::kTransition, bad);
+    for (int i = 0; i < 200 && status.empty(); ++i) {
+      svc.step(0);
+      client.spin_once(0);
+    }
+    ASSERT_EQ(status.size(), 1u);
+    EXPECT_EQ(status[0].model_version, 1);
+    EXPECT_EQ(status[0].n_demos, 1);
+    EXPECT_EQ(status[0].n_transitions, 4 + 24);
+    EXPECT_GT(status[0].epsilon, 0);
+    EXPECT_EQ(svc.stats().rejected, 1u);
+    // The relabel covers every transition, in parts of one model version; the NaN record never appears.
+    std::set<std::tuple<int, int64_t, int>> keys;
+    for (auto& b : bonuses) {
+      EXPECT_EQ(b.model_version, 1);
+      for (int i = 0; i < b.n; ++i) {
+        keys.insert({b.actor_id[size_t(i)], b.episode_id[size_t(i)], b.step[size_t(i)]});
+        EXPECT_GE(b.bonus[size_t(i)], 0);
+        EXPECT_LE(b.bonus[size_t(i)], float(c.r_e));
+        if (b.actor_id[size_t(i)] == -1 && b.step[size_t(i)] == 4) EXPECT_EQ(b.bonus[size_t(i)], 0) << "goal state";
+        if (b.actor_id[size_t(i)] == -1 && b.step[size_t(i)] == 3)
+          EXPECT_NEAR(b.bonus[size_t(i)], 0.98f, 1e-6) << "one step before the goal, on the demo";
+      }
+    }
+    EXPECT_EQ(keys.size(), 28u);
+    EXPECT_EQ(keys.count({0, 2, 1}), 0u);
+    // A new record gets a bonus from the current model at once.
+    bonuses.clear();
+    auto late = record(0, 1, 25, 0.5f, 0, false, false);
+    client.publish(channel::kTransition, late);
+    svc.step(0);
+    client.spin_once(0);
+    ASSERT_EQ(bonuses.size(), 1u);
+    EXPECT_EQ(bonuses[0].n, 1);
+    EXPECT_EQ(bonuses[0].step[0], 25);
+  }
+  // Restart: the checkpoint restores model version 1.
+  MemoryTransport ts2(bus);
+  Node node2(ts2, "embedder");
+  EmbedderService svc2(node2, c);
+  svc2.start(false);
+  EXPECT_EQ(svc2.embedder().status().model_version, 1);
+  // A config whose features differ from the checkpoint is refused.
+  EmbedderConfig c3 = c;
+  c3.state_dim = 3;
+  MemoryTransport ts3(bus);
+  Node node3(ts3, "embedder");
+  EmbedderService svc3(node3, c3);
+  EXPECT_THROW(svc3.start(false), ConfigError);
+  std::remove(db.c_str());
+}
+
+}  // namespace
+}  // namespace lane::embedder
