@@ -174,7 +174,7 @@ class Drawer : public Task {
  public:
   const char* name() const override { return "drawer"; }
   int max_steps() const override { return 30; }
-  Eigen::Vector3d home() const override { return {0.48, 0.0, 0.16}; }
+  Eigen::Vector3d home() const override { return {0.54, 0.0, 0.15}; }
   void build(SimWorld& w, std::mt19937_64& rng) override {
     ArticulatedSpec d;
     const double y = uniform(rng, -0.03, 0.03);
