@@ -125,7 +125,11 @@ int main(int argc, char** argv) {
     nn::set_num_threads(ec.threads);
     if (distance->parsed()) return run_distance(model_path, pngs, states);
     if (project->parsed()) return run_project(model_path, records, out, max_points);
-    to_options(ec);  // config consistency before any I/O
+    try {  // config and features (e.g. an ONNX file that does not load) checked before any LCM I/O
+      make_feature_extractor(to_options(ec).features);
+    } catch (const FeatureError& e) {
+      throw ConfigError(std::string("embedder features: ") + e.what());
+    }
     install_stop_handlers();
     auto transport = make_lcm_transport(lcm_url(common));
     Node node(*transport, "embedder");
