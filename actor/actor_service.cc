@@ -1,0 +1,259 @@
+#include "actor/actor_service.h"
+
+#include <spdlog/spdlog.h>
+
+#include <cmath>
+
+#include "actor/demo_recorder.h"
+#include "core/channels.h"
+#include "core/clock.h"
+#include "core/control.h"
+#include "core/signals.h"
+#include "lane/episode_t.hpp"
+
+namespace lane {
+
+void register_actor_config(Config& cfg, ActorConfig* c) {
+  cfg.add("actor.count", &c->count, 1, 64, "actors in the run");
+  cfg.add("actor.eval_every", &c->eval_every, 0, 10000000, "env steps between evaluation rounds (0 = off)");
+  cfg.add("actor.eval_episodes", &c->eval_episodes, 1, 1000, "episodes per evaluation round");
+  cfg.add("actor.max_steps", &c->max_steps, 0, int64_t(1) << 40, "stop after this many training steps (0 = never)");
+  cfg.add("actor.outbox_capacity", &c->outbox_capacity, 16, 1000000, "un-acked records kept before acting pauses");
+  cfg.add("actor.resend_timeout_s", &c->resend_timeout_s, 0.01, 60.0, "resend a record not acked this long");
+  cfg.add("actor.sync_with_learner", &c->sync_with_learner, "pace env steps to the learner's updates");
+  cfg.add("actor.max_lead_steps", &c->max_lead_steps, 1, int64_t(1) << 40, "steps an actor may run ahead of the learner");
+  cfg.set_borrowing(true);
+  cfg.add("run.seed", &c->seed, 0, int64_t(1) << 40, "seed of the run");
+  cfg.add("learner.utd", &c->utd, 0.01, 100.0, "learner updates per env step");
+  cfg.add("learner.learning_starts", &c->warmup_steps, 0, int64_t(1) << 40, "env steps before the first update");
+  cfg.add("security.key_file", &c->key_file, "MAC key file for policies and control (empty: $LANE_KEY_FILE or none)");
+  cfg.set_borrowing(false);
+}
+
+ActorService::ActorService(Node& node, std::unique_ptr<Env> env, const ActorConfig& cfg)
+    : node_(node),
+      env_(std::move(env)),
+      cfg_(cfg),
+      key_(MacKey::load(cfg.key_file)),
+      outbox_(OutboxOptions{cfg.id, now_us(), static_cast<size_t>(cfg.outbox_capacity), cfg.resend_timeout_s}),
+      heartbeat_(node, "actor"),
+      next_eval_at_(cfg.eval_every > 0 ? cfg.eval_every : -1),
+      epoch_(outbox_.options().actor_epoch),
+      rng_(static_cast<uint32_t>(cfg.seed * 1000003 + cfg.id * 7919 + 17)) {
+  node_.subscribe<policy_chunk_t>(channel::kPolicy, [this](const policy_chunk_t& c) { on_policy_chunk(c); },
+                                  channel::kChunkQueue);
+  node_.subscribe<ack_t>(channel::kAck, [this](const ack_t& a) { outbox_.on_ack(a); }, channel::kSmallQueue);
+  node_.subscribe<control_t>(channel::kControl, [this](const control_t& c) { on_control(c); }, channel::kSmallQueue);
+  node_.subscribe<stats_t>(channel::kStats, [this](const stats_t& s) { on_learner_stats(s); }, channel::kSmallQueue);
+  heartbeat_.set_state("running");
+}
+
+void ActorService::on_policy_chunk(const policy_chunk_t& c) {
+  if (c.version <= policy_version_) return;  // stale or repeated version
+  if (c.mac_size > 0) policy_macs_[c.payload_id] = c.mac;
+  auto r = policy_parts_.add(c.payload_id, c.index, c.count, c.total_size, c.data.data(), c.data.size(), mono_s());
+  if (r == Reassembler::Result::kRejected) {
+    ++n_.policies_refused;
+    policy_parts_.drop(c.payload_id);
+    return;
+  }
+  if (r != Reassembler::Result::kComplete) return;
+  std::vector<uint8_t> bytes = policy_parts_.take(c.payload_id);
+  std::vector<uint8_t> mac = std::move(policy_macs_[c.payload_id]);
+  policy_macs_.erase(c.payload_id);
+  if (key_ && !key_->verify(bytes.data(), bytes.size(), mac.data(), mac.size())) {
+    ++n_.policies_refused;
+    spdlog::warn("refused policy v{}: MAC does not verify; keeping v{}", c.version, policy_version_);
+    return;
+  }
+  try {
+    Policy p = Policy::from_bytes(bytes);
+    const PolicySpec& s = p.spec();
+    const EnvConfig& e = env_->config();
+    int want_cams = e.render ? 2 : 0;
+    if (s.action_dim != 7 || s.n_cameras != want_cams ||
+        (s.pixels() && (s.height != e.image_size || s.width != e.image_size)) ||
+        (s.proprio_dim != 0 && s.proprio_dim != env_->proprio_dim())) {
+      ++n_.policies_refused;
+      spdlog::warn("refused policy v{}: shapes (cams {}, {}x{}, proprio {}) do not fit this env; keeping v{}",
+                   c.version, s.n_cameras, s.height, s.width, s.proprio_dim, policy_version_);
+      return;
+    }
+    policy_.emplace(std::move(p));
+    policy_version_ = c.version;
+    ++n_.policies_accepted;
+    spdlog::info("policy v{} accepted ({} bytes)", c.version, bytes.size());
+  } catch (const std::exception& ex) {
+    ++n_.policies_refused;
+    spdlog::warn("refused policy v{}: {}; keeping v{}", c.version, ex.what(), policy_version_);
+  }
+}
+
+void ActorService::on_control(const control_t& c) {
+  if (!control_targets(c, "actor", node_.sender())) return;
+  if (!control_authentic(c, key_)) {
+    ++n_.controls_refused;
+    spdlog::warn("refused control '{}' from {}: MAC does not verify", c.command, c.header.sender);
+    return;
+  }
+  if (c.command == "evaluate") eval_requested_ = true;
+  else if (c.command == "pause") paused_ = true;
+  else if (c.command == "resume") paused_ = false;
+  else if (c.command == "shutdown") shutdown_ = true;
+}
+
+void ActorService::on_learner_stats(const stats_t& s) {
+  if (s.role != "learner") return;
+  for (int i = 0; i < s.n; ++i)
+    if (s.names[i] == "updates") {
+      learner_updates_ = static_cast<int64_t>(s.values[i]);
+      learner_seen_ = true;
+    }
+}
+
+void ActorService::send_due() {
+  for (const transition_t* r : outbox_.due(mono_s())) {
+    transition_t copy = *r;
+    node_.publish(channel::kTransition, copy);
+  }
+}
+
+void ActorService::publish_stats() {
+  double now = mono_s();
+  if (now - last_stats_s_ < 1.0) return;
+  last_stats_s_ = now;
+  lane::publish_stats(node_, "actor",
+                {{"env_steps", double(n_.env_steps)},
+                 {"episodes", double(n_.episodes)},
+                 {"eval_episodes", double(n_.eval_episodes)},
+                 {"policy_version", double(policy_version_)},
+                 {"policies_refused", double(n_.policies_refused)},
+                 {"outbox_pending", double(outbox_.pending())},
+                 {"resends", double(outbox_.resends())},
+                 {"clamped_actions", double(env_->stats().clamped_actions)},
+                 {"throttled_s", n_.throttled_s_x1000 / 1000.0}});
+  heartbeat_.set_detail("steps " + std::to_string(n_.env_steps) + " policy v" + std::to_string(policy_version_) +
+                        " outbox " + std::to_string(outbox_.pending()));
+}
+
+void ActorService::pump(int timeout_ms) {
+  node_.spin_once(timeout_ms);
+  send_due();
+  heartbeat_.tick();
+  publish_stats();
+}
+
+void ActorService::wait_for_learner() {
+  // Update-to-data control: this actor's share of the run's steps may lead the learner's
+  // updates / utd by at most max_lead_steps (the learner waits for data the same way).
+  double t0 = mono_s();
+  while (!stop_requested() && !shutdown_) {
+    bool full = outbox_.full();
+    bool ahead = false;
+    if (cfg_.sync_with_learner) {
+      double allowed = (cfg_.warmup_steps + learner_updates_ / cfg_.utd) / cfg_.count + cfg_.max_lead_steps;
+      ahead = n_.env_steps >= allowed;
+    }
+    if (!full && !ahead && !paused_) break;
+    pump(20);
+  }
+  n_.throttled_s_x1000 += static_cast<int64_t>((mono_s() - t0) * 1000);
+}
+
+void ActorService::publish_record(int32_t step, const Observation& obs, const Action* a, const StepResult* r) {
+  RecordMeta m;
+  m.actor_id = cfg_.id;
+  m.actor_epoch = epoch_;
+  m.episode_id = episode_id_;
+  m.policy_version = static_cast<int32_t>(policy_version_);
+  m.is_demo = false;
+  m.sender = node_.sender();
+  outbox_.add(make_record(m, env_->task(), step, 0, obs, a, r));  // Outbox stamps the seq
+  send_due();
+}
+
+Action ActorService::choose_action(const Observation& obs, bool eval) {
+  Action a{};
+  if (policy_) {
+    const float* proprio = policy_->spec().proprio_dim > 0 ? obs.proprio.data() : nullptr;
+    policy_->act(obs.images.data(), proprio, eval, rng_, a.data());
+  } else {
+    std::uniform_real_distribution<float> u(-1.f, 1.f);
+    for (float& x : a) x = u(rng_);
+  }
+  return a;
+}
+
+void ActorService::run_episode(bool eval) {
+  int64_t k = episode_counter_++;
+  // Training and evaluation seeds never overlap; the same run seed gives the same episodes.
+  uint64_t seed = static_cast<uint64_t>(cfg_.seed) * 1000003u + static_cast<uint64_t>(cfg_.id) * 100003u +
+                  static_cast<uint64_t>(k) + (eval ? (uint64_t(1) << 40) : 0);
+  episode_id_ = (epoch_ / 1000000) * 1000000 + k;
+  Observation obs = env_->reset(seed);
+  if (!eval) {
+    wait_for_learner();
+    publish_record(0, obs, nullptr, nullptr);
+  }
+  float ret = 0;
+  int len = 0;
+  bool success = false;
+  int64_t version = policy_version_;
+  for (;;) {
+    if (!eval) wait_for_learner();
+    if (stop_requested() || shutdown_) return;
+    Action a = choose_action(obs, eval);
+    StepResult r = env_->step(a);
+    ++len;
+    ret += r.reward;
+    success = success || r.success;
+    if (!eval) {
+      ++n_.env_steps;
+      publish_record(len, r.obs, &a, &r);
+    }
+    pump(0);
+    obs = std::move(r.obs);
+    if (r.terminal || r.truncated) break;
+  }
+  episode_t e;
+  e.actor_id = cfg_.id;
+  e.episode_id = episode_id_;
+  e.task = env_->task();
+  e.episode_return = ret;
+  e.length = len;
+  e.success = success;
+  e.eval = eval;
+  e.policy_version = version;
+  e.env_steps = n_.env_steps;
+  node_.publish(channel::kEpisode, e);
+  if (eval) ++n_.eval_episodes;
+  else ++n_.episodes;
+}
+
+bool ActorService::drain(double timeout_s) {
+  double t0 = mono_s();
+  while (!outbox_.empty() && mono_s() - t0 < timeout_s) pump(10);
+  return outbox_.empty();
+}
+
+int ActorService::run() {
+  spdlog::info("actor {} on task {} (epoch {})", cfg_.id, env_->task(), epoch_);
+  while (!stop_requested() && !shutdown_) {
+    if (cfg_.max_steps > 0 && n_.env_steps >= cfg_.max_steps) break;
+    bool scheduled = next_eval_at_ > 0 && n_.env_steps >= next_eval_at_;
+    if ((scheduled || eval_requested_) && policy_) {
+      eval_requested_ = false;
+      if (scheduled) next_eval_at_ += cfg_.eval_every;
+      for (int i = 0; i < cfg_.eval_episodes && !stop_requested() && !shutdown_; ++i) run_episode(true);
+      continue;
+    }
+    run_episode(false);
+  }
+  // Give the replay a moment to ack what is still in the outbox.
+  heartbeat_.set_state("stopping");
+  if (!drain(3.0)) spdlog::warn("stopping with {} un-acked records", outbox_.pending());
+  heartbeat_.tick(true);
+  return 0;
+}
+
+}  // namespace lane

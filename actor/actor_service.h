@@ -1,0 +1,109 @@
+// lane-actor's loop (DESIGN.md 1, 4): steps one task, acts with the newest accepted LANE_POLICY
+// (random until the first one), publishes every training step as a LANE_TRANSITION through the
+// Outbox (resent until LANE_ACK covers it; a full outbox pauses acting, never drops), one
+// LANE_EPISODE per episode, and runs deterministic evaluation episodes every `eval_every` env
+// steps or on a LANE_CONTROL "evaluate". Owns the env and the policy; borrows the Node.
+// Single-threaded.
+#pragma once
+
+#include <memory>
+#include <optional>
+#include <random>
+#include <string>
+
+#include "actor/env.h"
+#include "core/chunking.h"
+#include "core/config.h"
+#include "core/heartbeat.h"
+#include "core/mac.h"
+#include "core/node.h"
+#include "core/outbox.h"
+#include "core/policy.h"
+#include "lane/ack_t.hpp"
+#include "lane/control_t.hpp"
+#include "lane/policy_chunk_t.hpp"
+#include "lane/stats_t.hpp"
+
+namespace lane {
+
+struct ActorConfig {
+  int id = 0;
+  int count = 1;                 // actors in the run (shares the learner's pace)
+  int64_t seed = 0;              // run.seed
+  int eval_every = 1000;         // env steps of this actor between evaluation rounds (0 = off)
+  int eval_episodes = 5;         // episodes per evaluation round of this actor
+  int64_t max_steps = 0;         // stop after this many training steps (0 = run until stopped)
+  int outbox_capacity = 4096;
+  double resend_timeout_s = 0.5;
+  bool sync_with_learner = true; // pace the env to the learner's updates (update-to-data ratio)
+  double utd = 1.0;              // learner updates per env step (learner.utd)
+  int64_t warmup_steps = 1000;   // steps (whole run) before the learner's first update
+  int64_t max_lead_steps = 200;  // steps this actor may run ahead of the learner's pace
+  std::string key_file;          // security.key_file: MAC key for policies and control
+};
+
+// Registers actor.* (and the shared run.seed, security.key_file, learner.utd) keys.
+void register_actor_config(Config& cfg, ActorConfig* c);
+
+struct ActorCounters {
+  int64_t env_steps = 0;         // training steps taken (published)
+  int64_t episodes = 0;
+  int64_t eval_episodes = 0;
+  int64_t policies_accepted = 0;
+  int64_t policies_refused = 0;  // bad MAC, bad bytes or wrong shapes
+  int64_t controls_refused = 0;
+  int64_t throttled_s_x1000 = 0; // time spent waiting for the learner, ms
+};
+
+class ActorService {
+ public:
+  ActorService(Node& node, std::unique_ptr<Env> env, const ActorConfig& cfg);
+
+  // Runs until stop_requested(), a "shutdown" control, or max_steps. Returns 0.
+  int run();
+  // One episode (training or evaluation). Exposed for tests.
+  void run_episode(bool eval);
+  // Keeps handling messages and resending for up to timeout_s or until every record is acked.
+  // Returns true when the outbox is empty.
+  bool drain(double timeout_s);
+
+  const ActorCounters& counters() const { return n_; }
+  int64_t policy_version() const { return policy_version_; }
+  const Outbox& outbox() const { return outbox_; }
+
+ private:
+  void pump(int timeout_ms);            // handle messages, send due records, heartbeat, stats
+  void wait_for_learner();
+  void send_due();
+  void publish_record(int32_t step, const Observation& obs, const Action* a, const StepResult* r);
+  Action choose_action(const Observation& obs, bool eval);
+  void on_policy_chunk(const policy_chunk_t& c);
+  void on_control(const control_t& c);
+  void on_learner_stats(const stats_t& s);
+  void publish_stats();
+
+  Node& node_;
+  std::unique_ptr<Env> env_;
+  ActorConfig cfg_;
+  std::optional<MacKey> key_;
+  Outbox outbox_;
+  Heartbeat heartbeat_;
+  Reassembler policy_parts_;
+  std::map<int64_t, std::vector<uint8_t>> policy_macs_;  // payload id -> MAC carried by its chunks
+  std::optional<Policy> policy_;
+  int64_t policy_version_ = -1;
+  int64_t learner_updates_ = 0;
+  bool learner_seen_ = false;
+  bool eval_requested_ = false;
+  bool paused_ = false;
+  bool shutdown_ = false;
+  int64_t next_eval_at_;
+  int64_t episode_counter_ = 0;
+  int64_t episode_id_ = 0;
+  int64_t epoch_;
+  std::mt19937 rng_;
+  ActorCounters n_;
+  double last_stats_s_ = 0;
+};
+
+}  // namespace lane
