@@ -13,9 +13,7 @@ int main(int argc, char** argv) {
   lane::CommonOptions common;
   lane::add_common_options(app, common);
   int id = 0;
-  bool check_only = false;
   app.add_option("--id", id, "actor id (0..63)")->check(CLI::Range(0, 63));
-  app.add_flag("--check-config", check_only, "validate the configuration and exit");
   return lane::run_cli(app, argc, argv, [&] {
     lane::Config cfg;
     lane::EnvConfig env_cfg;
@@ -24,7 +22,6 @@ int main(int argc, char** argv) {
     lane::register_actor_config(cfg, &actor_cfg);
     lane::apply_config(cfg, common);
     actor_cfg.id = id;
-    if (check_only) return 0;
     lane::init_logging("actor-" + std::to_string(id), common.log_level);
     lane::install_stop_handlers();
     auto transport = lane::make_lcm_transport(lane::lcm_url(common));

@@ -99,7 +99,7 @@ int run_project(const std::string& model_path, const std::string& records, const
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"lane-embedder: LaNE representation learning and exploration bonuses (run | distance | project)"};
+  CLI::App app{"lane-embedder: LaNE representation learning and exploration bonuses (run | distance | project)", "lane-embedder"};
   CommonOptions common;
   add_common_options(app, common);
   auto* distance = app.add_subcommand("distance", "pairwise latent distances of observations under a saved model");

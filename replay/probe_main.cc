@@ -15,7 +15,7 @@
 int main(int argc, char** argv) {
   CLI::App app{"lane-replay-probe: fetch and verify batches from lane-replay", "lane-replay-probe"};
   lane::CommonOptions common;
-  lane::add_common_options(app, common);
+  lane::add_transport_options(app, common);
   int batches = 20, size = 32, prefetch = 2;
   float demo_fraction = 0.25f;
   int64_t expect_tuples = -1;

@@ -19,7 +19,7 @@
 int main(int argc, char** argv) {
   CLI::App app{"lane-replay-testactor: lossy synthetic actor for replay tests", "lane-replay-testactor"};
   lane::CommonOptions common;
-  lane::add_common_options(app, common);
+  lane::add_transport_options(app, common);
   int actor_id = 0, episodes = 10, steps = 50, outbox_cap = 4096, window = 128, seed = 1;
   int64_t epoch = -1, first_episode = 0;
   double drop = 0, dup = 0, reorder = 0, rate = 0, timeout_s = 120, resend_ms = 300;

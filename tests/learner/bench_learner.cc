@@ -12,6 +12,7 @@
 #include <string>
 
 #include "core/batch_client.h"
+#include "core/cli.h"
 #include "core/clock.h"
 #include "core/nn/optim.h"
 #include "core/node.h"
@@ -31,14 +32,23 @@ int sh(const std::string& cmd) { return std::system(cmd.c_str()); }
 
 }  // namespace
 
+int run(const char* argv0, int n, int hidden);
+
 int main(int argc, char** argv) {
+  CLI::App app{"Learner updates/s end to end (batches from lane-replay over LCM) vs the pure update",
+               "lane-bench-learner"};
+  int n = 20, hidden = 256;
+  app.add_option("--updates", n, "timed updates")->check(CLI::Range(1, 100000));
+  app.add_option("--hidden", hidden, "MLP width")->check(CLI::Range(8, 4096));
+  return lane::run_cli(app, argc, argv, [&] { return run(argv[0], n, hidden); });
+}
+
+int run(const char* argv0, int n, int hidden) {
   if (!std::getenv("LANE_IN_NETNS")) {
     std::fprintf(stderr, "lane-bench-learner: run inside scripts/netns (it publishes LCM)\n");
     return 2;
   }
-  const int n = argc > 1 ? std::atoi(argv[1]) : 20;
-  const int hidden = argc > 2 ? std::atoi(argv[2]) : 256;
-  const std::string bin = bin_dir(argv[0]);
+  const std::string bin = bin_dir(argv0);
   char tmpl[] = "/tmp/lane-bench-learner-XXXXXX";
   const std::string dir = mkdtemp(tmpl);
   pid_t replay = fork();
