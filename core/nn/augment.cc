@@ -1,4 +1,5 @@
 #include "core/nn/augment.h"
+#include "core/nn/parallel.h"
 
 #include <algorithm>
 #include <cstring>
@@ -9,8 +10,8 @@ namespace lane::nn {
 void shift_images(const uint8_t* in, uint8_t* out, int batch, int height, int width, int channels, int pad,
                   const int* shifts) {
   const size_t row = size_t(width) * channels, img = row * height;
-#pragma omp parallel for schedule(static) if (batch > 8)
-  for (int b = 0; b < batch; ++b) {
+  parallel_chunks(batch, 8, [&](int, Eigen::Index b0, Eigen::Index b1) {
+  for (int b = int(b0); b < int(b1); ++b) {
     const int sy = shifts[2 * b] - pad, sx = shifts[2 * b + 1] - pad;
     const uint8_t* src = in + img * b;
     uint8_t* dst = out + img * b;
@@ -28,6 +29,7 @@ void shift_images(const uint8_t* in, uint8_t* out, int batch, int height, int wi
         std::memcpy(drow + size_t(x) * channels, srow + size_t(width - 1) * channels, channels);
     }
   }
+  });
 }
 
 void random_shift(const uint8_t* in, uint8_t* out, int batch, int height, int width, int channels, int pad,
@@ -43,8 +45,9 @@ void images_to_batch(const uint8_t* in, int batch, Eigen::Index sample_size, T s
   out.resize(sample_size, batch);
   const Eigen::Index n = sample_size * batch;
   T* o = out.data();
-#pragma omp parallel for simd schedule(static) if (n > 65536)
-  for (Eigen::Index i = 0; i < n; ++i) o[i] = T(in[i]) * scale + offset;
+  parallel_chunks(n, 1 << 16, [&](int, Eigen::Index b, Eigen::Index e) {
+    for (Eigen::Index i = b; i < e; ++i) o[i] = T(in[i]) * scale + offset;
+  });
 }
 
 template void images_to_batch<float>(const uint8_t*, int, Eigen::Index, float, float, Mat<float>&);

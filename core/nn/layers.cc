@@ -1,5 +1,7 @@
 #include "core/nn/layers.h"
 
+#include "core/nn/parallel.h"
+
 #include <cmath>
 #include <cstring>
 
@@ -12,6 +14,9 @@ void uniform_fill(Mat<T>& m, T bound, std::mt19937& rng) {
   std::uniform_real_distribution<double> u(-double(bound), double(bound));
   for (Eigen::Index i = 0; i < m.size(); ++i) m.data()[i] = T(u(rng));
 }
+
+// Smallest work (multiply-adds) worth a thread: below it the join costs more than it saves.
+constexpr Eigen::Index kMinWork = 1 << 17;
 
 void check_input(const char* what, Eigen::Index got, Eigen::Index want) {
   if (got != want)
@@ -37,17 +42,33 @@ template <class T>
 void Linear<T>::forward(CMap<T> x, Mat<T>& y, Cache<T>&) const {
   check_input("linear", x.rows(), in_size());
   y.resize(out_size(), x.cols());
-  y.noalias() = w_.value * x;
-  y.colwise() += b_.value.col(0);
+  const Eigen::Index work = in_size() * out_size();
+  parallel_chunks(x.cols(), 1 + kMinWork / work, [&](int, Eigen::Index b, Eigen::Index e) {
+    auto yb = y.middleCols(b, e - b);
+    yb.noalias() = w_.value * x.middleCols(b, e - b);
+    yb.colwise() += b_.value.col(0);
+  });
 }
 
 template <class T>
 void Linear<T>::backward(CMap<T> x, const Mat<T>&, const Mat<T>& dy, Mat<T>* dx, Cache<T>&) {
-  w_.grad.noalias() += dy * x.transpose();  // dL/dW = dy x^T
+  const Eigen::Index work = in_size() * dy.cols();
+  // dL/dW = dy x^T, cut along the longer side of W
+  if (out_size() >= in_size()) {
+    parallel_chunks(out_size(), 1 + kMinWork / work, [&](int, Eigen::Index b, Eigen::Index e) {
+      w_.grad.middleRows(b, e - b).noalias() += dy.middleRows(b, e - b) * x.transpose();
+    });
+  } else {
+    parallel_chunks(in_size(), 1 + kMinWork / (out_size() * dy.cols()), [&](int, Eigen::Index b, Eigen::Index e) {
+      w_.grad.middleCols(b, e - b).noalias() += dy * x.middleRows(b, e - b).transpose();
+    });
+  }
   b_.grad.col(0) += dy.rowwise().sum();
   if (dx) {
     dx->resize(in_size(), dy.cols());
-    dx->noalias() = w_.value.transpose() * dy;  // dL/dx = W^T dy
+    parallel_chunks(dy.cols(), 1 + kMinWork / (in_size() * out_size()), [&](int, Eigen::Index b, Eigen::Index e) {
+      dx->middleCols(b, e - b).noalias() = w_.value.transpose() * dy.middleCols(b, e - b);  // dL/dx = W^T dy
+    });
   }
 }
 
@@ -81,13 +102,11 @@ void Conv2d<T>::init(std::mt19937& rng) {
 // col(:, b*P + oy*Wo + ox) = the k x k x C patch under output pixel (oy, ox) of sample b, zero
 // where it hangs over the padding. One patch row (fixed ky) is k*C contiguous input values.
 template <class T>
-void Conv2d<T>::im2col(CMap<T> x, Mat<T>& col) const {
+void Conv2d<T>::im2col(CMap<T> x, Mat<T>& col, Eigen::Index b0, Eigen::Index b1) const {
   const int C = in_.channels, H = in_.height, W = in_.width, Ho = out_.height, Wo = out_.width;
-  const Eigen::Index K = w_.value.cols(), P = Eigen::Index(Ho) * Wo, B = x.cols();
-  col.resize(K, B * P);
+  const Eigen::Index K = w_.value.cols(), P = Eigen::Index(Ho) * Wo;
   const Eigen::Index in_sz = in_.size();
-#pragma omp parallel for schedule(static) if (B * P * K > 32768)
-  for (Eigen::Index b = 0; b < B; ++b) {
+  for (Eigen::Index b = b0; b < b1; ++b) {
     const T* xb = x.data() + b * in_sz;
     for (int oy = 0; oy < Ho; ++oy) {
       for (int ox = 0; ox < Wo; ++ox) {
@@ -115,14 +134,13 @@ void Conv2d<T>::im2col(CMap<T> x, Mat<T>& col) const {
 }
 
 template <class T>
-void Conv2d<T>::col2im(const Mat<T>& col, Mat<T>& dx) const {
+void Conv2d<T>::col2im(const Mat<T>& col, Mat<T>& dx, Eigen::Index b0, Eigen::Index b1) const {
   const int C = in_.channels, H = in_.height, W = in_.width, Ho = out_.height, Wo = out_.width;
-  const Eigen::Index K = w_.value.cols(), P = Eigen::Index(Ho) * Wo, B = col.cols() / P;
+  const Eigen::Index K = w_.value.cols(), P = Eigen::Index(Ho) * Wo;
   const Eigen::Index in_sz = in_.size();
-  dx.setZero(in_sz, B);
-#pragma omp parallel for schedule(static) if (B * P * K > 32768)
-  for (Eigen::Index b = 0; b < B; ++b) {
+  for (Eigen::Index b = b0; b < b1; ++b) {
     T* xb = dx.data() + b * in_sz;
+    std::memset(xb, 0, sizeof(T) * in_sz);
     for (int oy = 0; oy < Ho; ++oy) {
       for (int ox = 0; ox < Wo; ++ox) {
         const T* src = col.data() + (b * P + Eigen::Index(oy) * Wo + ox) * K;
@@ -147,12 +165,17 @@ template <class T>
 void Conv2d<T>::forward(CMap<T> x, Mat<T>& y, Cache<T>& c) const {
   check_input("conv2d", x.rows(), in_size());
   Mat<T>& col = c.m0;
-  im2col(x, col);
-  const Eigen::Index B = x.cols(), P = Eigen::Index(out_.height) * out_.width;
+  const Eigen::Index B = x.cols(), P = Eigen::Index(out_.height) * out_.width, K = w_.value.cols();
+  col.resize(K, B * P);
   y.resize(out_size(), B);
   MMap<T> yv(y.data(), out_.channels, B * P);  // HWC output: channels fastest
-  yv.noalias() = w_.value * col;
-  yv.colwise() += b_.value.col(0);
+  // each thread: im2col of its samples, then their GEMM (the patches are still in its cache)
+  parallel_chunks(B, 1 + kMinWork / (P * K * out_.channels), [&](int, Eigen::Index b, Eigen::Index e) {
+    im2col(x, col, b, e);
+    auto yb = yv.middleCols(b * P, (e - b) * P);
+    yb.noalias() = w_.value * col.middleCols(b * P, (e - b) * P);
+    yb.colwise() += b_.value.col(0);
+  });
 }
 
 template <class T>
@@ -160,13 +183,27 @@ void Conv2d<T>::backward(CMap<T> x, const Mat<T>&, const Mat<T>& dy, Mat<T>* dx,
   const Eigen::Index B = dy.cols(), P = Eigen::Index(out_.height) * out_.width;
   CMap<T> dyv(dy.data(), out_.channels, B * P);
   const Mat<T>& col = c.m0;
-  w_.grad.noalias() += dyv * col.transpose();
-  b_.grad.col(0) += dyv.rowwise().sum();
+  const Eigen::Index K = w_.value.cols(), Co = out_.channels;
+  const int nt = nn_threads();
+  c.parts.resize(2 * size_t(nt));
+  for (int i = 0; i < 2 * nt; ++i) c.parts[i].setZero(Co, i < nt ? K : 1);
   if (dx) {
-    Mat<T>& dcol = c.m1;
-    dcol.resize(w_.value.cols(), B * P);
-    dcol.noalias() = w_.value.transpose() * dyv;
-    col2im(dcol, *dx);
+    c.m1.resize(K, B * P);
+    dx->resize(in_size(), B);
+  }
+  // per thread: partial dW = dy col^T and db over its samples; dcol = W^T dy and col2im for them
+  parallel_chunks(B, 1 + kMinWork / (P * K * Co), [&](int t, Eigen::Index b, Eigen::Index e) {
+    const auto dyb = dyv.middleCols(b * P, (e - b) * P);
+    c.parts[t].noalias() = dyb * col.middleCols(b * P, (e - b) * P).transpose();
+    c.parts[nt + t] = dyb.rowwise().sum();
+    if (dx) {
+      c.m1.middleCols(b * P, (e - b) * P).noalias() = w_.value.transpose() * dyb;
+      col2im(c.m1, *dx, b, e);
+    }
+  });
+  for (int i = 0; i < nt; ++i) {
+    w_.grad += c.parts[i];
+    b_.grad += c.parts[nt + i];
   }
 }
 
@@ -242,24 +279,33 @@ template <class T>
 void Activation<T>::forward(CMap<T> x, Mat<T>& y, Cache<T>&) const {
   check_input(kind().c_str(), x.rows(), size_);
   y.resize(x.rows(), x.cols());
-  switch (act_) {
-    case Act::kRelu: y = x.array().max(T(0)); break;
-    case Act::kElu: y = (x.array() > T(0)).select(x.array(), x.array().exp() - T(1)); break;
-    case Act::kTanh: y = x.array().tanh(); break;
-    default: y = x; break;
-  }
+  parallel_chunks(x.cols(), 1 + kMinWork / x.rows(), [&](int, Eigen::Index b, Eigen::Index e) {
+    const auto xa = x.middleCols(b, e - b).array();
+    auto ya = y.middleCols(b, e - b).array();
+    switch (act_) {
+      case Act::kRelu: ya = xa.max(T(0)); break;
+      case Act::kElu: ya = (xa > T(0)).select(xa, xa.exp() - T(1)); break;
+      case Act::kTanh: ya = xa.tanh(); break;
+      default: ya = xa; break;
+    }
+  });
 }
 
 template <class T>
 void Activation<T>::backward(CMap<T>, const Mat<T>& y, const Mat<T>& dy, Mat<T>* dx, Cache<T>&) {
   if (!dx) return;
   dx->resize(dy.rows(), dy.cols());
-  switch (act_) {
-    case Act::kRelu: *dx = (y.array() > T(0)).select(dy.array(), T(0)); break;
-    case Act::kElu: *dx = (y.array() > T(0)).select(dy.array(), dy.array() * (y.array() + T(1))); break;
-    case Act::kTanh: *dx = dy.array() * (T(1) - y.array().square()); break;
-    default: *dx = dy; break;
-  }
+  parallel_chunks(dy.cols(), 1 + kMinWork / dy.rows(), [&](int, Eigen::Index b, Eigen::Index e) {
+    const auto ya = y.middleCols(b, e - b).array();
+    const auto ga = dy.middleCols(b, e - b).array();
+    auto da = dx->middleCols(b, e - b).array();
+    switch (act_) {
+      case Act::kRelu: da = (ya > T(0)).select(ga, T(0)); break;
+      case Act::kElu: da = (ya > T(0)).select(ga, ga * (ya + T(1))); break;
+      case Act::kTanh: da = ga * (T(1) - ya.square()); break;
+      default: da = ga; break;
+    }
+  });
 }
 
 template class Linear<float>;

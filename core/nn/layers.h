@@ -8,6 +8,7 @@
 #include <memory>
 #include <random>
 #include <string>
+#include <vector>
 
 #include "core/nn/tensor.h"
 
@@ -18,6 +19,7 @@ namespace lane::nn {
 template <class T>
 struct Cache {
   Mat<T> m0, m1;
+  std::vector<Mat<T>> parts;  // per-thread partial sums
 };
 
 template <class T>
@@ -87,8 +89,9 @@ class Conv2d : public Layer<T> {
   Param<T>& bias() { return b_; }
 
  private:
-  void im2col(CMap<T> x, Mat<T>& col) const;
-  void col2im(const Mat<T>& col, Mat<T>& dx) const;
+  // samples [b0, b1) only; col and dx are already sized for the whole batch
+  void im2col(CMap<T> x, Mat<T>& col, Eigen::Index b0, Eigen::Index b1) const;
+  void col2im(const Mat<T>& col, Mat<T>& dx, Eigen::Index b0, Eigen::Index b1) const;
   ImageShape in_, out_;
   int k_, stride_, pad_;
   Param<T> w_, b_;

@@ -1,22 +1,15 @@
 #include "core/nn/optim.h"
 
+#include "core/nn/parallel.h"
+
 #include <cmath>
 
-#ifdef _OPENMP
-#include <omp.h>
-#endif
 
 namespace lane::nn {
 
-void set_num_threads(int n) {
-  if (n < 1) n = 1;
-  Eigen::setNbThreads(n);
-#ifdef _OPENMP
-  omp_set_num_threads(n);
-#endif
-}
+void set_num_threads(int n) { set_pool_threads(n); }
 
-int num_threads() { return Eigen::nbThreads(); }
+int num_threads() { return nn_threads(); }
 
 template <class T>
 T grad_norm(const ParamList<T>& ps) {
@@ -68,16 +61,17 @@ void Adam<T>::step(bool clear) {
     T* v = v_[k].data();
     const Eigen::Index n = params_[k]->value.size();
     // One fused pass over p, g, m, v (memory bound: the learner's sets hold millions of scalars).
-#pragma omp parallel for simd schedule(static) if (n > 65536)
-    for (Eigen::Index i = 0; i < n; ++i) {
-      const T gi = g[i] * scale;
-      const T mi = b1 * m[i] + (T(1) - b1) * gi;
-      const T vi = b2 * v[i] + (T(1) - b2) * gi * gi;
-      m[i] = mi;
-      v[i] = vi;
-      p[i] -= step_size * mi / (std::sqrt(vi) * inv_sqrt_bc2 + eps);
-      if (clear) g[i] = T(0);
-    }
+    parallel_chunks(n, 1 << 16, [&](int, Eigen::Index b, Eigen::Index e) {
+      for (Eigen::Index i = b; i < e; ++i) {
+        const T gi = g[i] * scale;
+        const T mi = b1 * m[i] + (T(1) - b1) * gi;
+        const T vi = b2 * v[i] + (T(1) - b2) * gi * gi;
+        m[i] = mi;
+        v[i] = vi;
+        p[i] -= step_size * mi / (std::sqrt(vi) * inv_sqrt_bc2 + eps);
+        if (clear) g[i] = T(0);
+      }
+    });
   }
 }
 

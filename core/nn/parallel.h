@@ -1,0 +1,37 @@
+// Coarse data parallelism for the numeric kernels: a range is cut into one contiguous chunk per
+// thread and each chunk runs a single-threaded Eigen kernel on a small persistent pool.
+// Why not Eigen's OpenMP GEMM: measured here on a loaded 2-core machine it ran 4-9x SLOWER with 2
+// threads than with 1 (OpenMP busy-waits at every block); the pool spins only briefly, then sleeps.
+// The pool is process-wide; parallel_chunks may be called from one thread at a time.
+#pragma once
+
+#include <Eigen/Core>
+
+#include <algorithm>
+#include <functional>
+
+namespace lane::nn {
+
+// Threads used by parallel_chunks (1 = serial). set_num_threads (optim.h) sets it.
+int nn_threads();
+void set_pool_threads(int n);
+// Runs task(i) for i in [0, nn_threads()) on the pool (i = 0 on the caller) and waits for all.
+void run_on_pool(const std::function<void(int)>& task);
+
+// Runs f(thread_index, begin, end) on [0, n) cut into at most nn_threads() chunks (each at least
+// min_chunk long), serially as f(0, 0, n) when that leaves one chunk.
+template <class F>
+void parallel_chunks(Eigen::Index n, Eigen::Index min_chunk, F&& f) {
+  const int t = int(std::min<Eigen::Index>(nn_threads(), n / std::max<Eigen::Index>(1, min_chunk)));
+  if (t <= 1) {
+    f(0, Eigen::Index(0), n);
+    return;
+  }
+  run_on_pool([&](int i) {
+    if (i >= t) return;
+    const Eigen::Index b = n * i / t, e = n * (i + 1) / t;
+    if (e > b) f(i, b, e);
+  });
+}
+
+}  // namespace lane::nn
