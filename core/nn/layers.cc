@@ -2,6 +2,7 @@
 
 #include "core/nn/parallel.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 
@@ -110,7 +111,7 @@ void Conv2d<T>::im2col(CMap<T> x, Mat<T>& col, Eigen::Index b0, Eigen::Index b1)
     const T* xb = x.data() + b * in_sz;
     for (int oy = 0; oy < Ho; ++oy) {
       for (int ox = 0; ox < Wo; ++ox) {
-        T* dst = col.data() + (b * P + Eigen::Index(oy) * Wo + ox) * K;
+        T* dst = col.data() + ((b - b0) * P + Eigen::Index(oy) * Wo + ox) * K;
         const int iy0 = oy * stride_ - pad_, ix0 = ox * stride_ - pad_;
         const bool inside = iy0 >= 0 && ix0 >= 0 && iy0 + k_ <= H && ix0 + k_ <= W;
         for (int ky = 0; ky < k_; ++ky) {
@@ -143,7 +144,7 @@ void Conv2d<T>::col2im(const Mat<T>& col, Mat<T>& dx, Eigen::Index b0, Eigen::In
     std::memset(xb, 0, sizeof(T) * in_sz);
     for (int oy = 0; oy < Ho; ++oy) {
       for (int ox = 0; ox < Wo; ++ox) {
-        const T* src = col.data() + (b * P + Eigen::Index(oy) * Wo + ox) * K;
+        const T* src = col.data() + ((b - b0) * P + Eigen::Index(oy) * Wo + ox) * K;
         const int iy0 = oy * stride_ - pad_, ix0 = ox * stride_ - pad_;
         for (int ky = 0; ky < k_; ++ky) {
           const int iy = iy0 + ky;
@@ -161,20 +162,34 @@ void Conv2d<T>::col2im(const Mat<T>& col, Mat<T>& dx, Eigen::Index b0, Eigen::In
   }
 }
 
+// Samples per im2col block: its patches (K x s*P floats) stay in L2 for the GEMM that reads them.
+template <class T>
+Eigen::Index conv_block(Eigen::Index K, Eigen::Index P) {
+  return std::max<Eigen::Index>(1, (Eigen::Index(1) << 16) / (K * P));
+}
+
+// Patches are never stored for the whole batch: each thread builds them per small block into its
+// own scratch (forward and again in backward), which costs less memory traffic than writing and
+// re-reading a batch-sized im2col buffer (about 2x the input).
 template <class T>
 void Conv2d<T>::forward(CMap<T> x, Mat<T>& y, Cache<T>& c) const {
   check_input("conv2d", x.rows(), in_size());
-  Mat<T>& col = c.m0;
   const Eigen::Index B = x.cols(), P = Eigen::Index(out_.height) * out_.width, K = w_.value.cols();
-  col.resize(K, B * P);
+  const Eigen::Index sb = conv_block<T>(K, P);
+  const int nt = nn_threads();
+  c.parts.resize(4 * size_t(nt));
   y.resize(out_size(), B);
   MMap<T> yv(y.data(), out_.channels, B * P);  // HWC output: channels fastest
-  // each thread: im2col of its samples, then their GEMM (the patches are still in its cache)
-  parallel_chunks(B, 1 + kMinWork / (P * K * out_.channels), [&](int, Eigen::Index b, Eigen::Index e) {
-    im2col(x, col, b, e);
-    auto yb = yv.middleCols(b * P, (e - b) * P);
-    yb.noalias() = w_.value * col.middleCols(b * P, (e - b) * P);
-    yb.colwise() += b_.value.col(0);
+  parallel_chunks(B, 1 + kMinWork / (P * K * out_.channels), [&](int t, Eigen::Index b, Eigen::Index e) {
+    Mat<T>& col = c.parts[t];
+    col.resize(K, sb * P);
+    for (Eigen::Index s0 = b; s0 < e; s0 += sb) {
+      const Eigen::Index s1 = std::min(e, s0 + sb), n = (s1 - s0) * P;
+      im2col(x, col, s0, s1);
+      auto yb = yv.middleCols(s0 * P, n);
+      yb.noalias() = w_.value * col.leftCols(n);
+      yb.colwise() += b_.value.col(0);
+    }
   });
 }
 
@@ -182,28 +197,36 @@ template <class T>
 void Conv2d<T>::backward(CMap<T> x, const Mat<T>&, const Mat<T>& dy, Mat<T>* dx, Cache<T>& c) {
   const Eigen::Index B = dy.cols(), P = Eigen::Index(out_.height) * out_.width;
   CMap<T> dyv(dy.data(), out_.channels, B * P);
-  const Mat<T>& col = c.m0;
   const Eigen::Index K = w_.value.cols(), Co = out_.channels;
+  const Eigen::Index sb = conv_block<T>(K, P);
   const int nt = nn_threads();
-  c.parts.resize(2 * size_t(nt));
-  for (int i = 0; i < 2 * nt; ++i) c.parts[i].setZero(Co, i < nt ? K : 1);
-  if (dx) {
-    c.m1.resize(K, B * P);
-    dx->resize(in_size(), B);
+  c.parts.resize(4 * size_t(nt));
+  for (int i = 0; i < nt; ++i) {
+    c.parts[nt + i].setZero(Co, K);
+    c.parts[2 * nt + i].setZero(Co, 1);
   }
+  if (dx) dx->resize(in_size(), B);
   // per thread: partial dW = dy col^T and db over its samples; dcol = W^T dy and col2im for them
   parallel_chunks(B, 1 + kMinWork / (P * K * Co), [&](int t, Eigen::Index b, Eigen::Index e) {
-    const auto dyb = dyv.middleCols(b * P, (e - b) * P);
-    c.parts[t].noalias() = dyb * col.middleCols(b * P, (e - b) * P).transpose();
-    c.parts[nt + t] = dyb.rowwise().sum();
-    if (dx) {
-      c.m1.middleCols(b * P, (e - b) * P).noalias() = w_.value.transpose() * dyb;
-      col2im(c.m1, *dx, b, e);
+    Mat<T>& col = c.parts[t];
+    Mat<T>& dcol = c.parts[3 * nt + t];
+    col.resize(K, sb * P);
+    if (dx) dcol.resize(K, sb * P);
+    for (Eigen::Index s0 = b; s0 < e; s0 += sb) {
+      const Eigen::Index s1 = std::min(e, s0 + sb), n = (s1 - s0) * P;
+      const auto dyb = dyv.middleCols(s0 * P, n);
+      im2col(x, col, s0, s1);
+      c.parts[nt + t].noalias() += dyb * col.leftCols(n).transpose();
+      c.parts[2 * nt + t] += dyb.rowwise().sum();
+      if (dx) {
+        dcol.leftCols(n).noalias() = w_.value.transpose() * dyb;
+        col2im(dcol, *dx, s0, s1);
+      }
     }
   });
   for (int i = 0; i < nt; ++i) {
-    w_.grad += c.parts[i];
-    b_.grad += c.parts[nt + i];
+    w_.grad += c.parts[nt + i];
+    b_.grad += c.parts[2 * nt + i];
   }
 }
 

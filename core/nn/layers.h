@@ -89,7 +89,7 @@ class Conv2d : public Layer<T> {
   Param<T>& bias() { return b_; }
 
  private:
-  // samples [b0, b1) only; col and dx are already sized for the whole batch
+  // samples [b0, b1) only: col holds their patches from column 0; dx is sized for the batch
   void im2col(CMap<T> x, Mat<T>& col, Eigen::Index b0, Eigen::Index b1) const;
   void col2im(const Mat<T>& col, Mat<T>& dx, Eigen::Index b0, Eigen::Index b1) const;
   ImageShape in_, out_;

@@ -2,6 +2,7 @@
 
 #include "core/nn/parallel.h"
 
+#include <algorithm>
 #include <cmath>
 
 
@@ -62,14 +63,14 @@ void Adam<T>::step(bool clear) {
     const Eigen::Index n = params_[k]->value.size();
     // One fused pass over p, g, m, v (memory bound: the learner's sets hold millions of scalars).
     parallel_chunks(n, 1 << 16, [&](int, Eigen::Index b, Eigen::Index e) {
-      for (Eigen::Index i = b; i < e; ++i) {
-        const T gi = g[i] * scale;
-        const T mi = b1 * m[i] + (T(1) - b1) * gi;
-        const T vi = b2 * v[i] + (T(1) - b2) * gi * gi;
-        m[i] = mi;
-        v[i] = vi;
-        p[i] -= step_size * mi / (std::sqrt(vi) * inv_sqrt_bc2 + eps);
-        if (clear) g[i] = T(0);
+      // Eigen array ops (vectorized sqrt) over L1-sized blocks: four short passes on hot data
+      for (Eigen::Index i = b; i < e; i += 2048) {
+        const Eigen::Index len = std::min<Eigen::Index>(2048, e - i);
+        Eigen::Map<Eigen::Array<T, Eigen::Dynamic, 1>> pa(p + i, len), ga(g + i, len), ma(m + i, len), va(v + i, len);
+        ma = b1 * ma + ((T(1) - b1) * scale) * ga;
+        va = b2 * va + ((T(1) - b2) * scale * scale) * ga.square();
+        pa -= step_size * ma / (va.sqrt() * inv_sqrt_bc2 + eps);
+        if (clear) ga.setZero();
       }
     });
   }
