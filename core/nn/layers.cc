@@ -43,19 +43,28 @@ template <class T>
 void Linear<T>::forward(CMap<T> x, Mat<T>& y, Cache<T>&) const {
   check_input("linear", x.rows(), in_size());
   y.resize(out_size(), x.cols());
-  const Eigen::Index work = in_size() * out_size();
-  parallel_chunks(x.cols(), 1 + kMinWork / work, [&](int, Eigen::Index b, Eigen::Index e) {
-    auto yb = y.middleCols(b, e - b);
-    yb.noalias() = w_.value * x.middleCols(b, e - b);
-    yb.colwise() += b_.value.col(0);
-  });
+  // Wide layers: each thread takes a slice of W's rows (packs half of W, not all of it); narrow
+  // ones (the Q head, batch 1 stays serial): a slice of the batch.
+  if (out_size() >= 64) {
+    parallel_chunks(out_size(), 1 + kMinWork / (in_size() * x.cols()), [&](int, Eigen::Index b, Eigen::Index e) {
+      auto yb = y.middleRows(b, e - b);
+      yb.noalias() = w_.value.middleRows(b, e - b) * x;
+      yb.colwise() += b_.value.col(0).segment(b, e - b);
+    });
+  } else {
+    parallel_chunks(x.cols(), 1 + kMinWork / (in_size() * out_size()), [&](int, Eigen::Index b, Eigen::Index e) {
+      auto yb = y.middleCols(b, e - b);
+      yb.noalias() = w_.value * x.middleCols(b, e - b);
+      yb.colwise() += b_.value.col(0);
+    });
+  }
 }
 
 template <class T>
 void Linear<T>::backward(CMap<T> x, const Mat<T>&, const Mat<T>& dy, Mat<T>* dx, Cache<T>&) {
   const Eigen::Index work = in_size() * dy.cols();
-  // dL/dW = dy x^T, cut along the longer side of W
-  if (out_size() >= in_size()) {
+  // dL/dW = dy x^T, cut along the longer side of W (columns when equal: contiguous slices)
+  if (out_size() > in_size()) {
     parallel_chunks(out_size(), 1 + kMinWork / work, [&](int, Eigen::Index b, Eigen::Index e) {
       w_.grad.middleRows(b, e - b).noalias() += dy.middleRows(b, e - b) * x.transpose();
     });
@@ -67,9 +76,16 @@ void Linear<T>::backward(CMap<T> x, const Mat<T>&, const Mat<T>& dy, Mat<T>* dx,
   b_.grad.col(0) += dy.rowwise().sum();
   if (dx) {
     dx->resize(in_size(), dy.cols());
-    parallel_chunks(dy.cols(), 1 + kMinWork / (in_size() * out_size()), [&](int, Eigen::Index b, Eigen::Index e) {
-      dx->middleCols(b, e - b).noalias() = w_.value.transpose() * dy.middleCols(b, e - b);  // dL/dx = W^T dy
-    });
+    // dL/dx = W^T dy, cut along dx's rows (W's columns) for wide inputs, else along the batch
+    if (in_size() >= 64) {
+      parallel_chunks(in_size(), 1 + kMinWork / (out_size() * dy.cols()), [&](int, Eigen::Index b, Eigen::Index e) {
+        dx->middleRows(b, e - b).noalias() = w_.value.middleCols(b, e - b).transpose() * dy;
+      });
+    } else {
+      parallel_chunks(dy.cols(), 1 + kMinWork / (in_size() * out_size()), [&](int, Eigen::Index b, Eigen::Index e) {
+        dx->middleCols(b, e - b).noalias() = w_.value.transpose() * dy.middleCols(b, e - b);
+      });
+    }
   }
 }
 

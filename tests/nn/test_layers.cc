@@ -207,6 +207,30 @@ TEST(Conv2d, ThreadCountDoesNotChangeResults) {
   EXPECT_LT((dx1 - dx2).cwiseAbs().maxCoeff(), 1e-5);
 }
 
+TEST(Linear, ThreadCountDoesNotChangeResults) {
+  // wide enough that every product is cut across 2 threads (rows, columns and batch paths)
+  std::mt19937 rng(10);
+  for (auto [in, out] : {std::pair<int, int>{256, 256}, {300, 8}, {8, 300}}) {
+    Linear<double> fc(in, out);
+    fc.init(rng);
+    const Matd x = random_mat(in, 64, rng), dy = random_mat(out, 64, rng);
+    Matd y[2], dx[2], dw[2];
+    Cache<double> c;
+    for (int t : {1, 2}) {
+      set_num_threads(t);
+      fc.weight().grad.setZero();
+      fc.forward(cmap(x), y[t - 1], c);
+      fc.backward(cmap(x), y[t - 1], dy, &dx[t - 1], c);
+      dw[t - 1] = fc.weight().grad;
+    }
+    set_num_threads(1);
+    EXPECT_TRUE(y[0].isApprox(y[1], 1e-12));
+    EXPECT_TRUE(dx[0].isApprox(dx[1], 1e-12));
+    EXPECT_TRUE(dw[0].isApprox(dw[1], 1e-12));
+    EXPECT_TRUE(y[0].isApprox((fc.weight().value * x).colwise() + fc.bias().value.col(0), 1e-12));
+  }
+}
+
 TEST(Sequential, ConvEncoderGradCheck) {
   std::mt19937 rng(5);
   ConvEncoderSpec spec;
