@@ -79,28 +79,36 @@ template <class T>
 void TanhGaussian<T>::sample(const Mat<T>& out, std::mt19937& rng, Mat<T>& action, Mat<T>& log_prob,
                              Cache& c) const {
   std::normal_distribution<double> n01(0.0, 1.0);
-  Mat<T> eps(a_, out.cols());
-  for (Eigen::Index i = 0; i < eps.size(); ++i) eps.data()[i] = T(n01(rng));
-  sample_with(out, eps, action, log_prob, c);
+  c.eps.resize(a_, out.cols());
+  for (Eigen::Index i = 0; i < c.eps.size(); ++i) c.eps.data()[i] = T(n01(rng));
+  forward(out, action, log_prob, c);
 }
 
 template <class T>
 void TanhGaussian<T>::sample_with(const Mat<T>& out, const Mat<T>& eps, Mat<T>& action, Mat<T>& log_prob,
                                   Cache& c) const {
-  if (out.rows() != 2 * a_) throw ShapeError("TanhGaussian: head output must have 2*action_dim rows");
   if (eps.rows() != a_ || eps.cols() != out.cols()) throw ShapeError("TanhGaussian: eps shape");
   c.eps = eps;
+  forward(out, action, log_prob, c);
+}
+
+// With c.eps set: no allocation once the cache has its shapes (actor hot path).
+template <class T>
+void TanhGaussian<T>::forward(const Mat<T>& out, Mat<T>& action, Mat<T>& log_prob, Cache& c) const {
+  if (out.rows() != 2 * a_) throw ShapeError("TanhGaussian: head output must have 2*action_dim rows");
   c.tanh_raw = out.bottomRows(a_).array().tanh();
   c.log_std = (lo_ + T(0.5) * (hi_ - lo_) * (c.tanh_raw.array() + T(1))).matrix();
-  const Mat<T> u = out.topRows(a_) + (c.log_std.array().exp() * eps.array()).matrix();
-  c.action = u.array().tanh();
+  c.u = out.topRows(a_) + (c.log_std.array().exp() * c.eps.array()).matrix();
+  c.action = c.u.array().tanh();
   action = c.action;
   // log(1 - tanh(u)^2) = 2 (log 2 - u - softplus(-2u)), stable for large |u|.
-  const auto softplus_m2u = ((-T(2) * u.array()).exp().log1p());
-  const auto m2u = -T(2) * u.array();
-  const auto sp = (m2u > T(20)).select(m2u, softplus_m2u);
-  const auto log_det = T(2) * (T(std::log(2.0)) - u.array() - sp);
-  log_prob = (T(-0.5) * eps.array().square() - c.log_std.array() - kHalfLog2Pi<T> - log_det).matrix().colwise().sum();
+  const auto m2u = -T(2) * c.u.array();
+  const auto sp = (m2u > T(20)).select(m2u, m2u.exp().log1p());
+  const auto log_det = T(2) * (T(std::log(2.0)) - c.u.array() - sp);
+  log_prob = (T(-0.5) * c.eps.array().square() - c.log_std.array() - kHalfLog2Pi<T> - log_det)
+                 .matrix()
+                 .colwise()
+                 .sum();
 }
 
 template <class T>

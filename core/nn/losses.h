@@ -41,7 +41,7 @@ template <class T>
 class TanhGaussian {
  public:
   struct Cache {
-    Mat<T> eps, log_std, tanh_raw, action;
+    Mat<T> eps, log_std, tanh_raw, action, u;
   };
   TanhGaussian(int action_dim, T log_std_min = T(-10), T log_std_max = T(2))
       : a_(action_dim), lo_(log_std_min), hi_(log_std_max) {}
@@ -57,6 +57,7 @@ class TanhGaussian {
   void backward(const Mat<T>& daction, const Mat<T>& dlog_prob, const Cache& c, Mat<T>& dout) const;
 
  private:
+  void forward(const Mat<T>& out, Mat<T>& action, Mat<T>& log_prob, Cache& c) const;
   int a_;
   T lo_, hi_;
 };

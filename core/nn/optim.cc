@@ -36,10 +36,22 @@ void check_pair(const ParamList<T>& a, const ParamList<T>& b, const char* what) 
 
 template <class T>
 Adam<T>::Adam(ParamList<T> params, Options opt) : params_(std::move(params)), opt_(opt) {
+  m_.reserve(params_.size());
+  v_.reserve(params_.size());
   for (auto* p : params_) {
-    m_.push_back(Mat<T>::Zero(p->value.rows(), p->value.cols()));
-    v_.push_back(Mat<T>::Zero(p->value.rows(), p->value.cols()));
+    m_.emplace_back(p->name + ".adam_m", p->value.rows(), p->value.cols());
+    v_.emplace_back(p->name + ".adam_v", p->value.rows(), p->value.cols());
   }
+}
+
+template <class T>
+ParamList<T> Adam<T>::state() {
+  ParamList<T> out;
+  for (size_t k = 0; k < m_.size(); ++k) {
+    out.push_back(&m_[k]);
+    out.push_back(&v_[k]);
+  }
+  return out;
 }
 
 template <class T>
@@ -58,8 +70,8 @@ void Adam<T>::step(bool clear) {
   for (size_t k = 0; k < params_.size(); ++k) {
     T* p = params_[k]->value.data();
     T* g = params_[k]->grad.data();
-    T* m = m_[k].data();
-    T* v = v_[k].data();
+    T* m = m_[k].value.data();
+    T* v = v_[k].value.data();
     const Eigen::Index n = params_[k]->value.size();
     // One fused pass over p, g, m, v (memory bound: the learner's sets hold millions of scalars).
     parallel_chunks(n, 1 << 16, [&](int, Eigen::Index b, Eigen::Index e) {

@@ -38,11 +38,15 @@ class Adam {
   T last_grad_norm() const { return last_norm_; }  // before clipping; computed only when clipping
   Options& options() { return opt_; }
   const ParamList<T>& params() const { return params_; }
+  // Moment tensors ("<param>.adam_m", "<param>.adam_v", in parameter order) for checkpoints:
+  // serialize_params(adam.state()) and back, with set_steps() for the bias correction.
+  ParamList<T> state();
+  void set_steps(int64_t t) { t_ = t; }
 
  private:
   ParamList<T> params_;
   Options opt_;
-  std::vector<Mat<T>> m_, v_;
+  std::vector<Param<T>> m_, v_;
   int64_t t_ = 0;
   T last_norm_ = T(0);
 };

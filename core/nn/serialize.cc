@@ -3,6 +3,7 @@
 #include <cstring>
 #include <fstream>
 #include <iterator>
+#include <type_traits>
 
 namespace lane::nn {
 
@@ -11,8 +12,41 @@ namespace {
 const char kMagic[4] = {'L', 'N', 'N', 'W'};
 
 template <class U>
-void put(std::vector<uint8_t>& out, U v) {
-  for (size_t i = 0; i < sizeof(U); ++i) out.push_back(uint8_t((uint64_t(v) >> (8 * i)) & 0xff));
+uint8_t* put(uint8_t* o, U v) {
+  for (size_t i = 0; i < sizeof(U); ++i) o[i] = uint8_t((uint64_t(v) >> (8 * i)) & 0xff);
+  return o + sizeof(U);
+}
+
+constexpr bool kLittleEndian = __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__;
+
+// n float32 values to little-endian bytes (bulk copy on little-endian hosts).
+template <class T>
+void put_floats(uint8_t* o, const T* v, Eigen::Index n) {
+  if (kLittleEndian && std::is_same<T, float>::value) {
+    std::memcpy(o, v, size_t(n) * 4);
+    return;
+  }
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const float f = float(v[i]);
+    uint32_t bits;
+    std::memcpy(&bits, &f, 4);
+    o = put<uint32_t>(o, bits);
+  }
+}
+
+template <class T>
+void get_floats(const uint8_t* src, T* v, Eigen::Index n) {
+  if (kLittleEndian && std::is_same<T, float>::value) {
+    std::memcpy(v, src, size_t(n) * 4);
+    return;
+  }
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const uint32_t bits = uint32_t(src[4 * i]) | uint32_t(src[4 * i + 1]) << 8 | uint32_t(src[4 * i + 2]) << 16 |
+                          uint32_t(src[4 * i + 3]) << 24;
+    float f;
+    std::memcpy(&f, &bits, 4);
+    v[i] = T(f);
+  }
 }
 
 struct Reader {
@@ -39,23 +73,20 @@ template <class T>
 std::vector<uint8_t> serialize_params(const ParamList<T>& ps) {
   size_t total = 12;
   for (auto* p : ps) total += 2 + p->name.size() + 8 + 4 * size_t(p->value.size());
-  std::vector<uint8_t> out;
-  out.reserve(total);
-  out.insert(out.end(), kMagic, kMagic + 4);
-  put<uint32_t>(out, kParamFormatVersion);
-  put<uint32_t>(out, uint32_t(ps.size()));
+  std::vector<uint8_t> out(total);
+  uint8_t* o = out.data();
+  std::memcpy(o, kMagic, 4);
+  o = put<uint32_t>(o + 4, kParamFormatVersion);
+  o = put<uint32_t>(o, uint32_t(ps.size()));
   for (auto* p : ps) {
     if (p->name.size() > 65535) throw FormatError("weights: tensor name too long");
-    put<uint16_t>(out, uint16_t(p->name.size()));
-    out.insert(out.end(), p->name.begin(), p->name.end());
-    put<uint32_t>(out, uint32_t(p->value.rows()));
-    put<uint32_t>(out, uint32_t(p->value.cols()));
-    for (Eigen::Index i = 0; i < p->value.size(); ++i) {
-      const float f = float(p->value.data()[i]);
-      uint32_t bits;
-      std::memcpy(&bits, &f, 4);
-      put<uint32_t>(out, bits);
-    }
+    o = put<uint16_t>(o, uint16_t(p->name.size()));
+    std::memcpy(o, p->name.data(), p->name.size());
+    o += p->name.size();
+    o = put<uint32_t>(o, uint32_t(p->value.rows()));
+    o = put<uint32_t>(o, uint32_t(p->value.cols()));
+    put_floats(o, p->value.data(), p->value.size());
+    o += 4 * size_t(p->value.size());
   }
   return out;
 }
@@ -100,14 +131,7 @@ void deserialize_params(const uint8_t* data, size_t size, const ParamList<T>& ps
   // Pass 2: copy.
   for (uint32_t k = 0; k < count; ++k) {
     Param<T>& p = *ps[k];
-    const uint8_t* src = data + starts[k];
-    for (Eigen::Index i = 0; i < p.value.size(); ++i) {
-      uint32_t bits = uint32_t(src[4 * i]) | uint32_t(src[4 * i + 1]) << 8 | uint32_t(src[4 * i + 2]) << 16 |
-                      uint32_t(src[4 * i + 3]) << 24;
-      float f;
-      std::memcpy(&f, &bits, 4);
-      p.value.data()[i] = T(f);
-    }
+    get_floats(data + starts[k], p.value.data(), p.value.size());
   }
 }
 

@@ -142,8 +142,8 @@ int main(int argc, char** argv) {
     std::map<std::string, double> torch;
     if (!torch_script.empty()) {
       torch = run_torch(python, torch_script);
-      for (auto& [k, v] : torch)
-        std::printf("{\"bench\": \"torch\", \"name\": \"torch_%s\", \"value\": %.2f, \"unit\": \"ms\"}\n", k.c_str(), v);
+      for (auto it = torch.rbegin(); it != torch.rend(); ++it)  // mlp first, as the script
+        std::printf("{\"bench\": \"torch\", \"name\": \"torch_%s\", \"value\": %.2f, \"unit\": \"ms\"}\n", it->first.c_str(), it->second);
       std::fflush(stdout);
     }
     set_num_threads(threads);

@@ -25,6 +25,27 @@ TEST(Adam, MatchesHandComputedSteps) {
   EXPECT_EQ(adam.steps(), 2);
 }
 
+TEST(Adam, StateRestoresTheSameTrajectory) {
+  // step once, checkpoint (params + moments + step count), step again; a restored copy steps the same
+  Param<float> p("p", 2, 1), q("p", 2, 1);
+  p.value << 1, -1;
+  Adam<float> a({&p});
+  p.grad << 0.3f, -0.2f;
+  a.step(true);
+  const auto params = serialize_params<float>({&p});
+  const auto moments = serialize_params(a.state());
+  EXPECT_EQ(a.state()[1]->name, "p.adam_v");
+  Adam<float> b({&q});
+  deserialize_params(params, ParamList<float>{&q});
+  deserialize_params(moments, b.state());
+  b.set_steps(a.steps());
+  p.grad << -0.5f, 0.1f;
+  q.grad = p.grad;
+  a.step();
+  b.step();
+  EXPECT_TRUE(p.value == q.value) << p.value.transpose() << " vs " << q.value.transpose();
+}
+
 TEST(Adam, ClipsByGlobalNorm) {
   // Two steps with grads (3,4) (norm 5) clipped to 1 equal two steps with grads (0.6, 0.8).
   Param<double> a("a", 2, 1), b("b", 2, 1);

@@ -29,6 +29,16 @@ TEST(Serialize, RoundTripsBytesAndFile) {
   std::remove(path.c_str());
 }
 
+TEST(Serialize, BytesAreTheDocumentedLayout) {
+  Param<float> a("a", 1, 2);
+  a.value << 1.0f, -2.0f;
+  const auto bytes = serialize_params<float>({&a});
+  const std::vector<uint8_t> want{'L', 'N', 'N', 'W', 1, 0, 0, 0, 1, 0, 0, 0,  // magic, version, count
+                                  1, 0, 'a', 1, 0, 0, 0, 2, 0, 0, 0,             // name, rows, cols
+                                  0, 0, 0x80, 0x3f, 0, 0, 0, 0xc0};              // 1.0f, -2.0f
+  EXPECT_EQ(bytes, want);
+}
+
 TEST(Serialize, RejectsWrongShapeWithClearMessageAndKeepsOldValues) {
   std::mt19937 rng(2);
   auto a = make_mlp<float>("actor", 4, {8}, 6);
