@@ -20,8 +20,8 @@ struct SacWork {
   static constexpr int kB = 128, kA = 7, kH = 1024, kF = 32;
   using Ws = Sequential<float>::Workspace;
 
-  explicit SacWork(std::mt19937& rng)
-      : enc(make_conv_encoder<float>("enc", spec())),
+  SacWork(std::mt19937& rng, std::vector<int> strides)
+      : enc(make_conv_encoder<float>("enc", spec(std::move(strides)))),
         q1(make_mlp<float>("q1", kF + kA, {kH, kH}, 1)),
         q2(make_mlp<float>("q2", kF + kA, {kH, kH}, 1)),
         tq1(make_mlp<float>("tq1", kF + kA, {kH, kH}, 1)),
@@ -42,10 +42,10 @@ struct SacWork {
     fill(hnm, kF);
     zero_grad(opt->params());
   }
-  static ConvEncoderSpec spec() {
+  static ConvEncoderSpec spec(std::vector<int> strides) {
     ConvEncoderSpec s;
     s.input = {64, 64, 6};
-    s.strides = {2, 2, 2, 2};  // the reference's encoder (LaNE/DrQ use 2,1,1,1)
+    s.strides = std::move(strides);  // reference: 2,2,2,2; LaNE/DrQ: 2,1,1,1
     s.feature_dim = kF;
     s.layernorm = true;
     return s;
@@ -138,6 +138,9 @@ int main(int argc, char** argv) {
   app.add_option("--torch-reference", torch_script,
                  "run this PyTorch script (shared/reference/torch_sac.py) first; adds baseline and ratio");
   app.add_option("--python", python, "interpreter for --torch-reference");
+  bool lane_encoder = false;
+  app.add_flag("--lane-encoder", lane_encoder,
+               "also time the LaNE/DrQ encoder (strides 2,1,1,1: 64->31->29->27->25) as sac_update_cnn_lane_ms");
   return lane::run_cli(app, argc, argv, [&] {
     std::map<std::string, double> torch;
     if (!torch_script.empty()) {
@@ -148,7 +151,7 @@ int main(int argc, char** argv) {
     }
     set_num_threads(threads);
     std::mt19937 rng(0);
-    SacWork work(rng);
+    SacWork work(rng, {2, 2, 2, 2});
     const std::string cfg = "{\\\"threads\\\": " + std::to_string(threads) + ", \\\"batch\\\": 128, \\\"hidden\\\": 1024}";
     for (const bool cnn : {false, true}) {
       if ((cnn && which == "mlp") || (!cnn && which == "cnn")) continue;
@@ -161,6 +164,12 @@ int main(int argc, char** argv) {
       if (it != torch.end()) std::printf(", \"baseline\": %.2f, \"ratio\": %.2f", it->second, it->second / ms);
       std::printf("}\n");
       std::fflush(stdout);
+    }
+    if (lane_encoder) {
+      SacWork lane(rng, {2, 1, 1, 1});
+      const double ms = time_ms(lane, true, warmup, iters_cnn);
+      std::printf("{\"bench\": \"nn\", \"name\": \"sac_update_cnn_lane_ms\", \"value\": %.2f, \"unit\": \"ms\", "
+                  "\"n\": %d, \"config\": \"%s\"}\n", ms, iters_cnn, cfg.c_str());
     }
     return 0;
   });
