@@ -47,7 +47,9 @@ class Pool {
   }
 
   void run(const std::function<void(int)>& task) {
-    if (n_ == 1 || in_task_) {
+    // Nested calls, and calls from a second thread while the pool is busy, run serially.
+    std::unique_lock<std::mutex> busy(run_mu_, std::try_to_lock);
+    if (n_ == 1 || in_task_ || !busy.owns_lock()) {
       for (int i = 0; i < n_; ++i) task(i);
       return;
     }
@@ -90,7 +92,7 @@ class Pool {
 
   int n_ = 1;
   std::vector<std::thread> workers_;
-  std::mutex mu_;
+  std::mutex mu_, run_mu_;
   std::condition_variable cv_, done_cv_;
   std::atomic<uint64_t> gen_{0};
   std::atomic<int> pending_{0};

@@ -2,7 +2,8 @@
 // thread and each chunk runs a single-threaded Eigen kernel on a small persistent pool.
 // Why not Eigen's OpenMP GEMM: measured here on a loaded 2-core machine it ran 4-9x SLOWER with 2
 // threads than with 1 (OpenMP busy-waits at every block); the pool spins only briefly, then sleeps.
-// The pool is process-wide; parallel_chunks may be called from one thread at a time.
+// The pool is process-wide; a call made while another thread holds it runs serially on the caller
+// (thread-safe, never blocks on the pool). set_num_threads must not race with running kernels.
 #pragma once
 
 #include <Eigen/Core>

@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <thread>
+
 #include "tests/nn/gradcheck.h"
 
 namespace lane::nn {
@@ -229,6 +231,27 @@ TEST(Linear, ThreadCountDoesNotChangeResults) {
     EXPECT_TRUE(dw[0].isApprox(dw[1], 1e-12));
     EXPECT_TRUE(y[0].isApprox((fc.weight().value * x).colwise() + fc.bias().value.col(0), 1e-12));
   }
+}
+
+TEST(Pool, ConcurrentCallersGetCorrectResults) {
+  // two threads share the 2-thread pool: whoever finds it busy runs serially, results unchanged
+  std::mt19937 rng(12);
+  auto net = make_mlp<float>("m", 256, {256}, 256);
+  net.init(rng);
+  const Matf x = random_mat(256, 64, rng).cast<float>();
+  Sequential<float>::Workspace w0;
+  const Matf want = net.forward(x, w0);
+  set_num_threads(2);
+  bool ok[2] = {true, true};
+  auto work = [&](int k) {
+    Sequential<float>::Workspace ws;
+    for (int i = 0; i < 50; ++i) ok[k] = ok[k] && net.forward(x, ws).isApprox(want, 1e-5f);
+  };
+  std::thread a(work, 0), b(work, 1);
+  a.join();
+  b.join();
+  set_num_threads(1);
+  EXPECT_TRUE(ok[0] && ok[1]);
 }
 
 TEST(Sequential, ConvEncoderGradCheck) {
