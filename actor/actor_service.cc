@@ -24,7 +24,7 @@ void register_actor_config(Config& cfg, ActorConfig* c) {
   cfg.add("actor.max_lead_steps", &c->max_lead_steps, 1, int64_t(1) << 40, "steps an actor may run ahead of the learner");
   cfg.set_borrowing(true);
   cfg.add("run.seed", &c->seed, 0, int64_t(1) << 40, "seed of the run");
-  cfg.add("learner.utd", &c->utd, 0.01, 100.0, "learner updates per env step");
+  cfg.add("learner.utd", &c->utd, 0.0, 1000.0, "learner updates per env step (0: unlimited, no pacing)");
   cfg.add("learner.learning_starts", &c->warmup_steps, 0, int64_t(1) << 40, "env steps before the first update");
   cfg.add("security.key_file", &c->key_file, "MAC key file for policies and control (empty: $LANE_KEY_FILE or none)");
   cfg.set_borrowing(false);
@@ -150,7 +150,7 @@ void ActorService::wait_for_learner() {
   while (!stop_requested() && !shutdown_) {
     bool full = outbox_.full();
     bool ahead = false;
-    if (cfg_.sync_with_learner) {
+    if (cfg_.sync_with_learner && cfg_.utd > 0) {
       double allowed = (cfg_.warmup_steps + learner_updates_ / cfg_.utd) / cfg_.count + cfg_.max_lead_steps;
       ahead = n_.env_steps >= allowed;
     }

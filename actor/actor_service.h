@@ -37,7 +37,7 @@ struct ActorConfig {
   double resend_timeout_s = 0.5;
   bool sync_with_learner = true; // pace the env to the learner's updates (update-to-data ratio)
   double utd = 1.0;              // learner updates per env step (learner.utd)
-  int64_t warmup_steps = 1000;   // steps (whole run) before the learner's first update
+  int64_t warmup_steps = 0;      // learner.learning_starts: run steps before the first update
   int64_t max_lead_steps = 200;  // steps this actor may run ahead of the learner's pace
   std::string key_file;          // security.key_file: MAC key for policies and control
 };

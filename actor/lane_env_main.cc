@@ -30,6 +30,7 @@ int main(int argc, char** argv) {
   app.add_option("--video", video, "write an MP4 of all episodes");
   app.add_option("--scale", scale, "integer upscaling of written frames")->check(CLI::Range(1, 16));
   auto* demos = app.add_subcommand("demos", "record scripted demonstrations into a record DB");
+  demos->fallthrough();  // --config / --set after the subcommand name
   demos->add_option("--task", task, "task");
   demos->add_option("-n", n_demos, "successful demonstrations to record")->check(CLI::Range(1, 100000));
   demos->add_option("--out", out, "record database (SQLite)");

@@ -115,12 +115,17 @@ int main(int argc, char** argv) {
   project->add_option("--records", records, "RecordDb with demos and episodes (replay store or demo file)")->required();
   project->add_option("--out", out, "output PNG");
   project->add_option("--max-points", max_points, "episode states plotted at most");
-  app.add_subcommand("run", "run the service (default)");
+  app.add_subcommand("run", "run the service (default)")->fallthrough();
+  distance->fallthrough();
+  project->fallthrough();
+  std::string db_flag;
+  app.add_option("--db", db_flag, "run database for the embedder's checkpoints (overrides embedder.db)");
   return run_cli(app, argc, argv, [&]() -> int {
     Config cfg;
     EmbedderConfig ec;
     register_config(cfg, ec);
     apply_config(cfg, common);
+    if (!db_flag.empty()) ec.db = db_flag;
     init_logging("embedder", common.log_level);
     nn::set_num_threads(ec.threads);
     if (distance->parsed()) return run_distance(model_path, pngs, states);

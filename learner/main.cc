@@ -26,7 +26,9 @@ void register_options(lane::Config& cfg, lane::learner::LearnerOptions& o, std::
   cfg.add("learner.stats_period_s", &o.stats_period_s, 0.01, 3600.0, "LANE_STATS / metrics period");
   cfg.add("learner.prefetch", &o.prefetch, 1, 64, "batch requests kept in flight");
   cfg.add("learner.threads", threads, 1, 64, "threads of the numeric kernels");
-  cfg.add("learner.key_file", key, "MAC key file for LANE_POLICY / LANE_CONTROL (else $LANE_KEY_FILE)");
+  cfg.set_borrowing(true);
+  cfg.add("security.key_file", key, "MAC key file for LANE_POLICY / LANE_CONTROL (else $LANE_KEY_FILE)");
+  cfg.set_borrowing(false);
 }
 
 }  // namespace
@@ -45,9 +47,11 @@ int main(int argc, char** argv) {
     int64_t seed = 1;
     std::string db = "lane.db", key_file;
     int threads = 2;
-    lane::learner::register_sac_config(cfg, sac, &seed);
+    bool render = true;
+    lane::learner::register_sac_config(cfg, sac, &seed, &render);
     register_options(cfg, o, &db, &key_file, &threads);
     lane::apply_config(cfg, common);
+    lane::learner::finish_sac_config(sac, render);
     sac.seed = uint64_t(seed);
     if (!db_flag.empty()) db = db_flag;
     lane::init_logging("learner", common.log_level);

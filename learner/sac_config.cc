@@ -2,11 +2,8 @@
 
 namespace lane::learner {
 
-void register_sac_config(Config& cfg, SacConfig& c, int64_t* seed) {
+void register_sac_config(Config& cfg, SacConfig& c, int64_t* seed, bool* render) {
   PolicySpec& s = c.spec;
-  cfg.add("learner.cameras", &s.n_cameras, 0, 8, "cameras stacked as encoder input (0: learn from state/proprio)");
-  cfg.add("learner.height", &s.height, 8, 1024, "camera image height (pixels)");
-  cfg.add("learner.width", &s.width, 8, 1024, "camera image width (pixels)");
   cfg.add("learner.proprio_dim", &s.proprio_dim, 0, 4096, "proprio features appended to the image feature");
   cfg.add("learner.action_dim", &s.action_dim, 1, 64, "action dimensions |A|");
   cfg.add("learner.filters", &s.filters, 1, 1024, "conv channels of the encoder (paper 32)");
@@ -26,12 +23,22 @@ void register_sac_config(Config& cfg, SacConfig& c, int64_t* seed) {
   cfg.add("learner.init_temperature", &c.init_temperature, 1e-8, 100.0, "initial SAC temperature");
   cfg.add("learner.target_entropy", &c.target_entropy, -1000.0, 1000.0, "target entropy (0: -|A|)");
   cfg.add("learner.value_clip", &c.value_clip, "clip TD targets to [r_live/(1-gamma), r_done]");
-  cfg.add("learner.r_live", &c.r_live, -1e6, 0.0, "per-step reward r_live (< 0), lower value bound");
-  cfg.add("learner.r_done", &c.r_done, 0.0, 1e6, "success reward r_done, upper value bound");
   cfg.add("learner.augment", &c.augment, "random-shift augmentation of o and o' (DrQ)");
   cfg.add("learner.aug_pad", &c.aug_pad, 0, 64, "random-shift padding (pixels)");
   cfg.add("learner.bc_lr", &c.bc_lr, 0.0, 1.0, "BC pretraining learning rate (MoDem)");
-  cfg.add("learner.seed", seed, 0, INT64_MAX, "seed of initialization, augmentation and sampling");
+  // Facts of the run owned by other sections: one value for every service.
+  cfg.set_borrowing(true);
+  cfg.add("env.image_size", &s.height, 8, 1024, "camera image side (pixels)");
+  cfg.add("env.render", render, "observations carry the two camera images (false: learn from proprio)");
+  cfg.add("env.r_live", &c.r_live, -1e6, 0.0, "per-step reward r_live (< 0), lower value bound");
+  cfg.add("env.r_done", &c.r_done, 0.0, 1e6, "success reward r_done, upper value bound");
+  cfg.add("run.seed", seed, 0, INT64_MAX, "seed of initialization, augmentation and sampling");
+  cfg.set_borrowing(false);
+}
+
+void finish_sac_config(SacConfig& c, bool render) {
+  c.spec.width = c.spec.height;
+  c.spec.n_cameras = render ? 2 : 0;
 }
 
 }  // namespace lane::learner

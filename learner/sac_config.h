@@ -35,6 +35,9 @@ struct SacConfig {
 };
 
 // Registers learner.* keys bound to c (defaults = c's current values). `seed` is bound as int64.
-void register_sac_config(Config& cfg, SacConfig& c, int64_t* seed);
+// learner.* keys, plus the run facts it borrows (env.image_size, env.render, env.r_live,
+// env.r_done, run.seed). Call finish_sac_config after loading to derive the spec's camera shape.
+void register_sac_config(Config& cfg, SacConfig& c, int64_t* seed, bool* render);
+void finish_sac_config(SacConfig& c, bool render);
 
 }  // namespace lane::learner

@@ -23,6 +23,7 @@ int main(int argc, char** argv) {
     lane::replay::ReplayOptions o;
     o.add_to(cfg);
     lane::apply_config(cfg, common);
+    o.width = o.height;  // square cameras (env.image_size)
     if (!db.empty()) o.db_path = db;
     lane::init_logging("replay", common.log_level);
     lane::install_stop_handlers();

@@ -8,8 +8,10 @@ void ReplayOptions::add_to(Config& c) {
   c.add("replay.commit_records", &commit_records, 1, 1 << 20, "commit (then ack) when this many records are queued");
   c.add("replay.commit_ms", &commit_ms, 0.0, 10000.0, "... or when the oldest queued record waited this long");
   c.add("replay.n_cameras", &n_cameras, -1, 16, "cameras per record (-1: from the first record)");
-  c.add("replay.height", &height, -1, 4096, "image height (-1: from the first record)");
-  c.add("replay.width", &width, -1, 4096, "image width (-1: from the first record)");
+  // The image side is a fact of the run (env.image_size); records of another size are rejected.
+  c.set_borrowing(true);
+  c.add("env.image_size", &height, 8, 4096, "camera image side (pixels)");
+  c.set_borrowing(false);
   c.add("replay.action_dim", &action_dim, -1, 1024, "action size (-1: from the first record)");
   c.add("replay.proprio_dim", &proprio_dim, -1, 1024, "proprio size (-1: from the first record)");
   c.add("replay.demo_fraction", &demo_fraction, 0.0, 1.0, "demo fraction p_d of a batch (final value when annealed)");
