@@ -15,7 +15,7 @@
 namespace lane::embedder {
 
 EmbedderService::EmbedderService(Node& node, const EmbedderConfig& cfg)
-    : node_(node), cfg_(cfg), emb_(std::make_unique<Embedder>(to_options(cfg))) {
+    : node_(node), heartbeat_(node, "embedder"), cfg_(cfg), emb_(std::make_unique<Embedder>(to_options(cfg))) {
   if (!cfg.db.empty()) store_ = std::make_unique<CheckpointStore>(cfg.db);
 }
 
@@ -99,6 +99,10 @@ void EmbedderService::ingest_pending() {
 
 void EmbedderService::step(int timeout_ms) {
   node_.spin_once(timeout_ms);
+  heartbeat_.set_state(emb_->training() ? "training" : "running");
+  heartbeat_.set_detail("model v" + std::to_string(emb_->status().model_version) + " epsilon " +
+                        std::to_string(emb_->status().epsilon));
+  heartbeat_.tick();
   ingest_pending();
   const double until = mono_s() + cfg_.slice_ms / 1000.0;
   bool ended = false;

@@ -9,6 +9,7 @@
 #include <memory>
 #include <vector>
 
+#include "core/heartbeat.h"
 #include "core/node.h"
 #include "embedder/checkpoint.h"
 #include "embedder/embedder.h"
@@ -41,6 +42,7 @@ class EmbedderService {
   void publish_status();
   void save_checkpoint();
   Node& node_;
+  Heartbeat heartbeat_;
   EmbedderConfig cfg_;
   std::unique_ptr<Embedder> emb_;
   std::unique_ptr<CheckpointStore> store_;

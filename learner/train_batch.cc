@@ -22,7 +22,9 @@ bool from_batch(const Batch& b, const PolicySpec& spec, TrainBatch& out, std::st
   if (n == 0) return fail("empty batch");
   if (b.action_dim != spec.action_dim)
     return fail("action_dim " + std::to_string(b.action_dim) + ", expected " + std::to_string(spec.action_dim));
-  if (b.proprio_dim != spec.proprio_dim)
+  // Proprio in the batch is ignored by a policy that does not use it (pixels only, as the paper).
+  const bool use_proprio = spec.proprio_dim > 0;
+  if (use_proprio && b.proprio_dim != spec.proprio_dim)
     return fail("proprio_dim " + std::to_string(b.proprio_dim) + ", expected " + std::to_string(spec.proprio_dim));
   if (spec.pixels() && (b.n_cameras != spec.n_cameras || b.height != spec.height || b.width != spec.width))
     return fail("images " + std::to_string(b.n_cameras) + "x" + std::to_string(b.height) + "x" +
@@ -30,8 +32,8 @@ bool from_batch(const Batch& b, const PolicySpec& spec, TrainBatch& out, std::st
                 std::to_string(spec.height) + "x" + std::to_string(spec.width));
   const size_t img = spec.pixels() ? size_t(spec.image_bytes()) : 0;
   if ((spec.pixels() && (b.obs.size() != n * img || b.next_obs.size() != n * img)) ||
-      b.actions.size() != n * size_t(spec.action_dim) || b.proprio.size() != n * size_t(spec.proprio_dim) ||
-      b.next_proprio.size() != n * size_t(spec.proprio_dim) || b.reward_dense.size() != n ||
+      b.actions.size() != n * size_t(spec.action_dim) || b.proprio.size() != n * size_t(b.proprio_dim) ||
+      b.next_proprio.size() != n * size_t(b.proprio_dim) || b.reward_dense.size() != n ||
       b.terminal.size() != n || b.weights.size() != n || b.is_demo.size() != n || b.bonus.size() != n)
     return fail("per-tuple array sizes disagree");
   if (!all_finite(b.actions) || !all_finite(b.proprio) || !all_finite(b.next_proprio) ||

@@ -1,4 +1,4 @@
-#!/usr/bin/env python3
+#!/usr/bin/python3
 """Learning curves of a run: evaluation success rate and training return vs env steps.
 Usage: plot_curves.py lane.db curves.png [--label NAME]  (several DBs: plot_curves.py a.db b.db out.png)"""
 import sqlite3

@@ -1,4 +1,4 @@
-#!/usr/bin/env python3
+#!/usr/bin/python3
 """Summary of one run, from its database, as JSON lines (CONVENTIONS.md):
 first_success_step (run env steps at the first successful training episode; -1 if none),
 steps_to_80pct (run env steps at the first evaluation where the last 10 evaluation episodes reach

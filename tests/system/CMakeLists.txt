@@ -2,3 +2,18 @@
 add_test(NAME system_cli_errors COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_errors.sh WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(system_cli_errors PROPERTIES TIMEOUT 120 LABELS integration
   ENVIRONMENT "LANE_BIN=${CMAKE_BINARY_DIR}/bin")
+
+# The whole system headless in a private namespace (scripts/smoke), both transports, and
+# recovery from kill -9 of each service.
+foreach(t udpm tcpq)
+  add_test(NAME system_smoke_${t} COMMAND ${PROJECT_SOURCE_DIR}/scripts/smoke --transport ${t} --steps 3000
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(system_smoke_${t} PROPERTIES TIMEOUT 600 LABELS "integration;smoke" RUN_SERIAL TRUE
+    ENVIRONMENT "LANE_BIN=${CMAKE_BINARY_DIR}/bin")
+endforeach()
+foreach(role replay learner embedder actor)
+  add_test(NAME system_kill9_${role} COMMAND ${PROJECT_SOURCE_DIR}/scripts/smoke --kill ${role} --steps 1500
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(system_kill9_${role} PROPERTIES TIMEOUT 600 LABELS "integration;smoke" RUN_SERIAL TRUE
+    ENVIRONMENT "LANE_BIN=${CMAKE_BINARY_DIR}/bin")
+endforeach()
