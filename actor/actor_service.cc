@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "actor/demo_recorder.h"
@@ -22,6 +23,9 @@ void register_actor_config(Config& cfg, ActorConfig* c) {
   cfg.add("actor.resend_timeout_s", &c->resend_timeout_s, 0.01, 60.0, "resend a record not acked this long");
   cfg.add("actor.sync_with_learner", &c->sync_with_learner, "pace env steps to the learner's updates");
   cfg.add("actor.max_lead_steps", &c->max_lead_steps, 1, int64_t(1) << 40, "steps an actor may run ahead of the learner");
+  cfg.add("actor.seed_steps", &c->seed_steps, 0, int64_t(1) << 40,
+          "MoDem seeding phase: steps acting with the (BC) policy's mean + Gaussian noise (0 = off)");
+  cfg.add("actor.seed_noise", &c->seed_noise, 0.0, 10.0, "std of the seeding-phase action noise");
   cfg.set_borrowing(true);
   cfg.add("run.seed", &c->seed, 0, int64_t(1) << 40, "seed of the run");
   cfg.add("learner.utd", &c->utd, 0.0, 1000.0, "learner updates per env step (0: unlimited, no pacing)");
@@ -176,7 +180,12 @@ Action ActorService::choose_action(const Observation& obs, bool eval) {
   Action a{};
   if (policy_) {
     const float* proprio = policy_->spec().proprio_dim > 0 ? obs.proprio.data() : nullptr;
-    policy_->act(obs.images.data(), proprio, eval, rng_, a.data());
+    const bool seeding = !eval && n_.env_steps < cfg_.seed_steps;
+    policy_->act(obs.images.data(), proprio, eval || seeding, rng_, a.data());
+    if (seeding) {  // MoDem: BC policy + Gaussian noise
+      std::normal_distribution<float> noise(0.f, static_cast<float>(cfg_.seed_noise));
+      for (float& x : a) x = std::clamp(x + noise(rng_), -1.f, 1.f);
+    }
   } else {
     std::uniform_real_distribution<float> u(-1.f, 1.f);
     for (float& x : a) x = u(rng_);

@@ -39,6 +39,8 @@ struct ActorConfig {
   double utd = 1.0;              // learner updates per env step (learner.utd)
   int64_t warmup_steps = 0;      // learner.learning_starts: run steps before the first update
   int64_t max_lead_steps = 200;  // steps this actor may run ahead of the learner's pace
+  int64_t seed_steps = 0;        // MoDem seeding: first steps act deterministic policy + noise
+  double seed_noise = 0.3;       // std of that Gaussian noise (actions clamped to [-1, 1])
   std::string key_file;          // security.key_file: MAC key for policies and control
 };
 

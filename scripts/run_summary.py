@@ -1,6 +1,6 @@
 #!/usr/bin/python3
 """Summary of one run, from its database, as JSON lines (CONVENTIONS.md):
-first_success_step (run env steps at the first successful training episode; -1 if none),
+first_success_step (run env steps at the first successful episode, training or evaluation; -1 if none),
 steps_to_80pct (run env steps at the first evaluation where the last 10 evaluation episodes reach
 >= 80% success; -1 if never), final_success (success of the last 10 evaluation episodes),
 env_steps, wall_s.   Usage: run_summary.py lane.db [window]"""
@@ -13,7 +13,7 @@ def summary(db_path, window=10):
     db = sqlite3.connect(db_path)
     has = lambda t: db.execute("SELECT 1 FROM sqlite_master WHERE type='table' AND name=?", (t,)).fetchone()
     eps = db.execute("SELECT run_env_steps, success, eval, utime FROM episodes ORDER BY utime").fetchall() if has("episodes") else []
-    first = next((s for s, ok, ev, _ in eps if ok and not ev), -1)
+    first = next((s for s, ok, ev, _ in eps if ok), -1)
     evals = [(s, ok) for s, ok, ev, _ in eps if ev]
     to80 = -1
     for i in range(window - 1, len(evals)):

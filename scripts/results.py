@@ -1,0 +1,104 @@
+#!/usr/bin/python3
+"""Writes one task's section of docs/RESULTS.md from the run databases of `lane bench-learning`:
+a table (first success step, step at which eval success >= 80%, final success, wall time; per
+seed and mean per variant) and the mean learning curves per variant as a PNG.
+Usage: results.py --task T --demos N --steps S --out docs runs/bench-T-<variant>-s<seed> ..."""
+import argparse
+import datetime
+import os
+import re
+import sqlite3
+import sys
+
+sys.path.insert(0, os.path.dirname(__file__))
+from run_summary import summary  # noqa: E402
+
+import matplotlib  # noqa: E402
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+
+def eval_curve(db_path, window=10):
+    db = sqlite3.connect(db_path)
+    rows = db.execute("SELECT run_env_steps, success FROM episodes WHERE eval=1 ORDER BY utime").fetchall()
+    xs, ys, acc = [], [], []
+    for s, ok in rows:
+        acc = (acc + [ok])[-window:]
+        xs.append(s)
+        ys.append(sum(acc) / len(acc))
+    return xs, ys
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--task", required=True)
+    ap.add_argument("--demos", type=int, required=True)
+    ap.add_argument("--steps", type=int, required=True)
+    ap.add_argument("--out", required=True)
+    ap.add_argument("runs", nargs="+")
+    a = ap.parse_args()
+    by_variant = {}
+    for r in a.runs:
+        m = re.search(r"bench-[^-]+-(.+)-s(\d+)$", r.rstrip("/"))
+        db = os.path.join(r, "lane.db")
+        if not m or not os.path.exists(db):
+            continue
+        by_variant.setdefault(m.group(1), []).append((int(m.group(2)), db, summary(db)))
+    os.makedirs(os.path.join(a.out, "results"), exist_ok=True)
+    png = f"results/{a.task}_curves.png"
+    fig, ax = plt.subplots(figsize=(7, 4))
+    lines = [f"## {a.task}: {a.demos} demo(s), {a.steps} env steps",
+             "",
+             f"Produced by `scripts/netns scripts/lane bench-learning --task {a.task} --demos {a.demos} "
+             f"--steps {a.steps}` on {datetime.date.today().isoformat()} (this 2-core machine, all processes "
+             "included). Steps are env steps of the whole run (2 actors); -1 = never.",
+             "",
+             "| variant | seed | first success | eval >= 80% at | final success | wall s |",
+             "| --- | --- | --- | --- | --- | --- |"]
+    for v, rs in by_variant.items():
+        rs.sort()
+        for seed, db, s in rs:
+            lines.append(f"| {v} | {seed} | {s['first_success_step']} | {s['steps_to_80pct']} | "
+                         f"{s['final_success']:.2f} | {s['wall_s']:.0f} |")
+        n = len(rs)
+        reached = [s["steps_to_80pct"] for _, _, s in rs if s["steps_to_80pct"] >= 0]
+        mean = lambda k: sum(s[k] for _, _, s in rs) / n
+        lines.append(f"| **{v} mean** | {n} seeds | {mean('first_success_step'):.0f} | "
+                     f"{(sum(reached) / len(reached)) if reached else -1:.0f} ({len(reached)}/{n} reached) | "
+                     f"**{mean('final_success'):.2f}** | {mean('wall_s'):.0f} |")
+        # Mean curve on a common grid of env steps.
+        grid = list(range(0, a.steps + 1, max(1, a.steps // 40)))
+        curves = [eval_curve(db) for _, db, _ in rs]
+        mean_curve = []
+        for g in grid:
+            vals = []
+            for xs, ys in curves:
+                last = 0.0
+                for x, y in zip(xs, ys):
+                    if x <= g:
+                        last = y
+                vals.append(last)
+            mean_curve.append(sum(vals) / len(vals))
+        ax.plot(grid, mean_curve, label=f"{v} ({n} seeds)")
+    ax.set(xlabel="env steps", ylabel="eval success (mean over seeds)", ylim=(-0.05, 1.05),
+           title=f"{a.task}, {a.demos} demo(s)")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(os.path.join(a.out, png), dpi=100)
+    lines += ["", f"![{a.task} curves]({png})", ""]
+    section = "\n".join(lines) + "\n"
+    path = os.path.join(a.out, "RESULTS.md")
+    text = open(path).read() if os.path.exists(path) else "# Results\n\n"
+    start = text.find(f"## {a.task}:")
+    if start >= 0:
+        end = text.find("\n## ", start + 1)
+        text = text[:start] + section + (text[end + 1:] if end >= 0 else "")
+    else:
+        text = text.rstrip("\n") + "\n\n" + section
+    open(path, "w").write(text)
+    print(section)
+
+
+if __name__ == "__main__":
+    main()
