@@ -7,6 +7,7 @@
 #include <fstream>
 #include <set>
 #include <sstream>
+#include <type_traits>
 
 namespace lane {
 
@@ -46,52 +47,43 @@ void Config::add_entry(const std::string& key, Entry e) {
   entries_[key] = std::move(e);
 }
 
+template <class B>
+static std::string fmt_bound(B b) {
+  if constexpr (std::is_integral_v<B>) return std::to_string(b);
+  else return fmt_num(b);
+}
+
+// Integer or floating entry: parse as Parsed, check [lo, hi], store as V.
+template <class V, class Parsed, class Bound>
+static std::function<void(const std::string&, const std::string&)> numeric_assign(const std::string& key, V* v,
+                                                                                  Bound lo, Bound hi,
+                                                                                  const char* what) {
+  return [=](const std::string& t, const std::string&) {
+    auto x = parse_scalar<Parsed>(key, t, what);
+    bool finite = true;
+    if constexpr (std::is_floating_point_v<Parsed>) finite = std::isfinite(x);
+    if (!finite || x < lo || x > hi)
+      throw ConfigError(key + " = " + t + " is out of range [" + fmt_bound(lo) + ", " + fmt_bound(hi) + "]");
+    *v = static_cast<V>(x);
+  };
+}
+
 void Config::add(const std::string& key, int64_t* v, int64_t lo, int64_t hi, const std::string& help) {
-  add_entry(key, Entry{help,
-                       [=](const std::string& t, const std::string& origin) {
-                         auto x = parse_scalar<int64_t>(key, t, "an integer");
-                         if (x < lo || x > hi)
-                           throw ConfigError(key + " = " + t + " is out of range [" + std::to_string(lo) +
-                                             ", " + std::to_string(hi) + "]");
-                         *v = x;
-                       },
+  add_entry(key, Entry{help, numeric_assign<int64_t, int64_t>(key, v, lo, hi, "an integer"),
                        [=] { return std::to_string(*v); }});
 }
 
 void Config::add(const std::string& key, int* v, int64_t lo, int64_t hi, const std::string& help) {
-  add_entry(key, Entry{help,
-                       [=](const std::string& t, const std::string& origin) {
-                         auto x = parse_scalar<int64_t>(key, t, "an integer");
-                         if (x < lo || x > hi)
-                           throw ConfigError(key + " = " + t + " is out of range [" + std::to_string(lo) +
-                                             ", " + std::to_string(hi) + "]");
-                         *v = static_cast<int>(x);
-                       },
+  add_entry(key, Entry{help, numeric_assign<int, int64_t>(key, v, lo, hi, "an integer"),
                        [=] { return std::to_string(*v); }});
 }
 
 void Config::add(const std::string& key, double* v, double lo, double hi, const std::string& help) {
-  add_entry(key, Entry{help,
-                       [=](const std::string& t, const std::string& origin) {
-                         auto x = parse_scalar<double>(key, t, "a number");
-                         if (!std::isfinite(x) || x < lo || x > hi)
-                           throw ConfigError(key + " = " + t + " is out of range [" + fmt_num(lo) + ", " +
-                                             fmt_num(hi) + "]");
-                         *v = x;
-                       },
-                       [=] { return fmt_num(*v); }});
+  add_entry(key, Entry{help, numeric_assign<double, double>(key, v, lo, hi, "a number"), [=] { return fmt_num(*v); }});
 }
 
 void Config::add(const std::string& key, float* v, double lo, double hi, const std::string& help) {
-  add_entry(key, Entry{help,
-                       [=](const std::string& t, const std::string& origin) {
-                         auto x = parse_scalar<double>(key, t, "a number");
-                         if (!std::isfinite(x) || x < lo || x > hi)
-                           throw ConfigError(key + " = " + t + " is out of range [" + fmt_num(lo) + ", " +
-                                             fmt_num(hi) + "]");
-                         *v = static_cast<float>(x);
-                       },
-                       [=] { return fmt_num(*v); }});
+  add_entry(key, Entry{help, numeric_assign<float, double>(key, v, lo, hi, "a number"), [=] { return fmt_num(*v); }});
 }
 
 void Config::add(const std::string& key, bool* v, const std::string& help) {
