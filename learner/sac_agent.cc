@@ -187,7 +187,7 @@ UpdateInfo SacAgent::update(const TrainBatch& b) {
     dh_ += dx2->topRows(s.feature_dim);
     enc_.backward(dh_, ws_enc_, false);
   }
-  critic_opt_->step();
+  critic_opt_->step(true);  // gradients cleared in the same pass
 
   if (actor_step) {
     // --- actor loss: mean(T log pi(a|h) - min(Q1, Q2)(h, a)), a = tanh sample (SAC Eq. 7/9).
@@ -210,12 +210,12 @@ UpdateInfo SacAgent::update(const TrainBatch& b) {
     dlogp_ = nn::Matf::Constant(1, n, alpha * inv_n);
     head_.backward(da_, dlogp_, tg_, dout_);
     actor_.backward(dout_, ws_pi_, false);
-    actor_opt_->step();
+    actor_opt_->step(true);  // gradients cleared in the same pass
     // --- temperature: loss = mean(T (-log pi - target_entropy)) (DrQ); d/dlog T = T * mean(...).
     const float gap = info.entropy - c_.entropy_target();
     info.alpha_loss = alpha * gap;
     log_alpha_.grad(0, 0) = alpha * gap;
-    alpha_opt_->step();
+    alpha_opt_->step(true);  // gradients cleared in the same pass
     info.actor_updated = true;
   }
 
@@ -246,7 +246,7 @@ float SacAgent::bc_update(const TrainBatch& b) {
     dh_ = dh->topRows(s.feature_dim);
     enc_.backward(dh_, ws_enc_, false);
   }
-  bc_opt_->step();
+  bc_opt_->step(true);  // gradients cleared in the same pass
   ++bc_updates_;
   // The target encoder starts from the pretrained encoder (MoDem pretrains before RL).
   if (s.pixels()) nn::copy_params(enc_t_.params(), enc_.params());
@@ -292,7 +292,7 @@ std::vector<uint8_t> SacAgent::save_state() {
   std::memcpy(out.data(), &kStateMagic, 4);
   std::memcpy(out.data() + 4, &kStateVersion, 4);
   put_block(out, nn::serialize_params(all_params()));
-  for (auto* o : {critic_opt_.get(), actor_opt_.get(), alpha_opt_.get(), bc_opt_.get()}) put_block(out, o->save());
+  for (auto* o : {critic_opt_.get(), actor_opt_.get(), alpha_opt_.get(), bc_opt_.get()}) put_block(out, save_adam(*o));
   std::vector<uint8_t> counters(16);
   std::memcpy(counters.data(), &updates_, 8);
   std::memcpy(counters.data() + 8, &bc_updates_, 8);
@@ -321,15 +321,15 @@ void SacAgent::load_state(const std::vector<uint8_t>& in) {
   if (rs.fail()) throw nn::FormatError("learner state: bad RNG state");
   SacAgent check(c_);  // validate shapes on a scratch agent first: this one stays intact on error
   nn::deserialize_params(blocks[0], check.all_params());
-  check.critic_opt_->load(blocks[1]);
-  check.actor_opt_->load(blocks[2]);
-  check.alpha_opt_->load(blocks[3]);
-  check.bc_opt_->load(blocks[4]);
+  load_adam(*check.critic_opt_, blocks[1]);
+  load_adam(*check.actor_opt_, blocks[2]);
+  load_adam(*check.alpha_opt_, blocks[3]);
+  load_adam(*check.bc_opt_, blocks[4]);
   nn::deserialize_params(blocks[0], all_params());
-  critic_opt_->load(blocks[1]);
-  actor_opt_->load(blocks[2]);
-  alpha_opt_->load(blocks[3]);
-  bc_opt_->load(blocks[4]);
+  load_adam(*critic_opt_, blocks[1]);
+  load_adam(*actor_opt_, blocks[2]);
+  load_adam(*alpha_opt_, blocks[3]);
+  load_adam(*bc_opt_, blocks[4]);
   std::memcpy(&updates_, blocks[5].data(), 8);
   std::memcpy(&bc_updates_, blocks[5].data() + 8, 8);
   rng_ = rng;

@@ -27,21 +27,28 @@ TEST(Adam, FirstStepMovesByLearningRateAndStateRoundTrips) {
   p.value << 1.f, -2.f;
   p.grad << 0.5f, -3.f;
   Adam opt({&p}, Adam::Options{0.1f});
-  opt.step();  // bias-corrected m/sqrt(v) = sign(g) on the first step
+  opt.step(true);  // bias-corrected m/sqrt(v) = sign(g) on the first step; gradients cleared
   EXPECT_NEAR(p.value(0, 0), 0.9f, 1e-6f);
   EXPECT_NEAR(p.value(0, 1), -1.9f, 1e-6f);
   EXPECT_EQ(p.grad.squaredNorm(), 0.f);
-  auto saved = opt.save();
+  auto saved = save_adam(opt);
   nn::Param<float> q("p", 1, 2);
   q.value = p.value;
   Adam opt2({&q}, Adam::Options{0.1f});
-  opt2.load(saved);
+  load_adam(opt2, saved);
   EXPECT_EQ(opt2.steps(), 1);
   p.grad << 1.f, 1.f;
   q.grad << 1.f, 1.f;
-  opt.step();
-  opt2.step();
+  opt.step(true);
+  opt2.step(true);
   EXPECT_EQ(p.value, q.value);
+  // Step counts beyond float precision survive (bias correction depends on them).
+  opt.set_steps(40000001);
+  load_adam(opt2, save_adam(opt));
+  EXPECT_EQ(opt2.steps(), 40000001);
+  nn::Param<float> wrong("other", 1, 2);
+  Adam opt3({&wrong}, Adam::Options{0.1f});
+  EXPECT_THROW(load_adam(opt3, saved), nn::FormatError);
 }
 
 TEST(TrainBatch, TimeLimitBootstrapsTerminalDoesNot) {
