@@ -8,7 +8,7 @@ env:
   render: true
   policy_hz: 20
 actor:
-  eval_every: 500         # env steps per actor between evaluation rounds
+  eval_every: 100         # env steps per actor between evaluation rounds
   eval_episodes: 5        # x 2 actors = 10 evaluation episodes per round
   max_lead_steps: 50
 replay:
