@@ -198,7 +198,7 @@ void ActorService::run_episode(bool eval) {
   // Training and evaluation seeds never overlap; the same run seed gives the same episodes.
   uint64_t seed = static_cast<uint64_t>(cfg_.seed) * 1000003u + static_cast<uint64_t>(cfg_.id) * 100003u +
                   static_cast<uint64_t>(k) + (eval ? (uint64_t(1) << 40) : 0);
-  episode_id_ = (epoch_ / 1000000) * 1000000 + k;
+  episode_id_ = (epoch_ / 1000) * 1000000 + k;  // unique per process: epoch in ms, then the episode count
   Observation obs = env_->reset(seed);
   if (!eval) {
     wait_for_learner();
