@@ -32,6 +32,8 @@ Eigen::Isometry3d translation(const Eigen::Vector3d& v) {
 }  // namespace
 
 struct SimWorld::Impl {
+  int add_rigid(const Primitive& p, const Eigen::Isometry3d& pose, double mass, double friction,
+                double rolling_friction);
   const RobotModel& model;
   btDefaultCollisionConfiguration config;
   btCollisionDispatcher dispatcher{&config};
@@ -186,24 +188,32 @@ SimWorld::SimWorld(const RobotModel& model, double dt) : impl_(new Impl(model)),
 
 SimWorld::~SimWorld() = default;
 
+// A free rigid body of primitive p (mass 0: static), added to the world; returns its index.
+int SimWorld::Impl::add_rigid(const Primitive& p, const Eigen::Isometry3d& pose, double mass,
+              double friction, double rolling_friction) {
+  Impl& w = *this;
+  btCollisionShape* s = w.make_shape(p);
+  btVector3 inertia(0, 0, 0);
+  if (mass > 0) s->calculateLocalInertia(mass, inertia);
+  auto* ms = new btDefaultMotionState(bt(pose));
+  btRigidBody::btRigidBodyConstructionInfo info(mass, ms, s, inertia);
+  info.m_friction = friction;
+  info.m_rollingFriction = rolling_friction;
+  auto* rb = new btRigidBody(info);
+  rb->setActivationState(DISABLE_DEACTIVATION);
+  w.objects.emplace_back(rb);
+  w.world.addRigidBody(rb);
+  w.bodies.push_back({rb, p});
+  return static_cast<int>(w.bodies.size()) - 1;
+}
+
 int SimWorld::add_box(const Eigen::Vector3d& size, const Eigen::Isometry3d& pose, double mass,
                       const Eigen::Vector4f& rgba, double friction) {
   Primitive p;
   p.kind = Primitive::kBox;
   p.size = size;
   p.rgba = rgba;
-  btCollisionShape* s = impl_->make_shape(p);
-  btVector3 inertia(0, 0, 0);
-  if (mass > 0) s->calculateLocalInertia(mass, inertia);
-  auto* ms = new btDefaultMotionState(bt(pose));
-  btRigidBody::btRigidBodyConstructionInfo info(mass, ms, s, inertia);
-  info.m_friction = friction;
-  auto* rb = new btRigidBody(info);
-  rb->setActivationState(DISABLE_DEACTIVATION);
-  impl_->objects.emplace_back(rb);
-  impl_->world.addRigidBody(rb);
-  impl_->bodies.push_back({rb, p});
-  return static_cast<int>(impl_->bodies.size()) - 1;
+  return impl_->add_rigid(p, pose, mass, friction, 0.0);
 }
 
 int SimWorld::add_cylinder(double radius, double height, const Eigen::Isometry3d& pose,
@@ -212,19 +222,7 @@ int SimWorld::add_cylinder(double radius, double height, const Eigen::Isometry3d
   p.kind = Primitive::kCylinder;
   p.size = Eigen::Vector3d(radius, radius, height);
   p.rgba = rgba;
-  btCollisionShape* s = impl_->make_shape(p);
-  btVector3 inertia(0, 0, 0);
-  if (mass > 0) s->calculateLocalInertia(mass, inertia);
-  auto* ms = new btDefaultMotionState(bt(pose));
-  btRigidBody::btRigidBodyConstructionInfo info(mass, ms, s, inertia);
-  info.m_friction = friction;
-  info.m_rollingFriction = 0.001;
-  auto* rb = new btRigidBody(info);
-  rb->setActivationState(DISABLE_DEACTIVATION);
-  impl_->objects.emplace_back(rb);
-  impl_->world.addRigidBody(rb);
-  impl_->bodies.push_back({rb, p});
-  return static_cast<int>(impl_->bodies.size()) - 1;
+  return impl_->add_rigid(p, pose, mass, friction, 0.001);
 }
 
 void SimWorld::add_marker(const Primitive& p) { impl_->markers.push_back(p); }
