@@ -8,9 +8,11 @@ namespace lane {
 
 BatchClient::BatchClient(Node& node, BatchClientOptions o, int64_t first_request_id)
     : node_(node), o_(std::move(o)), next_id_(first_request_id >= 0 ? first_request_id : now_us()) {
-  node_.subscribe<batch_chunk_t>(
+  subscription_ = node_.subscribe<batch_chunk_t>(
       channel::kBatch, [this](const batch_chunk_t& c) { on_chunk(c); }, channel::kStreamQueue);
 }
+
+BatchClient::~BatchClient() { node_.unsubscribe(subscription_); }
 
 int64_t BatchClient::send_new(bool scan, int64_t scan_after, int size, double now_s) {
   Pending p;

@@ -45,6 +45,9 @@ class BatchClient {
   // first_request_id should differ between runs (default: wall clock us) so a restarted client
   // never collides with ids the replay still remembers.
   BatchClient(Node& node, BatchClientOptions o, int64_t first_request_id = -1);
+  ~BatchClient();  // unsubscribes: a short-lived client (the embedder's scan) leaves no handler
+  BatchClient(const BatchClient&) = delete;
+  BatchClient& operator=(const BatchClient&) = delete;
 
   // Tops up prefetch and handles timeouts. Cheap; call every loop iteration.
   void poll(double now_s);
@@ -82,6 +85,7 @@ class BatchClient {
   void on_chunk(const batch_chunk_t& c);
 
   Node& node_;
+  int subscription_ = 0;
   BatchClientOptions o_;
   int64_t next_id_;
   std::map<int64_t, Pending> pending_;

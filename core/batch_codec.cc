@@ -23,11 +23,11 @@ class Writer {
     raw(v.data(), v.size() * sizeof(T));
   }
   void raw(const void* p, size_t n) {
-    size_t at = out.size();
-    out.resize(at + n);
-    if (n) std::memcpy(out.data() + at, p, n);
+    const auto* b = static_cast<const uint8_t*>(p);
+    out.insert(out.end(), b, b + n);  // no zero-fill before the copy
   }
-  std::vector<uint8_t> out;
+  explicit Writer(std::vector<uint8_t>& o) : out(o) { out.clear(); }
+  std::vector<uint8_t>& out;
 };
 
 class Reader {
@@ -47,8 +47,14 @@ class Reader {
       throw BatchFormatError(std::string("batch: ") + what + " has " + std::to_string(n) + " elements, expected " +
                              std::to_string(expect));
     if (n > (n_ - at_) / sizeof(T)) throw BatchFormatError(std::string("batch: truncated in ") + what);
-    v.resize(n);
-    raw(v.data(), n * sizeof(T));
+    if constexpr (sizeof(T) == 1) {  // images: copy without zero-filling first
+      const auto* src = reinterpret_cast<const T*>(p_ + at_);
+      v.assign(src, src + n);
+      at_ += n;
+    } else {
+      v.resize(n);
+      raw(v.data(), n * sizeof(T));
+    }
   }
   void raw(void* dst, size_t n) {
     if (n > n_ - at_) throw BatchFormatError("batch: truncated");
@@ -91,8 +97,14 @@ int Batch::demo_count() const {
 }
 
 std::vector<uint8_t> encode_batch(const Batch& b) {
+  std::vector<uint8_t> out;
+  encode_batch(b, out);
+  return out;
+}
+
+void encode_batch(const Batch& b, std::vector<uint8_t>& out) {
   const uint64_t n = b.size();
-  Writer w;
+  Writer w(out);
   w.out.reserve(128 + n * (2 * b.image_bytes() + 64 + 4 * (b.action_dim + 2 * b.proprio_dim)));
   w.put(kMagic);
   w.put(kVersion);
@@ -124,7 +136,6 @@ std::vector<uint8_t> encode_batch(const Batch& b) {
   w.vec(b.truncated);
   w.vec(b.is_demo);
   w.vec(b.weights);
-  return std::move(w.out);
 }
 
 Batch decode_batch(const uint8_t* data, size_t size) {

@@ -50,6 +50,8 @@ struct Batch {
 };
 
 std::vector<uint8_t> encode_batch(const Batch& b);
+// The same into `out`, reusing its capacity (a service encoding batch after batch).
+void encode_batch(const Batch& b, std::vector<uint8_t>& out);
 // Throws BatchFormatError on anything inconsistent (bad magic, sizes, truncation).
 Batch decode_batch(const uint8_t* data, size_t size);
 inline Batch decode_batch(const std::vector<uint8_t>& v) { return decode_batch(v.data(), v.size()); }

@@ -2,6 +2,8 @@
 // (CONVENTIONS.md: latest-wins channels 1, streams larger with seq numbers and counted drops).
 #pragma once
 
+#include <string>
+
 namespace lane::channel {
 
 inline constexpr const char* kTransition = "LANE_TRANSITION";
@@ -16,6 +18,9 @@ inline constexpr const char* kStats = "LANE_STATS";
 inline constexpr const char* kHeartbeat = "LANE_HEARTBEAT";
 inline constexpr const char* kControl = "LANE_CONTROL";
 inline constexpr const char* kPriority = "LANE_PRIORITY";  // lane.priority_update_t (PER)
+
+// Channels carried on the bulk bus (core/transport.h): only their subscribers receive them.
+inline bool is_bulk(const std::string& name) { return name == kBatch; }
 
 inline constexpr int kStreamQueue = 4096;  // transitions, bonuses, batch chunks
 inline constexpr int kChunkQueue = 1024;   // policy chunks (a few hundred per version)

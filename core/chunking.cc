@@ -80,9 +80,14 @@ std::vector<int64_t> Reassembler::stale(double now_s, double timeout_s) const {
   return ids;
 }
 
-void SentPayloads::put(int64_t id, std::vector<uint8_t> bytes) {
+std::vector<uint8_t> SentPayloads::put(int64_t id, std::vector<uint8_t> bytes) {
   by_id_[id] = std::move(bytes);
-  while (by_id_.size() > capacity_) by_id_.erase(by_id_.begin());
+  std::vector<uint8_t> evicted;
+  while (by_id_.size() > capacity_) {
+    evicted = std::move(by_id_.begin()->second);
+    by_id_.erase(by_id_.begin());
+  }
+  return evicted;
 }
 
 const std::vector<uint8_t>* SentPayloads::get(int64_t id) const {

@@ -56,7 +56,8 @@ class Reassembler {
 class SentPayloads {
  public:
   explicit SentPayloads(size_t capacity = 8) : capacity_(capacity) {}
-  void put(int64_t id, std::vector<uint8_t> bytes);
+  // Returns the buffer of an evicted payload (empty when none), for reuse.
+  std::vector<uint8_t> put(int64_t id, std::vector<uint8_t> bytes);
   const std::vector<uint8_t>* get(int64_t id) const;
 
  private:

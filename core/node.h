@@ -45,9 +45,10 @@ class Node {
     return rc;
   }
 
+  // Returns the id for unsubscribe().
   template <class T>
-  void subscribe(const std::string& channel, std::function<void(const T&)> handler, int queue_capacity) {
-    t_.subscribe(
+  int subscribe(const std::string& channel, std::function<void(const T&)> handler, int queue_capacity) {
+    return t_.subscribe(
         channel,
         [this, handler = std::move(handler)](const std::string& ch, const uint8_t* data, size_t size) {
           if (pending_error_) return;
@@ -64,6 +65,8 @@ class Node {
         },
         queue_capacity);
   }
+
+  void unsubscribe(int id) { t_.unsubscribe(id); }
 
   // Waits up to timeout_ms; returns what Transport::handle returns. Rethrows a handler's
   // exception here, outside the callback.

@@ -2,7 +2,14 @@
 
 #include <lcm/lcm-cpp.hpp>
 
+#include "core/channels.h"
+
+#include <poll.h>
+
 #include <algorithm>
+#include <cerrno>
+#include <cstdlib>
+#include <map>
 #include <cstring>
 #include <stdexcept>
 
@@ -14,33 +21,107 @@ std::string default_lcm_url() {
   return "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304";
 }
 
+std::string bulk_lcm_url(const std::string& url) {
+  const std::string scheme = "udpm://";
+  if (url.compare(0, scheme.size(), scheme) != 0) return "";
+  const size_t q = url.find('?');
+  const std::string addr = url.substr(scheme.size(), q == std::string::npos ? std::string::npos : q - scheme.size());
+  const std::string opts = q == std::string::npos ? "" : url.substr(q);
+  const size_t colon = addr.rfind(':');
+  std::string host = addr.substr(0, colon);
+  long port = 7667;
+  if (colon != std::string::npos) {
+    char* end = nullptr;
+    port = std::strtol(addr.c_str() + colon + 1, &end, 10);
+    if (end == addr.c_str() + colon + 1 || *end != 0 || port < 1 || port >= 65535)
+      throw TransportError("bad port in LCM URL '" + url + "'");
+  }
+  if (host.empty()) host = "239.255.76.67";  // LCM's default group
+  return scheme + host + ":" + std::to_string(port + 1) + opts;
+}
+
 namespace {
+
+// One LCM instance and the subscriptions made on it.
+struct LcmBus {
+  explicit LcmBus(const std::string& url) : lcm(url) {
+    if (!lcm.good()) throw TransportError("cannot open LCM at '" + url + "'");
+  }
+  lcm::LCM lcm;
+  int subscriptions = 0;
+};
 
 class LcmTransport : public Transport {
  public:
-  explicit LcmTransport(const std::string& url) : lcm_(url) {
-    if (!lcm_.good()) throw TransportError("cannot open LCM at '" + url + "'");
-  }
+  explicit LcmTransport(const std::string& url) : main_(url), bulk_url_(bulk_lcm_url(url)) {}
+
   int publish(const std::string& channel, const void* data, size_t size) override {
-    return lcm_.publish(channel, data, static_cast<unsigned int>(size));
+    return bus_for(channel).lcm.publish(channel, data, static_cast<unsigned int>(size));
   }
-  void subscribe(const std::string& channel, RawHandler handler, int queue_capacity) override {
-    handlers_.push_back(std::make_unique<Entry>(Entry{std::move(handler)}));
-    lcm::Subscription* s =
-        lcm_.subscribe(channel, &Entry::on_message, handlers_.back().get());
-    s->setQueueCapacity(queue_capacity);
+
+  int subscribe(const std::string& channel, RawHandler handler, int queue_capacity) override {
+    LcmBus& bus = bus_for(channel);
+    auto e = std::make_unique<Entry>();
+    e->handler = std::move(handler);
+    e->bus = &bus;
+    e->sub = bus.lcm.subscribe(channel, &Entry::on_message, e.get());
+    e->sub->setQueueCapacity(queue_capacity);
+    ++bus.subscriptions;
+    const int id = next_id_++;
+    entries_.emplace(id, std::move(e));
+    return id;
   }
-  int handle(int timeout_ms) override { return lcm_.handleTimeout(timeout_ms); }
+
+  void unsubscribe(int id) override {
+    auto it = entries_.find(id);
+    if (it == entries_.end()) return;
+    LcmBus* bus = it->second->bus;
+    bus->lcm.unsubscribe(it->second->sub);
+    entries_.erase(it);
+    // The last bulk subscriber gone: close that bus so the kernel stops copying its traffic here.
+    if (--bus->subscriptions == 0 && bus == bulk_.get()) bulk_.reset();
+  }
+
+  int handle(int timeout_ms) override {
+    if (!bulk_ || bulk_->subscriptions == 0) return main_.lcm.handleTimeout(timeout_ms);
+    pollfd fds[2] = {{main_.lcm.getFileno(), POLLIN, 0}, {bulk_->lcm.getFileno(), POLLIN, 0}};
+    int rc = ::poll(fds, 2, std::max(0, timeout_ms));
+    if (rc <= 0) return rc < 0 && errno == EINTR ? 0 : rc;
+    int handled = 0;
+    if (fds[0].revents & POLLIN) {
+      int r = main_.lcm.handleTimeout(0);
+      if (r < 0) return r;
+      handled += r > 0;
+    }
+    if (bulk_ && (fds[1].revents & POLLIN)) {
+      int r = bulk_->lcm.handleTimeout(0);
+      if (r < 0) return r;
+      handled += r > 0;
+    }
+    return handled;
+  }
 
  private:
   struct Entry {
     RawHandler handler;
+    LcmBus* bus = nullptr;
+    lcm::Subscription* sub = nullptr;
     void on_message(const lcm::ReceiveBuffer* rbuf, const std::string& channel) {
       handler(channel, static_cast<const uint8_t*>(rbuf->data), rbuf->data_size);
     }
   };
-  lcm::LCM lcm_;
-  std::vector<std::unique_ptr<Entry>> handlers_;
+
+  LcmBus& bus_for(const std::string& channel) {
+    if (bulk_url_.empty() || !channel::is_bulk(channel)) return main_;
+    if (!bulk_) bulk_ = std::make_unique<LcmBus>(bulk_url_);
+    return *bulk_;
+  }
+
+  LcmBus main_;
+  std::string bulk_url_;
+  std::unique_ptr<LcmBus> bulk_;  // opened on first use of a bulk channel
+  std::map<int, std::unique_ptr<Entry>> entries_;
+  int next_id_ = 1;
 };
 
 }  // namespace
@@ -66,15 +147,23 @@ int MemoryTransport::publish(const std::string& channel, const void* data, size_
 
 void MemoryTransport::deliver(const std::string& channel, const uint8_t* data, size_t size) {
   for (size_t i = 0; i < subs_.size(); ++i) {
-    if (subs_[i].channel != channel) continue;
+    if (!subs_[i].handler || subs_[i].channel != channel) continue;
     size_t queued = std::count_if(queue_.begin(), queue_.end(), [&](const Msg& m) { return m.sub == i; });
     if (static_cast<int>(queued) >= subs_[i].capacity) continue;  // dropped, as LCM does
     queue_.push_back(Msg{i, channel, std::vector<uint8_t>(data, data + size)});
   }
 }
 
-void MemoryTransport::subscribe(const std::string& channel, RawHandler handler, int queue_capacity) {
+int MemoryTransport::subscribe(const std::string& channel, RawHandler handler, int queue_capacity) {
   subs_.push_back(Sub{channel, std::move(handler), std::max(1, queue_capacity)});
+  return static_cast<int>(subs_.size());  // index + 1
+}
+
+void MemoryTransport::unsubscribe(int id) {
+  if (id < 1 || static_cast<size_t>(id) > subs_.size()) return;
+  const size_t i = static_cast<size_t>(id - 1);
+  subs_[i].handler = nullptr;
+  queue_.erase(std::remove_if(queue_.begin(), queue_.end(), [&](const Msg& m) { return m.sub == i; }), queue_.end());
 }
 
 int MemoryTransport::handle(int /*timeout_ms*/) {
@@ -83,7 +172,8 @@ int MemoryTransport::handle(int /*timeout_ms*/) {
   while (!queue_.empty()) {
     Msg m = std::move(queue_.front());
     queue_.pop_front();
-    subs_[m.sub].handler(m.channel, m.bytes.data(), m.bytes.size());
+    RawHandler h = subs_[m.sub].handler;  // a copy: the handler may unsubscribe or subscribe
+    if (h) h(m.channel, m.bytes.data(), m.bytes.size());
     ++n;
   }
   return n;

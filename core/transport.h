@@ -1,6 +1,11 @@
 // Byte transport behind LCM (Drake's DrakeLcmInterface pattern): the real LCM bus and an
 // in-memory bus, so services can be unit-tested in one process. Not thread-safe: one thread
 // publishes and calls handle(). Handlers run inside handle().
+//
+// Bulk channels (channel::is_bulk: replay batches, megabytes per learner update) travel on a
+// second LCM bus, bulk_lcm_url(url), so that only the processes subscribed to them receive
+// them: on UDP multicast every member of a group receives every datagram, and filtering by
+// channel only happens after the kernel has copied it into each process (docs/DECISIONS.md).
 #pragma once
 
 #include <cstddef>
@@ -22,8 +27,11 @@ class Transport {
   // Returns 0 on success, non-zero when the message could not be sent.
   virtual int publish(const std::string& channel, const void* data, size_t size) = 0;
   // `channel` is an exact name (LCM regexes are allowed on the LCM transport). queue_capacity
-  // bounds the messages waiting for handle(); the excess is dropped by the transport.
-  virtual void subscribe(const std::string& channel, RawHandler handler, int queue_capacity) = 0;
+  // bounds the messages waiting for handle(); the excess is dropped by the transport. Returns
+  // an id for unsubscribe().
+  virtual int subscribe(const std::string& channel, RawHandler handler, int queue_capacity) = 0;
+  // The handler is never called again (unknown ids are ignored).
+  virtual void unsubscribe(int id) = 0;
   // Waits up to timeout_ms for messages and dispatches them. Returns >0 when at least one
   // message was handled, 0 on timeout, <0 on error. Never spins.
   virtual int handle(int timeout_ms) = 0;
@@ -32,7 +40,12 @@ class Transport {
 // The default URL: loopback-friendly multicast, ttl 0, a 4 MB receive buffer (CONVENTIONS.md).
 std::string default_lcm_url();
 
-// Real LCM. Throws TransportError when LCM cannot be initialised for `url`.
+// The bus of the bulk channels for a main bus `url`: the next port of a udpm:// URL (LCM's
+// default port 7667 when none is given), same address and options; "" (= the main bus itself)
+// for any other provider.
+std::string bulk_lcm_url(const std::string& url);
+// Real LCM on `url` (bulk channels on bulk_lcm_url(url), opened on first use). Throws
+// TransportError when LCM cannot be initialised.
 std::unique_ptr<Transport> make_lcm_transport(const std::string& url);
 
 // In-process bus: publish() queues to every matching subscriber of every MemoryTransport that
@@ -43,13 +56,14 @@ class MemoryTransport : public Transport {
   explicit MemoryTransport(std::shared_ptr<MemoryBus> bus);
   ~MemoryTransport() override;
   int publish(const std::string& channel, const void* data, size_t size) override;
-  void subscribe(const std::string& channel, RawHandler handler, int queue_capacity) override;
+  int subscribe(const std::string& channel, RawHandler handler, int queue_capacity) override;
+  void unsubscribe(int id) override;
   int handle(int timeout_ms) override;
   size_t pending() const;
 
   struct Sub {
     std::string channel;
-    RawHandler handler;
+    RawHandler handler;  // empty once unsubscribed
     int capacity;
   };
   struct Msg {

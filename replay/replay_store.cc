@@ -372,7 +372,12 @@ bool ReplayStore::build_batch(const batch_request_t& q, Batch* b, std::string* e
     *err = "unknown mode " + std::to_string(q.mode);
     return false;
   }
-  *b = Batch();
+  {  // a fresh header, but keep the image buffers (no page faults for every batch)
+    std::vector<uint8_t> obs = std::move(b->obs), next_obs = std::move(b->next_obs);
+    *b = Batch();
+    b->obs = std::move(obs);
+    b->next_obs = std::move(next_obs);
+  }
   b->request_id = q.request_id;
   b->mode = q.mode;
   b->n_cameras = std::max(0, shape_.n_cameras);
@@ -402,6 +407,7 @@ bool ReplayStore::build_batch(const batch_request_t& q, Batch* b, std::string* e
     ++c_.batches_built;
   }
   b->resize(ids.size());
+  ReadTransaction snapshot(rdb_.db());  // one read snapshot for the 2 x size image loads
   const size_t ib = b->image_bytes();
   const size_t ad = size_t(b->action_dim), pd = size_t(b->proprio_dim);
   for (size_t i = 0; i < ids.size(); ++i) {

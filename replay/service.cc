@@ -126,15 +126,15 @@ void ReplayService::serve(const batch_request_t& q) {
     return;
   }
   if (q.n_missing > 0) return;  // chunks of a payload we no longer hold: the client gives up
-  Batch b;
   std::string err;
-  if (!store_.build_batch(q, &b, &err)) {
+  if (!store_.build_batch(q, &batch_, &err)) {
     ++c_.bad_requests;
     return;
   }
-  std::vector<uint8_t> payload = encode_batch(b);
+  std::vector<uint8_t> payload = std::move(spare_);
+  encode_batch(batch_, payload);
   send_chunks(q.client, q.request_id, payload, {});
-  cache.put(q.request_id, std::move(payload));
+  spare_ = cache.put(q.request_id, std::move(payload));
   ++c_.batches_served;
 }
 

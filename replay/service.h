@@ -11,6 +11,7 @@
 #include <utility>
 #include <vector>
 
+#include "core/batch_codec.h"
 #include "core/chunking.h"
 #include "core/heartbeat.h"
 #include "core/node.h"
@@ -45,6 +46,8 @@ class ReplayService {
   Heartbeat hb_;
   std::deque<batch_request_t> requests_;
   std::map<std::string, SentPayloads> sent_;  // per client
+  Batch batch_;                  // reused from batch to batch (its buffers stay allocated)
+  std::vector<uint8_t> spare_;   // an evicted payload's buffer, encoded into next
   ServiceCounters c_;
   double last_ack_s_ = 0, last_stats_s_ = 0, start_s_;
 };

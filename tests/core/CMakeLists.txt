@@ -8,6 +8,7 @@ lane_add_test(core_record_db_test SOURCES record_db_test.cc DEPS lane_core)
 lane_add_executable(lane-lcm-probe SOURCES lcm_probe_main.cc DEPS lane_core)
 lane_add_executable(lane-lcm-samples SOURCES lcm_samples_main.cc DEPS lane_core)
 
+lane_add_netns_test(core_lcm_bulk_bus COMMAND ${CMAKE_BINARY_DIR}/bin/core_node_test --gtest_filter=LcmBus.* TIMEOUT 60)
 lane_add_netns_test(core_two_process_lcm COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/two_process_lcm.sh TIMEOUT 120)
 lane_add_netns_test(core_two_process_lcm_lossy COMMAND env LOSS=0.05 ${CMAKE_CURRENT_SOURCE_DIR}/two_process_lcm.sh TIMEOUT 120)
 add_test(NAME core_types_jar COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/jar_check.sh WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})

@@ -9,6 +9,7 @@
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <string>
 
 #include "core/batch_client.h"
@@ -30,20 +31,35 @@ std::string bin_dir(const char* argv0) {
 
 int sh(const std::string& cmd) { return std::system(cmd.c_str()); }
 
+// CPU seconds (user + system) a process has used so far, from /proc/<pid>/stat.
+double cpu_s(pid_t pid) {
+  FILE* f = std::fopen(("/proc/" + std::to_string(pid) + "/stat").c_str(), "r");
+  if (!f) return 0;
+  char buf[1024];
+  size_t n = std::fread(buf, 1, sizeof buf - 1, f);
+  std::fclose(f);
+  buf[n] = 0;
+  const char* p = std::strrchr(buf, ')');  // the command name may contain spaces
+  unsigned long ut = 0, st = 0;
+  if (!p || std::sscanf(p + 2, "%*c %*d %*d %*d %*d %*d %*u %*u %*u %*u %*u %lu %lu", &ut, &st) != 2) return 0;
+  return double(ut + st) / double(sysconf(_SC_CLK_TCK));
+}
+
 }  // namespace
 
-int run(const char* argv0, int n, int hidden);
+int run(const char* argv0, int n, int rounds, int hidden);
 
 int main(int argc, char** argv) {
   CLI::App app{"Learner updates/s end to end (batches from lane-replay over LCM) vs the pure update",
                "lane-bench-learner"};
-  int n = 20, hidden = 256;
-  app.add_option("--updates", n, "timed updates")->check(CLI::Range(1, 100000));
+  int n = 30, rounds = 3, hidden = 256;
+  app.add_option("--updates", n, "timed updates per phase")->check(CLI::Range(1, 100000));
+  app.add_option("--rounds", rounds, "rounds of (pure phase, end-to-end phase)")->check(CLI::Range(1, 1000));
   app.add_option("--hidden", hidden, "MLP width")->check(CLI::Range(8, 4096));
-  return lane::run_cli(app, argc, argv, [&] { return run(argv[0], n, hidden); });
+  return lane::run_cli(app, argc, argv, [&] { return run(argv[0], n, rounds, hidden); });
 }
 
-int run(const char* argv0, int n, int hidden) {
+int run(const char* argv0, int n, int rounds, int hidden) {
   if (!std::getenv("LANE_IN_NETNS")) {
     std::fprintf(stderr, "lane-bench-learner: run inside scripts/netns (it publishes LCM)\n");
     return 2;
@@ -82,34 +98,54 @@ int run(const char* argv0, int n, int hidden) {
     return 1;
   }
   for (int i = 0; i < 2; ++i) agent.update(tb);  // warm-up
-  // Pure update: the same prepared batch, no transport.
-  double t0 = lane::mono_s();
-  for (int i = 0; i < n; ++i) agent.update(tb);
-  const double pure = (lane::mono_s() - t0) / n;
-  // End to end: take (wait + reassembly + decode), convert, update.
-  double wire = 0;
-  int lost = 0;
-  t0 = lane::mono_s();
-  for (int i = 0; i < n; ++i) {
-    double a = lane::mono_s();
-    auto b = client.take(30);
-    if (!b || !lane::learner::from_batch(*b, c.spec, tb, &why)) {
-      ++lost;
-      continue;
+  // Rounds of (pure phase, end-to-end phase) so that drift in machine speed hits both alike.
+  const lane::learner::TrainBatch fixed = tb;
+  double pure_s = 0, e2e_s = 0, take_s = 0, convert_s = 0, update_s = 0, replay_cpu = 0, self_cpu = 0;
+  int lost = 0, pure_n = 0, e2e_n = 0;
+  for (int round = 0; round < rounds; ++round) {
+    double t0 = lane::mono_s();
+    for (int i = 0; i < n; ++i) agent.update(fixed);  // pure: the same prepared batch, no transport
+    pure_s += lane::mono_s() - t0;
+    pure_n += n;
+    const double replay_cpu0 = cpu_s(replay), self_cpu0 = cpu_s(getpid());
+    t0 = lane::mono_s();
+    for (int i = 0; i < n; ++i) {  // end to end: take (wait + reassembly + decode), convert, update
+      const double a = lane::mono_s();
+      auto b = client.take(30);
+      const double taken = lane::mono_s();
+      if (!b || !lane::learner::from_batch(*b, c.spec, tb, &why)) {
+        ++lost;
+        continue;
+      }
+      const double converted = lane::mono_s();
+      take_s += taken - a;
+      convert_s += converted - taken;
+      agent.update(tb);
+      update_s += lane::mono_s() - converted;
     }
-    wire += lane::mono_s() - a;
-    agent.update(tb);
+    e2e_s += lane::mono_s() - t0;
+    e2e_n += n;
+    replay_cpu += cpu_s(replay) - replay_cpu0;
+    self_cpu += cpu_s(getpid()) - self_cpu0;
   }
-  const double e2e = (lane::mono_s() - t0) / n;
+  const double pure = pure_s / pure_n, e2e = e2e_s / e2e_n;
   kill(replay, SIGTERM);
   waitpid(replay, nullptr, 0);
   sh("rm -rf " + dir);
-  const std::string cfg = "\"config\": \"2x64x64 cams, batch 128, hidden " + std::to_string(hidden) + ", 2 threads\"";
+  const std::string cfg = "\"config\": \"2x64x64 cams, batch 128, hidden " + std::to_string(hidden) +
+                          ", 2 threads, " + std::to_string(rounds) + " rounds of " + std::to_string(n) + "\"";
+  n = e2e_n;
   std::printf("{\"bench\": \"learner\", \"name\": \"pure_update_ms\", \"value\": %.2f, \"unit\": \"ms\", \"n\": %d, %s}\n",
               pure * 1e3, n, cfg.c_str());
   std::printf("{\"bench\": \"learner\", \"name\": \"updates_per_s\", \"value\": %.3f, \"unit\": \"1/s\", \"baseline\": %.3f, \"n\": %d, %s}\n",
               1.0 / e2e, 1.0 / pure, n, cfg.c_str());
   std::printf("{\"bench\": \"learner\", \"name\": \"wire_overhead_fraction\", \"value\": %.4f, \"unit\": \"1\", \"ratio\": %.4f, \"n\": %d, \"lost\": %d, %s}\n",
-              (e2e - pure) / pure, wire / n / pure, n, lost, cfg.c_str());
+              (e2e - pure) / pure, (take_s + convert_s) / n / pure, n, lost, cfg.c_str());
+  std::printf("{\"bench\": \"learner\", \"name\": \"e2e_breakdown_ms\", \"take\": %.2f, \"convert\": %.2f, "
+              "\"update\": %.2f, \"replay_cpu\": %.2f, \"learner_cpu\": %.2f, \"unit\": \"ms per update\", \"n\": %d, "
+              "\"rerequests\": %llu, %s}\n",
+              take_s / n * 1e3, convert_s / n * 1e3, update_s / n * 1e3, replay_cpu / n * 1e3,
+              self_cpu / n * 1e3, n, static_cast<unsigned long long>(client.stats().rerequests + client.stats().request_resends),
+              cfg.c_str());
   return 0;
 }
