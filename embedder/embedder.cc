@@ -76,7 +76,22 @@ int Embedder::add_scan(const Batch& b) {
   return added;
 }
 
-void Embedder::latents(const std::vector<int64_t>& records, nn::Matf& out) {
+void Embedder::latents(const std::vector<int64_t>& records, nn::Matf& out) { latents_of(serving_, records, out); }
+
+double Embedder::latent_spread(EmbedModel<float>& m) {
+  const auto& tr = cache_.transitions();
+  if (tr.empty()) return 0;
+  constexpr size_t kSample = 2048;  // evenly strided over the cache: cheap, and covers it
+  std::vector<int64_t> rs;
+  const size_t stride = std::max<size_t>(1, tr.size() / kSample);
+  for (size_t i = 0; i < tr.size(); i += stride) rs.push_back(tr[i]);
+  nn::Matf z;
+  latents_of(m, rs, z);
+  const Eigen::VectorXf c = z.rowwise().mean();
+  return std::sqrt(double((z.colwise() - c).squaredNorm()) / double(z.cols()));
+}
+
+void Embedder::latents_of(EmbedModel<float>& m, const std::vector<int64_t>& records, nn::Matf& out) {
   const int d = cache_.feature_dim();
   out.resize(o_.model.latent_dim, Eigen::Index(records.size()));
   constexpr size_t kBlock = 2048;  // batched encoder GEMMs, bounded memory
@@ -85,7 +100,7 @@ void Embedder::latents(const std::vector<int64_t>& records, nn::Matf& out) {
     const size_t nb = std::min(kBlock, records.size() - b0);
     w.resize(d, Eigen::Index(nb));
     for (size_t i = 0; i < nb; ++i) cache_.copy_view(records[b0 + i], 0, w.col(Eigen::Index(i)).data());
-    serving_.encode_mean(nn::cmap(w), mu, ws_);
+    m.encode_mean(nn::cmap(w), mu, ws_);
     out.middleCols(Eigen::Index(b0), Eigen::Index(nb)) = mu;
   }
 }
@@ -122,13 +137,16 @@ bool Embedder::work(int max_steps) {
   for (int i = 0; i < max_steps && trainer_.step(cache_); ++i) {
   }
   if (trainer_.active()) return false;
-  // Round over: the trained parameters become the serving model (only if finite).
+  // Round over: the trained parameters become the serving model (only if finite and not
+  // collapsed); otherwise the next round starts again from the serving model.
   bool finite = true;
   for (auto* p : training_.params()) finite = finite && p->value.allFinite();
-  if (finite && trainer_.iters() > 0) {
+  status_.spread = finite ? latent_spread(training_) : 0.0;
+  if (finite && trainer_.iters() > 0 && status_.spread >= o_.min_spread) {
     nn::copy_params(serving_.params(), training_.params());
     ++status_.model_version;
   } else {
+    if (trainer_.iters() > 0) ++status_.rejected_models;
     nn::copy_params(training_.params(), serving_.params());
   }
   status_.loss = trainer_.recent();

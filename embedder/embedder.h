@@ -29,6 +29,10 @@ struct EmbedderOptions {
   BonusParams bonus;
   int aug_views = 2;    // augmented views cached per record (plus the unaugmented one)
   int embed_every = 300;  // env steps (non-demo transitions) between training rounds
+  // A trained model whose latent means of the cached transitions spread less than this (RMS
+  // distance to their centroid) has collapsed (every state at one point: epsilon 0, every
+  // transition "near" a demo) and is rejected; healthy models measured 0.09-1.5, collapsed 0-0.012.
+  double min_spread = 0.02;
   uint32_t seed = 1;
 };
 
@@ -45,6 +49,8 @@ struct EmbedderStatus {
   int64_t n_transitions = 0;
   int n_demos = 0;
   int train_iters = 0;        // steps of the last round
+  double spread = 0;          // latent spread of the last trained model (see min_spread)
+  int64_t rejected_models = 0;  // rounds whose model collapsed and was not served
 };
 
 class Embedder {
@@ -91,6 +97,8 @@ class Embedder {
 
  private:
   void check_action(const float* a, int n) const;
+  void latents_of(EmbedModel<float>& m, const std::vector<int64_t>& records, nn::Matf& out);
+  double latent_spread(EmbedModel<float>& m);
   EmbedderOptions o_;
   std::unique_ptr<FeatureExtractor> extractor_;
   FeatureCache cache_;

@@ -23,7 +23,8 @@ void register_config(Config& cfg, EmbedderConfig& c) {
           {"locally_linear", "mlp"});
   cfg.add("embedder.transition_noise", &c.transition_noise, 0.0, 10.0, "variance added to A Sigma A^T");
   cfg.add("embedder.recon_std", &c.recon_std, 1e-4, 100.0, "sigma of the Gaussian decoder p(w|z)");
-  cfg.add("embedder.lr", &c.lr, 1e-7, 1.0, "Adam learning rate (paper 4e-3; authors' code 1e-4)");
+  cfg.add("embedder.lr", &c.lr, 1e-7, 1.0, "Adam learning rate (paper 4e-3: collapses here, docs/EMBEDDER.md; authors' code 1e-4)");
+  cfg.add("embedder.min_spread", &c.min_spread, 0.0, 100.0, "reject a trained model whose latent spread is below this (collapse)");
   cfg.add("embedder.lambda", &c.lambda, 0.0, 1e3, "weight of the dynamics KL (Eq. 9)");
   cfg.add("embedder.stop_mse", &c.stop_mse, 0.0, 1e3, "early stop: recon MSE per feature below this");
   cfg.add("embedder.plateau", &c.plateau, 0.0, 1.0, "early stop: relative recon improvement per 100 steps below this");
@@ -74,6 +75,7 @@ EmbedderOptions to_options(const EmbedderConfig& c) {
   o.bonus.kind = c.bonus == "none" ? BonusKind::kNone : c.bonus == "l2_inverse" ? BonusKind::kL2Inverse : BonusKind::kProgress;
   o.aug_views = c.aug_views;
   o.embed_every = c.embed_every;
+  o.min_spread = c.min_spread;
   o.seed = uint32_t(c.seed);
   return o;
 }

@@ -22,7 +22,7 @@ struct EmbedderConfig {
   std::string dynamics = "locally_linear";  // | mlp (ablation)
   double transition_noise = 1e-3, recon_std = 0.1;
   // Training (paper 7.9, DESIGN.md 2).
-  double lr = 4e-3, lambda = 1.0, stop_mse = 0.0, plateau = 0.005;
+  double lr = 1e-3, lambda = 1.0, stop_mse = 0.0, plateau = 0.005, min_spread = 0.02;
   int batch = 128, embed_every = 300, embed_iters = 1000;
   // Bonus (Eq. 13).
   double alpha = 0.98, r_e = 1.0;

@@ -106,17 +106,23 @@ void EmbedderService::step(int timeout_ms) {
   ingest_pending();
   const double until = mono_s() + cfg_.slice_ms / 1000.0;
   bool ended = false;
+  const int64_t rejected = emb_->status().rejected_models;
   while (!ended && mono_s() < until && (emb_->training() || emb_->round_due())) ended = emb_->work(10);
-  if (ended) {
+  if (ended && emb_->status().rejected_models > rejected) {
+    const auto& s = emb_->status();
+    spdlog::warn("round rejected: the trained latent collapsed (spread {:.4f} < embedder.min_spread {}); "
+                 "still serving model {} ({} rejected so far)",
+                 s.spread, emb_->options().min_spread, s.model_version, s.rejected_models);
+  } else if (ended) {
     ++stats_.rounds;
     const auto all = emb_->relabel();
     publish_bonuses(all);
     publish_status();
     save_checkpoint();
     const auto& s = emb_->status();
-    spdlog::info("model {}: {} iters, recon mse {:.5f}, epsilon {:.4f}, near {:.3f}, {} transitions, {} demos",
-                 s.model_version, s.train_iters, s.loss.recon_mse, s.epsilon, s.near_fraction, s.n_transitions,
-                 s.n_demos);
+    spdlog::info("model {}: {} iters, recon mse {:.5f}, epsilon {:.4f}, near {:.3f}, spread {:.3f}, {} transitions, "
+                 "{} demos", s.model_version, s.train_iters, s.loss.recon_mse, s.epsilon, s.near_fraction, s.spread,
+                 s.n_transitions, s.n_demos);
   }
 }
 

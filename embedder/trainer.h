@@ -16,7 +16,7 @@ namespace lane::embedder {
 struct TrainOptions {
   int batch = 128;
   int max_iters = 1000;     // embed_iters
-  double lr = 4e-3;         // paper 7.9 (the authors' code: 1e-4)
+  double lr = 1e-3;         // paper 7.9: 4e-3, which collapses here (docs/EMBEDDER.md); authors: 1e-4
   double lambda = 1.0;      // weight of the dynamics KL (Eq. 9)
   double stop_mse = 0;      // stop once the smoothed recon MSE per feature is below this
   int check_every = 100;    // plateau test period (steps)

@@ -1,0 +1,60 @@
+// The collapse guard: a trained model whose latent means all sit at one point (spread below
+// embedder.min_spread) is not served; the previous model stays and the rejection is counted.
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "embedder/embedder.h"
+
+namespace lane::embedder {
+namespace {
+
+// A state-feature embedder fed one straight demo and random-walk episodes, one round trained.
+EmbedderStatus one_round(double min_spread) {
+  EmbedderOptions o;
+  o.features.kind = "state";
+  o.features.state_dim = 2;
+  o.model.action_dim = 2;
+  o.model.hidden = {32, 32};
+  o.train.batch = 32;
+  o.train.max_iters = o.train.min_iters = 200;
+  o.embed_every = 50;
+  o.min_spread = min_spread;
+  Embedder e(o);
+  std::mt19937 rng(4);
+  std::uniform_real_distribution<float> u(-1.f, 1.f);
+  auto add = [&](int actor, int ep, int t, float x, float y, bool demo) {
+    float s[2] = {x, y}, a[2] = {u(rng), u(rng)};
+    ObservationView v{0, 0, 0, nullptr, s, 2};
+    e.add_record({actor, ep, t}, v, a, 2, demo, false, true);
+  };
+  for (int t = 0; t <= 10; ++t) add(9, 0, t, 0.1f * t, 0.f, true);
+  for (int ep = 0; ep < 6; ++ep) {
+    float x = u(rng), y = u(rng);
+    for (int t = 0; t <= 20; ++t, x += 0.1f * u(rng), y += 0.1f * u(rng)) add(0, ep, t, x, y, false);
+  }
+  while (!e.work(1000)) {
+  }
+  const auto bonuses = e.relabel();
+  EmbedderStatus s = e.status();
+  EXPECT_EQ(bonuses.empty(), s.model_version == 0);  // no model served: nothing published
+  return s;
+}
+
+TEST(CollapseGuard, AHealthyModelIsServed) {
+  const EmbedderStatus s = one_round(0.02);
+  EXPECT_EQ(s.model_version, 1);
+  EXPECT_EQ(s.rejected_models, 0);
+  EXPECT_GT(s.spread, 0.02);
+  EXPECT_GT(s.epsilon, 0.0);
+}
+
+TEST(CollapseGuard, AModelBelowTheSpreadFloorIsRejected) {
+  const EmbedderStatus s = one_round(1e6);  // every model counts as collapsed
+  EXPECT_EQ(s.model_version, 0);
+  EXPECT_EQ(s.rejected_models, 1);
+  EXPECT_GT(s.spread, 0.0);
+}
+
+}  // namespace
+}  // namespace lane::embedder
