@@ -121,14 +121,15 @@ double success_rate(Policy& policy, int episodes, uint32_t seed) {
   return double(ok) / episodes;
 }
 
-TEST(PointReach, SacFromStateReachesTheGoalWithinAFewThousandUpdates) {
-  nn::set_num_threads(1);
-  SacConfig c = testing::state_config(4, 2, 64);
-  c.seed = 3;
+// Trains from scratch (300 random steps, then SAC at UTD 1 for `updates` updates) with agent seed
+// 3 + k and environment seeds shifted by k; returns the policy's success over 50 fresh episodes.
+double train_point_reach(uint32_t k, int updates, const SacConfig& base, int* short_batches) {
+  SacConfig c = base;
+  c.seed = 3 + k;
   SacAgent agent(c);
   const float p_d = 0.15f;
-  TinyReplay replay(p_d, 11);
-  PointEnv demo_env(5);
+  TinyReplay replay(p_d, 11 + k);
+  PointEnv demo_env(5 + k);
   for (int e = 0; e < 5; ++e) {  // 5 scripted demos
     demo_env.reset();
     for (;;) {
@@ -139,18 +140,17 @@ TEST(PointReach, SacFromStateReachesTheGoalWithinAFewThousandUpdates) {
       if (demo_env.done(st)) break;
     }
   }
-  {
+  if (k == 0) {
     Policy before = Policy::from_bytes(agent.policy_bytes());
     EXPECT_LT(success_rate(before, 50, 77), 0.3);  // the untrained policy does not solve it
   }
-  PointEnv env(1);
-  std::mt19937 rng(2);
+  PointEnv env(1 + k);
+  std::mt19937 rng(2 + k);
   std::uniform_real_distribution<float> u(-1.f, 1.f);
   env.reset();
-  const int kWarmup = 300, kSteps = 5000;
+  const int kWarmup = 300;
   TrainBatch tb;
-  int short_batches = 0;
-  for (int t = 0; t < kWarmup + kSteps; ++t) {
+  for (int t = 0; t < kWarmup + updates; ++t) {
     float s[4], a[2];
     env.obs(s);
     if (t < kWarmup) {
@@ -163,16 +163,24 @@ TEST(PointReach, SacFromStateReachesTheGoalWithinAFewThousandUpdates) {
     if (env.done(st)) env.reset();
     if (t < kWarmup) continue;
     std::string why;
-    ASSERT_TRUE(from_batch(replay.sample(c.batch_size), c.spec, tb, &why)) << why;
-    short_batches += tb.demos < int(std::floor(c.batch_size * p_d));  // demo fraction honoured
+    EXPECT_TRUE(from_batch(replay.sample(c.batch_size), c.spec, tb, &why)) << why;
+    *short_batches += tb.demos < int(std::floor(c.batch_size * p_d));  // demo fraction honoured
     agent.update(tb);  // UTD 1: one update per env step
   }
-  EXPECT_EQ(short_batches, 0);
-  EXPECT_EQ(agent.updates(), kSteps);
+  EXPECT_EQ(agent.updates(), updates);
   // Evaluate through the bytes an actor would receive.
   Policy policy = Policy::from_bytes(agent.policy_bytes());
-  // Measured over agent seeds 1-5: 0.78-1.0 after 5000 updates (untrained: < 0.2).
-  EXPECT_GE(success_rate(policy, 50, 123), 0.7);
+  return success_rate(policy, 50, 123);
+}
+
+TEST(PointReach, SacFromStateReachesTheGoalReliablyWithinAFewThousandUpdates) {
+  nn::set_num_threads(1);
+  const SacConfig c = testing::state_config(4, 2, 64);  // the learner's defaults otherwise
+  int short_batches = 0;
+  // Measured (2026-12-12) over 10 seeds: success 0.97 mean, 0.90 lowest after 6000 updates;
+  // these three: 0.98, 1.00, 0.96. Untrained: < 0.2.
+  for (uint32_t k = 0; k < 3; ++k) EXPECT_GE(train_point_reach(k, 6000, c, &short_batches), 0.85) << "seed " << k;
+  EXPECT_EQ(short_batches, 0);
 }
 
 }  // namespace

@@ -1,7 +1,9 @@
 // LearnerService in-process over the in-memory bus, with a fake replay answering batch requests.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
+#include <set>
 
 #include "core/channels.h"
 #include "core/heartbeat.h"
@@ -9,6 +11,7 @@
 #include "core/policy_transfer.h"
 #include "core/transport.h"
 #include "learner/service.h"
+#include "lane/priority_update_t.hpp"
 #include "test_util.h"
 
 namespace lane::learner {
@@ -20,10 +23,16 @@ struct FakeReplay {
   }
   void on(const batch_request_t& q) {
     if (q.n_missing > 0) return;
+    requests.push_back(q);
     Batch b = testing::random_batch(spec, q.size, uint32_t(q.request_id));
     b.request_id = q.request_id;
-    b.demo_fraction = 0.25f;
-    for (int i = 0; i < q.size; ++i) b.is_demo[size_t(i)] = i < (short_demos ? 1 : q.size / 4);
+    b.demo_fraction = q.demo_fraction >= 1.f ? 1.f : 0.25f;
+    const int demos = q.demo_fraction >= 1.f ? q.size : short_demos ? 1 : q.size / 4;
+    for (int i = 0; i < q.size; ++i) {
+      b.is_demo[size_t(i)] = i < demos;
+      b.ids[size_t(i)] = q.request_id * 1000 + i;
+    }
+    served_ids.insert(b.ids.begin(), b.ids.end());
     if (poison_next) b.reward_dense[0] = std::nanf(""), poison_next = false;
     auto bytes = encode_batch(b);
     batch_chunk_t c;
@@ -42,6 +51,8 @@ struct FakeReplay {
   Node& node;
   PolicySpec spec;
   bool poison_next = false, short_demos = false;
+  std::vector<batch_request_t> requests;
+  std::set<int64_t> served_ids;
 };
 
 TEST(LearnerService, UtdGateBadBatchesPolicyAndResume) {
@@ -112,6 +123,60 @@ TEST(LearnerService, UtdGateBadBatchesPolicyAndResume) {
     Db check(path);
     RunDb rdb(check);
     EXPECT_EQ(rdb.checkpoint_count(), 1);
+  }
+}
+
+
+// MoDem's BC pretraining (demo-only batches first, then the policy is published) followed by SAC
+// with prioritized replay: PER requests, and |TD error| priorities sent back for the served tuples.
+TEST(LearnerService, BcPretrainingThenPrioritizedSacSendsPriorities) {
+  const std::string path = ::testing::TempDir() + "/learner_service_bc_per.db";
+  std::remove(path.c_str());
+  SacConfig c = testing::pixel_config();
+  LearnerOptions o;
+  o.bc_steps = 3;
+  o.prioritized = true;
+  o.publish_every = 100;
+  o.checkpoint_every = 0;
+  auto bus = std::make_shared<MemoryBus>();
+  MemoryTransport tl(bus), tr(bus), ta(bus);
+  Node ln(tl, "learner"), rn(tr, "replay"), an(ta, "actor-0");
+  FakeReplay replay(rn, c.spec);
+  PolicyReceiver receiver(an, std::nullopt);
+  std::vector<priority_update_t> prios;
+  rn.subscribe<priority_update_t>(channel::kPriority, [&](const priority_update_t& m) { prios.push_back(m); }, 64);
+  Db db(path);
+  LearnerService s(ln, db, c, o, std::nullopt);
+  auto spin = [&](int n) {
+    for (int i = 0; i < n; ++i) {
+      s.iterate(0);
+      rn.spin_once(0);
+    }
+  };
+  spin(40);  // BC needs no env steps
+  EXPECT_EQ(s.agent().bc_updates(), 3);
+  EXPECT_EQ(s.agent().updates(), 0);
+  EXPECT_EQ(s.demo_short_batches(), 0u);
+  ASSERT_FALSE(replay.requests.empty());
+  EXPECT_FLOAT_EQ(replay.requests.front().demo_fraction, 1.f);  // demo-only batches for BC
+  an.spin_once(0);
+  auto after_bc = receiver.take();
+  ASSERT_TRUE(after_bc.has_value());
+  EXPECT_EQ(after_bc->first, 1);  // v0 on start, v1 = the BC policy
+  EXPECT_TRUE(prios.empty());     // BC sends no priorities
+  publish_stats(rn, "replay", {{"online_tuples", 4}, {"evicted_tuples", 0}});
+  spin(60);
+  EXPECT_EQ(s.agent().updates(), 4);
+  EXPECT_EQ(int(replay.requests.back().mode), int(batch_request_t::MODE_PRIORITIZED));
+  EXPECT_LT(replay.requests.back().demo_fraction, 0.f);  // back to the replay's fraction
+  ASSERT_EQ(prios.size(), 4u);  // one message per SAC update
+  for (const auto& m : prios) {
+    ASSERT_EQ(m.n, c.batch_size);
+    for (int i = 0; i < m.n; ++i) {
+      EXPECT_TRUE(replay.served_ids.count(m.tuple_id[size_t(i)])) << m.tuple_id[size_t(i)];
+      EXPECT_TRUE(std::isfinite(m.priority[size_t(i)]));
+      EXPECT_GE(m.priority[size_t(i)], 0.f);
+    }
   }
 }
 
