@@ -109,11 +109,12 @@ TEST(PointMaze, LatentDistanceOrdersByGeodesicFarBetterThanPixels) {
   }
   EmbedModel<float>::EncodeWorkspace ws;
   e.model().encode_mean(nn::cmap(w), mu, ws);
-  std::vector<double> dl, dp, dg;
+  std::vector<double> dl, dp, dg, de;
   for (size_t i = 0; i < probe.size(); ++i) {
     const auto g = maze.geodesic_from(probe[i], probe);
     for (size_t j = i + 1; j < probe.size(); ++j) {
       dg.push_back(g[j]);
+      de.push_back(std::hypot(probe[i].x - probe[j].x, probe[i].y - probe[j].y));
       dl.push_back((mu.col(Eigen::Index(i)) - mu.col(Eigen::Index(j))).norm());
       double p = 0;
       for (size_t k = 0; k < imgs[i].size(); ++k) p += std::pow(double(imgs[i][k]) - imgs[j][k], 2);
@@ -121,6 +122,8 @@ TEST(PointMaze, LatentDistanceOrdersByGeodesicFarBetterThanPixels) {
     }
   }
   const double rho_latent = spearman(dl, dg), rho_pixel = spearman(dp, dg);
+  // Reference: the true positions' Euclidean distance (what a perfect position code would give).
+  std::printf("point maze: spearman(euclidean position, geodesic) = %.3f\n", spearman(de, dg));
   // Local ordering (pairs within 3 cells of geodesic distance): the neighbourhood where the
   // nearest-demo search and epsilon act; pixel distance saturates once the disks stop overlapping.
   std::vector<double> ll, lp, lg;
