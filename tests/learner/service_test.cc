@@ -55,6 +55,24 @@ struct FakeReplay {
   std::set<int64_t> served_ids;
 };
 
+// A learner's world on one in-memory bus: the fake replay and an actor's policy receiver.
+struct Bus {
+  explicit Bus(const PolicySpec& spec) : tl(bus), tr(bus), ta(bus), ln(tl, "learner"), rn(tr, "replay"),
+                                         an(ta, "actor-0"), replay(rn, spec), receiver(an, std::nullopt) {}
+  // n loop iterations of the learner, each followed by the replay answering.
+  void spin(LearnerService& s, int n) {
+    for (int i = 0; i < n; ++i) {
+      s.iterate(0);
+      rn.spin_once(0);
+    }
+  }
+  std::shared_ptr<MemoryBus> bus = std::make_shared<MemoryBus>();
+  MemoryTransport tl, tr, ta;
+  Node ln, rn, an;
+  FakeReplay replay;
+  PolicyReceiver receiver;
+};
+
 TEST(LearnerService, UtdGateBadBatchesPolicyAndResume) {
   const std::string path = ::testing::TempDir() + "/learner_service_test.db";
   std::remove(path.c_str());
@@ -62,17 +80,9 @@ TEST(LearnerService, UtdGateBadBatchesPolicyAndResume) {
   LearnerOptions o;
   o.publish_every = 2;
   o.checkpoint_every = 0;
-  auto bus = std::make_shared<MemoryBus>();
-  MemoryTransport tl(bus), tr(bus), ta(bus);
-  Node ln(tl, "learner"), rn(tr, "replay"), an(ta, "actor-0");
-  FakeReplay replay(rn, c.spec);
-  PolicyReceiver receiver(an, std::nullopt);
-  auto spin = [&](LearnerService& s, int n) {
-    for (int i = 0; i < n; ++i) {
-      s.iterate(0);
-      rn.spin_once(0);
-    }
-  };
+  Bus w(c.spec);
+  auto& [bus, tl, tr, ta, ln, rn, an, replay, receiver] = w;
+  auto spin = [&](LearnerService& s, int n) { w.spin(s, n); };
   {
     Db db(path);
     LearnerService s(ln, db, c, o, std::nullopt);
@@ -138,21 +148,13 @@ TEST(LearnerService, BcPretrainingThenPrioritizedSacSendsPriorities) {
   o.prioritized = true;
   o.publish_every = 100;
   o.checkpoint_every = 0;
-  auto bus = std::make_shared<MemoryBus>();
-  MemoryTransport tl(bus), tr(bus), ta(bus);
-  Node ln(tl, "learner"), rn(tr, "replay"), an(ta, "actor-0");
-  FakeReplay replay(rn, c.spec);
-  PolicyReceiver receiver(an, std::nullopt);
+  Bus w(c.spec);
+  auto& [bus, tl, tr, ta, ln, rn, an, replay, receiver] = w;
   std::vector<priority_update_t> prios;
   rn.subscribe<priority_update_t>(channel::kPriority, [&](const priority_update_t& m) { prios.push_back(m); }, 64);
   Db db(path);
   LearnerService s(ln, db, c, o, std::nullopt);
-  auto spin = [&](int n) {
-    for (int i = 0; i < n; ++i) {
-      s.iterate(0);
-      rn.spin_once(0);
-    }
-  };
+  auto spin = [&](int n) { w.spin(s, n); };
   spin(40);  // BC needs no env steps
   EXPECT_EQ(s.agent().bc_updates(), 3);
   EXPECT_EQ(s.agent().updates(), 0);
