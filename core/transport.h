@@ -30,7 +30,8 @@ class Transport {
   // bounds the messages waiting for handle(); the excess is dropped by the transport. Returns
   // an id for unsubscribe().
   virtual int subscribe(const std::string& channel, RawHandler handler, int queue_capacity) = 0;
-  // The handler is never called again (unknown ids are ignored).
+  // The handler is never called again (unknown ids are ignored). Not from inside a handler
+  // (closing the bulk bus while it dispatches).
   virtual void unsubscribe(int id) = 0;
   // Waits up to timeout_ms for messages and dispatches them. Returns >0 when at least one
   // message was handled, 0 on timeout, <0 on error. Never spins.
