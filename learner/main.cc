@@ -26,9 +26,8 @@ void register_options(lane::Config& cfg, lane::learner::LearnerOptions& o, std::
   cfg.add("learner.stats_period_s", &o.stats_period_s, 0.01, 3600.0, "LANE_STATS / metrics period");
   cfg.add("learner.prefetch", &o.prefetch, 1, 64, "batch requests kept in flight");
   cfg.add("learner.threads", threads, 1, 64, "threads of the numeric kernels");
-  cfg.set_borrowing(true);
+  // The learner owns security.* (and run.*, sac_config.cc): every service reads them, one checks them.
   cfg.add("security.key_file", key, "MAC key file for LANE_POLICY / LANE_CONTROL (else $LANE_KEY_FILE)");
-  cfg.set_borrowing(false);
 }
 
 }  // namespace

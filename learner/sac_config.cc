@@ -32,8 +32,9 @@ void register_sac_config(Config& cfg, SacConfig& c, int64_t* seed, bool* render)
   cfg.add("env.render", render, "observations carry the two camera images (false: learn from proprio)");
   cfg.add("env.r_live", &c.r_live, -1e6, 0.0, "per-step reward r_live (< 0), lower value bound");
   cfg.add("env.r_done", &c.r_done, 0.0, 1e6, "success reward r_done, upper value bound");
-  cfg.add("run.seed", seed, 0, INT64_MAX, "seed of initialization, augmentation and sampling");
   cfg.set_borrowing(false);
+  // Owned here: every service reads run.*, the learner checks the section for typos.
+  cfg.add("run.seed", seed, 0, INT64_MAX, "seed of initialization, augmentation and sampling");
 }
 
 void finish_sac_config(SacConfig& c, bool render) {

@@ -31,5 +31,8 @@ for b in "$bin"/lane-*; do
   fi
 done
 [ $n -gt 0 ] || { echo "no binaries found in $bin"; exit 1; }
+# run.* and security.* are read by every service and checked by the learner: a typo there stops it.
+check lane-learner 2 --set run.sede=1
+check lane-learner 2 --set security.keyfile=x
 echo "checked $n binaries"
 exit $fail
