@@ -113,6 +113,7 @@ void EmbedderService::step(int timeout_ms) {
     spdlog::warn("round rejected: the trained latent collapsed (spread {:.4f} < embedder.min_spread {}); "
                  "still serving model {} ({} rejected so far)",
                  s.spread, emb_->options().min_spread, s.model_version, s.rejected_models);
+    publish_status();
   } else if (ended) {
     ++stats_.rounds;
     const auto all = emb_->relabel();
@@ -163,6 +164,8 @@ void EmbedderService::publish_status() {
   m.n_transitions = s.n_transitions;
   m.n_demos = s.n_demos;
   m.train_iters = s.train_iters;
+  m.latent_spread = float(s.spread);
+  m.rejected_models = s.rejected_models;
   if (node_.publish(channel::kEmbedder, m) == 0) ++stats_.status_messages;
 }
 

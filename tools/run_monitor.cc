@@ -89,6 +89,8 @@ void RunMonitor::on_embedder(const embedder_status_t& e) {
   for (auto [name, v] : {std::pair<const char*, double>{"embedder_epsilon", e.epsilon},
                          {"embedder_recon_loss", e.recon_loss},
                          {"embedder_near_fraction", e.near_fraction},
+                         {"embedder_latent_spread", e.latent_spread},
+                         {"embedder_rejected_models", double(e.rejected_models)},
                          {"embedder_model_version", double(e.model_version)}}) {
     s.bind(1, e.header.utime).bind(2, e.header.sender).bind(3, std::string(name)).bind(4, v);
     s.run();

@@ -128,6 +128,8 @@ inline std::map<std::string, std::vector<uint8_t>> all_samples() {
   e.n_transitions = 1000;
   e.n_demos = 5;
   e.train_iters = 300;
+  e.latent_spread = 0.875f;
+  e.rejected_models = 2;
   s["embedder_status_t"] = encode(e);
   episode_t ep;
   ep.header = sample_header(8);
