@@ -101,12 +101,11 @@ int run(const char* argv0, int n, int rounds, int hidden) {
   // Rounds of (pure phase, end-to-end phase) so that drift in machine speed hits both alike.
   const lane::learner::TrainBatch fixed = tb;
   double pure_s = 0, e2e_s = 0, take_s = 0, convert_s = 0, update_s = 0, replay_cpu = 0, self_cpu = 0;
-  int lost = 0, pure_n = 0, e2e_n = 0;
+  int lost = 0;
   for (int round = 0; round < rounds; ++round) {
     double t0 = lane::mono_s();
     for (int i = 0; i < n; ++i) agent.update(fixed);  // pure: the same prepared batch, no transport
     pure_s += lane::mono_s() - t0;
-    pure_n += n;
     const double replay_cpu0 = cpu_s(replay), self_cpu0 = cpu_s(getpid());
     t0 = lane::mono_s();
     for (int i = 0; i < n; ++i) {  // end to end: take (wait + reassembly + decode), convert, update
@@ -124,17 +123,16 @@ int run(const char* argv0, int n, int rounds, int hidden) {
       update_s += lane::mono_s() - converted;
     }
     e2e_s += lane::mono_s() - t0;
-    e2e_n += n;
     replay_cpu += cpu_s(replay) - replay_cpu0;
     self_cpu += cpu_s(getpid()) - self_cpu0;
   }
-  const double pure = pure_s / pure_n, e2e = e2e_s / e2e_n;
+  n *= rounds;  // updates timed per phase kind, over all rounds
+  const double pure = pure_s / n, e2e = e2e_s / n;
   kill(replay, SIGTERM);
   waitpid(replay, nullptr, 0);
   sh("rm -rf " + dir);
   const std::string cfg = "\"config\": \"2x64x64 cams, batch 128, hidden " + std::to_string(hidden) +
-                          ", 2 threads, " + std::to_string(rounds) + " rounds of " + std::to_string(n) + "\"";
-  n = e2e_n;
+                          ", 2 threads, " + std::to_string(rounds) + " rounds of " + std::to_string(n / rounds) + "\"";
   std::printf("{\"bench\": \"learner\", \"name\": \"pure_update_ms\", \"value\": %.2f, \"unit\": \"ms\", \"n\": %d, %s}\n",
               pure * 1e3, n, cfg.c_str());
   std::printf("{\"bench\": \"learner\", \"name\": \"updates_per_s\", \"value\": %.3f, \"unit\": \"1/s\", \"baseline\": %.3f, \"n\": %d, %s}\n",
