@@ -11,6 +11,9 @@ CheckpointStore::CheckpointStore(const std::string& path) : db_(std::make_unique
       "CREATE TABLE IF NOT EXISTS embedder_checkpoints ("
       " model_version INTEGER PRIMARY KEY, utime INTEGER NOT NULL, env_steps INTEGER NOT NULL,"
       " epsilon REAL NOT NULL, specs TEXT NOT NULL, params BLOB NOT NULL)");
+  db_->exec(
+      "CREATE TABLE IF NOT EXISTS embedder_optimizer ("
+      " model_version INTEGER PRIMARY KEY, steps INTEGER NOT NULL, state BLOB NOT NULL)");
 }
 
 void CheckpointStore::save(const Checkpoint& c, int keep) {
@@ -21,11 +24,18 @@ void CheckpointStore::save(const Checkpoint& c, int keep) {
   st.bind(1, c.model_version).bind(2, c.utime ? c.utime : now_us()).bind(3, c.env_steps).bind(4, c.epsilon);
   st.bind(5, c.specs).bind_blob(6, c.params.data(), c.params.size());
   st.run();
-  auto del = db_->prepare(
-      "DELETE FROM embedder_checkpoints WHERE model_version NOT IN"
-      " (SELECT model_version FROM embedder_checkpoints ORDER BY model_version DESC LIMIT ?)");
-  del.bind(1, int64_t(keep));
-  del.run();
+  if (!c.optimizer.empty()) {
+    auto opt = db_->prepare("INSERT OR REPLACE INTO embedder_optimizer (model_version, steps, state) VALUES (?, ?, ?)");
+    opt.bind(1, c.model_version).bind(2, c.optimizer_steps).bind_blob(3, c.optimizer.data(), c.optimizer.size());
+    opt.run();
+  }
+  for (const char* table : {"embedder_checkpoints", "embedder_optimizer"}) {
+    auto del = db_->prepare(std::string("DELETE FROM ") + table +
+                            " WHERE model_version NOT IN (SELECT model_version FROM embedder_checkpoints"
+                            " ORDER BY model_version DESC LIMIT ?)");
+    del.bind(1, int64_t(keep));
+    del.run();
+  }
   tx.commit();
 }
 
@@ -41,6 +51,12 @@ std::optional<Checkpoint> CheckpointStore::latest() {
   c.epsilon = st.col_double(3);
   c.specs = st.col_text(4);
   c.params = st.col_blob(5);
+  auto opt = db_->prepare("SELECT steps, state FROM embedder_optimizer WHERE model_version = ?");
+  opt.bind(1, c.model_version);
+  if (opt.step()) {
+    c.optimizer_steps = opt.col_int(0);
+    c.optimizer = opt.col_blob(1);
+  }
   return c;
 }
 

@@ -1,5 +1,7 @@
 // Embedder checkpoints in SQLite (DESIGN.md 5): model parameters (lane::nn format), the model and
-// feature specs, model version, env-step counter and epsilon; the newest `keep` are kept.
+// feature specs, model version, env-step counter and epsilon, and the optimizer's moments (their
+// own table, so databases written before it still load: they resume with fresh moments); the
+// newest `keep` are kept.
 // Owns its Db; one thread. Errors throw lane::StorageError (I/O) or nn::FormatError (shapes).
 #pragma once
 
@@ -20,6 +22,8 @@ struct Checkpoint {
   double epsilon = 0;
   std::string specs;             // encode_specs()
   std::vector<uint8_t> params;   // nn::serialize_params
+  std::vector<uint8_t> optimizer;  // Adam moments (nn::serialize_params); empty = none stored
+  int64_t optimizer_steps = 0;
 };
 
 class CheckpointStore {

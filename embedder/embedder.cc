@@ -148,6 +148,7 @@ bool Embedder::work(int max_steps) {
   } else {
     if (trainer_.iters() > 0) ++status_.rejected_models;
     nn::copy_params(training_.params(), serving_.params());
+    trainer_.reset_optimizer();
   }
   status_.loss = trainer_.recent();
   status_.train_iters = trainer_.iters();

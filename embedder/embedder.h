@@ -91,8 +91,9 @@ class Embedder {
 
   // Latent means of records (view 0), (latent_dim, n).
   void latents(const std::vector<int64_t>& records, nn::Matf& out);
-  // Checkpoint support: the serving model's parameters and counters.
+  // Checkpoint support: the serving model's parameters, the optimizer and counters.
   nn::ParamList<float> params() { return serving_.params(); }
+  Trainer& trainer() { return trainer_; }
   void restore(int64_t model_version, int64_t env_steps);  // after params were loaded
 
  private:

@@ -33,6 +33,7 @@ void EmbedderService::start(bool scan_replay) {
                           std::to_string(emb_->feature_dim()));
       nn::deserialize_params(c->params, emb_->params());
       emb_->restore(c->model_version, c->env_steps);
+      if (!c->optimizer.empty()) emb_->trainer().restore_optimizer(c->optimizer, c->optimizer_steps);
       spdlog::info("resumed model version {} ({} env steps) from {}", c->model_version, c->env_steps, cfg_.db);
     }
   }
@@ -177,6 +178,8 @@ void EmbedderService::save_checkpoint() {
   c.epsilon = emb_->status().epsilon;
   c.specs = encode_specs(emb_->model().spec(), emb_->options().features);
   c.params = nn::serialize_params(emb_->params());
+  c.optimizer = emb_->trainer().optimizer_state();
+  c.optimizer_steps = emb_->trainer().optimizer_steps();
   store_->save(c, cfg_.keep_checkpoints);
 }
 

@@ -2,12 +2,25 @@
 
 #include <cmath>
 
+#include "core/nn/serialize.h"
+
 namespace lane::embedder {
 
 Trainer::Trainer(EmbedModel<float>& model, TrainOptions o, uint32_t seed) : model_(model), o_(o), rng_(seed) {
+  reset_optimizer();
+}
+
+void Trainer::reset_optimizer() {
   nn::Adam<float>::Options ao;
-  ao.lr = float(o.lr);
+  ao.lr = float(o_.lr);
   adam_ = std::make_unique<nn::Adam<float>>(model_.params(), ao);
+}
+
+std::vector<uint8_t> Trainer::optimizer_state() { return nn::serialize_params(adam_->state()); }
+
+void Trainer::restore_optimizer(const std::vector<uint8_t>& state, int64_t steps) {
+  nn::deserialize_params(state, adam_->state());
+  adam_->set_steps(steps);
 }
 
 void Trainer::begin_round() {

@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <memory>
 #include <random>
+#include <vector>
 
 #include "embedder/feature_cache.h"
 #include "embedder/model.h"
@@ -35,6 +36,13 @@ class Trainer {
   // Means of the loss terms over the last check window.
   const LossTerms& recent() const { return recent_; }
   const TrainOptions& options() const { return o_; }
+  // Adam's moments (nn::serialize_params format) and step count, for checkpoints.
+  std::vector<uint8_t> optimizer_state();
+  int64_t optimizer_steps() const { return adam_->steps(); }
+  // Throws nn::FormatError when the state does not fit the model.
+  void restore_optimizer(const std::vector<uint8_t>& state, int64_t steps);
+  // Fresh moments (after a rejected round: its moments led the model astray).
+  void reset_optimizer();
 
  private:
   EmbedModel<float>& model_;

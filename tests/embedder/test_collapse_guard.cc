@@ -10,7 +10,7 @@ namespace lane::embedder {
 namespace {
 
 // A state-feature embedder fed one straight demo and random-walk episodes, one round trained.
-EmbedderStatus one_round(double min_spread) {
+EmbedderStatus one_round(double min_spread, int64_t* optimizer_steps = nullptr) {
   EmbedderOptions o;
   o.features.kind = "state";
   o.features.state_dim = 2;
@@ -38,20 +38,25 @@ EmbedderStatus one_round(double min_spread) {
   const auto bonuses = e.relabel();
   EmbedderStatus s = e.status();
   EXPECT_EQ(bonuses.empty(), s.model_version == 0);  // no model served: nothing published
+  if (optimizer_steps) *optimizer_steps = e.trainer().optimizer_steps();
   return s;
 }
 
 TEST(CollapseGuard, AHealthyModelIsServed) {
-  const EmbedderStatus s = one_round(0.02);
+  int64_t steps = 0;
+  const EmbedderStatus s = one_round(0.02, &steps);
   EXPECT_EQ(s.model_version, 1);
+  EXPECT_EQ(steps, s.train_iters);
   EXPECT_EQ(s.rejected_models, 0);
   EXPECT_GT(s.spread, 0.02);
   EXPECT_GT(s.epsilon, 0.0);
 }
 
 TEST(CollapseGuard, AModelBelowTheSpreadFloorIsRejected) {
-  const EmbedderStatus s = one_round(1e6);  // every model counts as collapsed
+  int64_t steps = -1;
+  const EmbedderStatus s = one_round(1e6, &steps);  // every model counts as collapsed
   EXPECT_EQ(s.model_version, 0);
+  EXPECT_EQ(steps, 0) << "the next round starts from the serving model with fresh optimizer moments";
   EXPECT_EQ(s.rejected_models, 1);
   EXPECT_GT(s.spread, 0.0);
 }

@@ -8,7 +8,10 @@
 
 #include "core/channels.h"
 #include "core/node.h"
+#include "core/nn/serialize.h"
+#include "core/sqlite.h"
 #include "core/transport.h"
+#include "embedder/checkpoint.h"
 #include "embedder/service.h"
 #include "lane/bonus_t.hpp"
 #include "lane/embedder_status_t.hpp"
@@ -53,6 +56,8 @@ TEST(EmbedderService, BonusesStatusRejectAndResume) {
   std::vector<embedder_status_t> status;
   client.subscribe<bonus_t>(channel::kBonus, [&](const bonus_t& b) { bonuses.push_back(b); }, 4096);
   client.subscribe<embedder_status_t>(channel::kEmbedder, [&](const embedder_status_t& s) { status.push_back(s); }, 64);
+  int64_t saved_steps = 0;
+  std::vector<uint8_t> saved_moments, saved_params;
   {
     EmbedderService svc(svc_node, c);
     svc.start(false);
@@ -101,13 +106,20 @@ TEST(EmbedderService, BonusesStatusRejectAndResume) {
     ASSERT_EQ(bonuses.size(), 1u);
     EXPECT_EQ(bonuses[0].n, 1);
     EXPECT_EQ(bonuses[0].step[0], 25);
+    saved_steps = svc.embedder().trainer().optimizer_steps();
+    saved_moments = svc.embedder().trainer().optimizer_state();
+    saved_params = nn::serialize_params(svc.embedder().params());
+    EXPECT_GT(saved_steps, 0);
   }
-  // Restart: the checkpoint restores model version 1.
+  // Restart: the checkpoint restores model version 1, its parameters and the optimizer's moments.
   MemoryTransport ts2(bus);
   Node node2(ts2, "embedder");
   EmbedderService svc2(node2, c);
   svc2.start(false);
   EXPECT_EQ(svc2.embedder().status().model_version, 1);
+  EXPECT_EQ(svc2.embedder().trainer().optimizer_steps(), saved_steps);
+  EXPECT_EQ(svc2.embedder().trainer().optimizer_state(), saved_moments);
+  EXPECT_EQ(nn::serialize_params(svc2.embedder().params()), saved_params);
   // A config whose features differ from the checkpoint is refused.
   EmbedderConfig c3 = c;
   c3.state_dim = 3;
@@ -115,6 +127,47 @@ TEST(EmbedderService, BonusesStatusRejectAndResume) {
   Node node3(ts3, "embedder");
   EmbedderService svc3(node3, c3);
   EXPECT_THROW(svc3.start(false), ConfigError);
+  std::remove(db.c_str());
+}
+
+TEST(CheckpointStore, KeepsTheNewestWithTheirOptimizerState) {
+  const std::string db = ::testing::TempDir() + "lane_embedder_checkpoint_test.db";
+  std::remove(db.c_str());
+  {
+    CheckpointStore store(db);
+    EXPECT_FALSE(store.latest().has_value());
+    for (int v = 1; v <= 3; ++v) {
+      Checkpoint c;
+      c.model_version = v;
+      c.specs = "s";
+      c.params = {uint8_t(v)};
+      if (v != 3) c.optimizer = {uint8_t(10 + v), 7};
+      c.optimizer_steps = 100 * v;
+      store.save(c, 2);
+    }
+    const auto c = store.latest();
+    ASSERT_TRUE(c.has_value());
+    EXPECT_EQ(c->model_version, 3);
+    EXPECT_TRUE(c->optimizer.empty()) << "saved without optimizer state: resume with fresh moments";
+  }
+  {
+    Checkpoint c;
+    c.model_version = 4;
+    c.specs = "s";
+    c.params = {4};
+    c.optimizer = {14, 7};
+    c.optimizer_steps = 400;
+    CheckpointStore store(db);
+    store.save(c, 2);
+    const auto l = store.latest();
+    ASSERT_TRUE(l.has_value());
+    EXPECT_EQ(l->optimizer, (std::vector<uint8_t>{14, 7}));
+    EXPECT_EQ(l->optimizer_steps, 400);
+    Db raw(db);
+    auto n = raw.prepare("SELECT COUNT(*) FROM embedder_optimizer");
+    ASSERT_TRUE(n.step());
+    EXPECT_EQ(n.col_int(0), 1) << "version 2's optimizer row went with its checkpoint (keep 2)";
+  }
   std::remove(db.c_str());
 }
 
