@@ -7,6 +7,7 @@
 #include "core/batch_client.h"
 #include "core/channels.h"
 #include "core/clock.h"
+#include "core/nn/serialize.h"
 #include "core/record_db.h"
 #include "core/signals.h"
 #include "lane/bonus_t.hpp"
@@ -33,7 +34,14 @@ void EmbedderService::start(bool scan_replay) {
                           std::to_string(emb_->feature_dim()));
       nn::deserialize_params(c->params, emb_->params());
       emb_->restore(c->model_version, c->env_steps);
-      if (!c->optimizer.empty()) emb_->trainer().restore_optimizer(c->optimizer, c->optimizer_steps);
+      if (!c->optimizer.empty()) {
+        try {
+          emb_->trainer().restore_optimizer(c->optimizer, c->optimizer_steps);
+        } catch (const nn::FormatError& e) {  // the model loaded: train on with fresh moments
+          emb_->trainer().reset_optimizer();
+          spdlog::warn("checkpoint optimizer state not restored ({}); fresh optimizer moments", e.what());
+        }
+      }
       spdlog::info("resumed model version {} ({} env steps) from {}", c->model_version, c->env_steps, cfg_.db);
     }
   }

@@ -120,6 +120,18 @@ TEST(EmbedderService, BonusesStatusRejectAndResume) {
   EXPECT_EQ(svc2.embedder().trainer().optimizer_steps(), saved_steps);
   EXPECT_EQ(svc2.embedder().trainer().optimizer_state(), saved_moments);
   EXPECT_EQ(nn::serialize_params(svc2.embedder().params()), saved_params);
+  // A damaged optimizer state does not stop a restart: the model loads, the moments start fresh.
+  {
+    Db raw(db);
+    raw.exec("UPDATE embedder_optimizer SET state = x'0102'");
+  }
+  MemoryTransport ts4(bus);
+  Node node4(ts4, "embedder");
+  EmbedderService svc4(node4, c);
+  svc4.start(false);
+  EXPECT_EQ(svc4.embedder().status().model_version, 1);
+  EXPECT_EQ(svc4.embedder().trainer().optimizer_steps(), 0);
+  EXPECT_EQ(nn::serialize_params(svc4.embedder().params()), saved_params);
   // A config whose features differ from the checkpoint is refused.
   EmbedderConfig c3 = c;
   c3.state_dim = 3;
