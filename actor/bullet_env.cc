@@ -76,6 +76,7 @@ class BulletEnv : public Env {
     osc_ = std::make_unique<OscController>(*model_, osc_params_);
     target_ = model_->tcp_pose(q, model_->finger_max());
     width_target_ = lim_.max_width;
+    prev_action_.fill(0.f);
     step_ = 0;
     done_ = false;
     ++stats_.episodes;
@@ -92,6 +93,7 @@ class BulletEnv : public Env {
       ++stats_.clamped_actions;
       stats_.clamped_values += r.clamped;
     }
+    prev_action_ = a;
     target_ = target_from_action(state_.tool, a, lim_);
     Eigen::Vector3d p = target_.translation();
     p = p.cwiseMax(Eigen::Vector3d(0.2, -0.45, 0.003)).cwiseMin(Eigen::Vector3d(0.85, 0.45, 0.5));
@@ -124,7 +126,7 @@ class BulletEnv : public Env {
   const TaskState& true_state() const override { return state_; }
   const EnvStats& stats() const override { return stats_; }
   const EnvConfig& config() const override { return cfg_; }
-  int proprio_dim() const override { return cfg_.proprio ? 8 : 0; }
+  int proprio_dim() const override { return lane::proprio_dim(cfg_); }
 
  private:
   // Finger velocity by differencing (the multibody joint velocity of the fingers is noisy
@@ -152,7 +154,7 @@ class BulletEnv : public Env {
       renderer_->render(scene_, front_, &o.images);
       renderer_->render(scene_, wrist_camera(), &o.images);
     }
-    if (cfg_.proprio) {
+    if (cfg_.proprio == "pose" || cfg_.proprio == "pose+prev_action") {
       const Eigen::Vector3d p = state_.tool.translation();
       const Eigen::Quaterniond q(state_.tool.linear());
       o.proprio = {static_cast<float>(p.x()), static_cast<float>(p.y()),
@@ -160,6 +162,8 @@ class BulletEnv : public Env {
                    static_cast<float>(q.x()), static_cast<float>(q.y()),
                    static_cast<float>(q.z()), static_cast<float>(state_.gripper_width)};
     }
+    if (cfg_.proprio == "prev_action" || cfg_.proprio == "pose+prev_action")
+      o.proprio.insert(o.proprio.end(), prev_action_.begin(), prev_action_.end());
     return o;
   }
 
@@ -191,6 +195,7 @@ class BulletEnv : public Env {
   bool done_ = false;
   Eigen::Isometry3d target_ = Eigen::Isometry3d::Identity();
   double width_target_ = 0.08;
+  Action prev_action_{};  // the last sanitized action (the prev_action proprio part)
   Eigen::Vector2d last_fingers_ = Eigen::Vector2d::Zero();
   TaskState state_;
   EnvStats stats_;

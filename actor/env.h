@@ -18,7 +18,7 @@ struct Observation {
   int n_cameras = 2;       // front, wrist
   int height = 0, width = 0;
   std::vector<uint8_t> images;  // n_cameras * height * width * 3, HWC RGB, front then wrist
-  std::vector<float> proprio;   // tool xyz (m), tool quaternion wxyz, gripper width (m)
+  std::vector<float> proprio;   // as env.proprio says (EnvConfig::proprio), proprio_dim() long
 };
 
 struct StepResult {

@@ -8,11 +8,24 @@ const std::vector<std::string>& task_names() {
   return names;
 }
 
+const std::vector<std::string>& proprio_modes() {
+  static const std::vector<std::string> modes = {"none", "pose", "prev_action", "pose+prev_action"};
+  return modes;
+}
+
+int proprio_dim(const EnvConfig& c) {
+  const bool pose = c.proprio == "pose" || c.proprio == "pose+prev_action";
+  const bool prev = c.proprio == "prev_action" || c.proprio == "pose+prev_action";
+  return (pose ? 8 : 0) + (prev ? 7 : 0);
+}
+
 void register_env_config(Config& cfg, EnvConfig* c) {
   cfg.add("env.task", &c->task, "task to run", task_names());
   cfg.add("env.image_size", &c->image_size, 16, 512, "camera image side, pixels (front + wrist)");
   cfg.add("env.render", &c->render, "render camera images (false: proprio/state only)");
-  cfg.add("env.proprio", &c->proprio, "add the proprio vector (tool pose, gripper width)");
+  cfg.add("env.proprio", &c->proprio,
+          "proprio vector: pose (tool pose, gripper width), prev_action (last action), both, none",
+          proprio_modes());
   cfg.add("env.policy_hz", &c->policy_hz, 5, 50, "policy steps per second");
   cfg.add("env.physics_hz", &c->physics_hz, 100, 2000, "physics steps per second");
   cfg.add("env.r_live", &c->r_live, -100, 0, "reward of every non-goal step");

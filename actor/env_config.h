@@ -13,7 +13,10 @@ struct EnvConfig {
   std::string task = "lift";     // reach | lift | stack | door | drawer | pickplace
   int image_size = 64;           // square camera images, pixels
   bool render = true;            // false: observations carry no images (tests, demos of state)
-  bool proprio = true;           // observation carries the proprio vector
+  // What the observation's proprio vector holds: "pose" (tool xyz, quaternion wxyz, gripper
+  // width: 8), "prev_action" (the last applied action, zeros after reset: 7), both
+  // ("pose+prev_action": 15, pose first) or "none".
+  std::string proprio = "pose";
   double policy_hz = 20;         // policy steps per second
   double physics_hz = 500;       // physics steps per second
   double r_live = -1;            // reward of every non-goal step
@@ -29,6 +32,10 @@ struct EnvConfig {
 };
 
 const std::vector<std::string>& task_names();
+const std::vector<std::string>& proprio_modes();
+
+// Length of the proprio vector the config's observations carry.
+int proprio_dim(const EnvConfig& c);
 
 void register_env_config(Config& cfg, EnvConfig* c);
 

@@ -24,7 +24,7 @@ EnvConfig state_env() {
   EnvConfig e;
   e.task = "reach";
   e.render = false;
-  e.proprio = true;
+  e.proprio = "pose";
   return e;
 }
 

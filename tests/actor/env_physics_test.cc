@@ -120,6 +120,36 @@ TEST(Env, NanAndOutOfRangeActionsAreClampedAndCounted) {
   for (float x : r.obs.proprio) EXPECT_TRUE(std::isfinite(x));
 }
 
+// env.proprio selects the vector: prev_action is the last sanitized action (zeros after reset);
+// pose+prev_action is the pose followed by it.
+TEST(Env, ProprioModes) {
+  EnvConfig c = state_cfg("reach");
+  c.proprio = "pose";
+  auto pose_env = make_env(c);
+  c.proprio = "pose+prev_action";
+  auto both_env = make_env(c);
+  c.proprio = "prev_action";
+  auto prev_env = make_env(c);
+  c.proprio = "none";
+  EXPECT_EQ(make_env(c)->proprio_dim(), 0);
+  EXPECT_EQ(pose_env->proprio_dim(), 8);
+  EXPECT_EQ(prev_env->proprio_dim(), 7);
+  EXPECT_EQ(both_env->proprio_dim(), 15);
+  const Observation o0 = prev_env->reset(3);
+  both_env->reset(3);
+  pose_env->reset(3);
+  EXPECT_EQ(o0.proprio, std::vector<float>(7, 0.f));
+  const Action a{0.5f, -0.25f, 2.f, 0, 0, 0.1f, -1.f};  // 2 is clamped to 1
+  const std::vector<float> applied{0.5f, -0.25f, 1.f, 0, 0, 0.1f, -1.f};
+  EXPECT_EQ(prev_env->step(a).obs.proprio, applied);
+  const std::vector<float> both = both_env->step(a).obs.proprio;
+  const std::vector<float> pose = pose_env->step(a).obs.proprio;
+  ASSERT_EQ(both.size(), 15u);
+  EXPECT_EQ(std::vector<float>(both.begin(), both.begin() + 8), pose);
+  EXPECT_EQ(std::vector<float>(both.begin() + 8, both.end()), applied);
+  EXPECT_EQ(prev_env->reset(4).proprio, std::vector<float>(7, 0.f));
+}
+
 TEST(Env, BadConfigIsAClearError) {
   try {
     make_env(state_cfg("juggle"));
