@@ -6,7 +6,7 @@ env:
   task: reach
   image_size: 64          # paper 128 -> crop 112 on a GPU; 64 on 2 CPU cores
   render: true
-  policy_hz: 20
+  policy_hz: 5            # the tool settles within a step (lane-env response; paper's real robot ~2 Hz)
 actor:
   eval_every: 100         # env steps per actor between evaluation rounds
   eval_episodes: 5        # x 2 actors = 10 evaluation episodes per round
