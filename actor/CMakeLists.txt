@@ -8,7 +8,7 @@ find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio)
 
 lane_add_library(lane_env
   SOURCES env_config.cc sim_world.cc tasks.cc bullet_env.cc egl_renderer.cc policies.cc
-          demo_recorder.cc
+          demo_recorder.cc step_response.cc
   DEPS lane_controller lane_core PkgConfig::BULLET PkgConfig::EGL PkgConfig::OPENGL)
 
 lane_add_executable(lane-env SOURCES lane_env_main.cc frame_writer.cc

@@ -1,5 +1,6 @@
 // lane-env: run a task with a scripted, random or zero policy (PNG frames / MP4 optional), or
-// record scripted demonstrations into a record database (`lane-env demos`).
+// record scripted demonstrations into a record database (`lane-env demos`), or measure how far
+// the tool follows one policy step (`lane-env response`).
 #include <cstdio>
 #include <iostream>
 
@@ -7,6 +8,7 @@
 #include "actor/env.h"
 #include "actor/frame_writer.h"
 #include "actor/policies.h"
+#include "actor/step_response.h"
 #include "core/cli.h"
 #include "core/log.h"
 
@@ -36,6 +38,10 @@ int main(int argc, char** argv) {
   demos->add_option("--out", out, "record database (SQLite)");
   demos->add_option("--seed", seed, "seed of the first demo episode");
 
+  auto* response = app.add_subcommand(
+      "response", "tool displacement after one full translation command from rest (JSON lines)");
+  response->fallthrough();
+
   return lane::run_cli(app, argc, argv, [&]() -> int {
     lane::init_logging("lane-env", common.log_level);
     lane::Config cfg;
@@ -49,6 +55,15 @@ int main(int argc, char** argv) {
     } catch (const lane::EnvError& e) {
       if (e.bad_config) throw lane::ConfigError(e.what());  // exit 2
       throw;
+    }
+    if (response->parsed()) {
+      const char* axes = "xyz";
+      for (const lane::AxisResponse& r : lane::measure_step_response(ec, seed)) {
+        std::printf("{\"bench\": \"env\", \"name\": \"step_response\", \"axis\": \"%c%c\", "
+                    "\"own_step\": %.3f, \"total\": %.3f, \"policy_hz\": %g, \"task\": \"%s\"}\n",
+                    r.sign > 0 ? '+' : '-', axes[r.axis], r.own_step, r.total, ec.policy_hz, ec.task.c_str());
+      }
+      return 0;
     }
     if (demos->parsed()) {
       // Keep only successful demos; try at most 2n seeds.

@@ -10,6 +10,7 @@
 #include "actor/env.h"
 #include "actor/policies.h"
 #include "actor/sim_world.h"
+#include "actor/step_response.h"
 #include "actor/tasks.h"
 #include "controller/osc_controller.h"
 #include "controller/robot_paths.h"
@@ -148,6 +149,23 @@ TEST(Env, ProprioModes) {
   EXPECT_EQ(std::vector<float>(both.begin(), both.begin() + 8), pose);
   EXPECT_EQ(std::vector<float>(both.begin() + 8, both.end()), applied);
   EXPECT_EQ(prev_env->reset(4).proprio, std::vector<float>(7, 0.f));
+}
+
+// The compliant controller at the 20 Hz policy rate (kp 150, 40 N force clamp) reaches well under
+// a fifth of a single commanded displacement within that step and keeps moving after it; at 5 Hz
+// it covers more than half within the step and little comes after (the reach config runs at 5 Hz).
+TEST(Env, StepResponseSettlesAtFiveHertz) {
+  EnvConfig c = state_cfg("reach");
+  c.policy_hz = 20;
+  for (const AxisResponse& r : measure_step_response(c)) {
+    EXPECT_LT(r.own_step, 0.2) << "axis " << r.axis << " sign " << r.sign;
+    if (r.axis > 0) EXPECT_GT(r.total, 1.5 * r.own_step) << "axis " << r.axis;  // still moving
+  }
+  c.policy_hz = 5;
+  for (const AxisResponse& r : measure_step_response(c)) {
+    EXPECT_GT(r.own_step, 0.5) << "axis " << r.axis << " sign " << r.sign;
+    EXPECT_LT(std::abs(r.total - r.own_step), 0.1) << "axis " << r.axis << " sign " << r.sign;
+  }
 }
 
 TEST(Env, BadConfigIsAClearError) {
