@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "actor/demo_recorder.h"
+#include "actor/learned_policy.h"
 #include "core/channels.h"
 #include "core/clock.h"
 #include "core/control.h"
@@ -72,15 +73,10 @@ void ActorService::on_policy_chunk(const policy_chunk_t& c) {
   }
   try {
     Policy p = Policy::from_bytes(bytes);
-    const PolicySpec& s = p.spec();
-    const EnvConfig& e = env_->config();
-    int want_cams = e.render ? 2 : 0;
-    if (s.action_dim != 7 || s.n_cameras != want_cams ||
-        (s.pixels() && (s.height != e.image_size || s.width != e.image_size)) ||
-        (s.proprio_dim != 0 && s.proprio_dim != env_->proprio_dim())) {
+    const std::string why = policy_fits_env(p.spec(), *env_);
+    if (!why.empty()) {
       ++n_.policies_refused;
-      spdlog::warn("refused policy v{}: shapes (cams {}, {}x{}, proprio {}) do not fit this env; keeping v{}",
-                   c.version, s.n_cameras, s.height, s.width, s.proprio_dim, policy_version_);
+      spdlog::warn("refused policy v{}: {}; keeping v{}", c.version, why, policy_version_);
       return;
     }
     policy_.emplace(std::move(p));

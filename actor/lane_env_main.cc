@@ -1,4 +1,4 @@
-// lane-env: run a task with a scripted, random or zero policy (PNG frames / MP4 optional), or
+// lane-env: run a task with a scripted, random, zero or learned policy (PNG frames / MP4 optional), or
 // record scripted demonstrations into a record database (`lane-env demos`), or measure how far
 // the tool follows one policy step (`lane-env response`).
 #include <cstdio>
@@ -7,6 +7,7 @@
 #include "actor/demo_recorder.h"
 #include "actor/env.h"
 #include "actor/frame_writer.h"
+#include "actor/learned_policy.h"
 #include "actor/policies.h"
 #include "actor/step_response.h"
 #include "core/cli.h"
@@ -15,17 +16,22 @@
 #include <spdlog/spdlog.h>
 
 int main(int argc, char** argv) {
-  CLI::App app{"lane-env: run a LaNE task environment (Bullet + EGL) with a simple policy"};
+  CLI::App app{"lane-env: run a LaNE task environment (Bullet + EGL) with a scripted, simple or learned policy"};
   app.name("lane-env");
   lane::CommonOptions common;
   lane::add_common_options(app, common);
   std::string task, policy = "scripted", frames_dir, video;
   int episodes = 1, scale = 1, n_demos = 5;
   uint64_t seed = 0;
-  std::string out = "demos.db";
+  int64_t policy_version = -1;
+  bool stochastic = false;
+  std::string out = "demos.db", run_db;
   app.add_option("--task", task, "task (overrides env.task): reach lift stack door drawer pickplace");
-  app.add_option("--policy", policy, "scripted | random | zero")
-      ->check(CLI::IsMember({"scripted", "random", "zero"}));
+  app.add_option("--policy", policy, "scripted | random | zero | learned (a policy stored in --run-db)")
+      ->check(CLI::IsMember({"scripted", "random", "zero", "learned"}));
+  app.add_option("--run-db", run_db, "run database holding the learned policy (runs/<name>/lane.db)");
+  app.add_option("--policy-version", policy_version, "stored policy version to run (default: the newest)");
+  app.add_flag("--stochastic", stochastic, "sample the learned policy's actions (default: tanh(mean), as evaluation)");
   app.add_option("--episodes", episodes, "episodes to run")->check(CLI::Range(1, 1000000));
   app.add_option("--seed", seed, "seed of the first episode (episode i uses seed + i)");
   app.add_option("--frames", frames_dir, "write PNG frames (front | wrist) into this directory");
@@ -81,7 +87,15 @@ int main(int argc, char** argv) {
                   static_cast<long long>(total.records), out.c_str());
       return total.successes == n_demos ? 0 : 1;
     }
-    auto pol = lane::make_env_policy(policy, ec.task);
+    std::unique_ptr<lane::EnvPolicy> pol;
+    if (policy == "learned") {
+      if (run_db.empty()) throw lane::ConfigError("--policy learned needs --run-db runs/<name>/lane.db");
+      auto lp = lane::LearnedPolicy::from_db(run_db, policy_version, *env, !stochastic);
+      spdlog::info("policy v{} from {} (stored at env step {})", lp->version(), run_db, lp->env_steps);
+      pol = std::move(lp);
+    } else {
+      pol = lane::make_env_policy(policy, ec.task);
+    }
     std::unique_ptr<lane::FrameWriter> writer;
     if (!frames_dir.empty() || !video.empty())
       writer = std::make_unique<lane::FrameWriter>(frames_dir, video, ec.policy_hz, scale);

@@ -4,4 +4,4 @@ lane_add_library(lane_core
 add_subdirectory(nn)
 # lane_policy: the actor's policy from LANE_POLICY bytes (core/policy.h) and its chunked, signed
 # transfer (core/policy_transfer.h); linked by the learner and the actor.
-lane_add_library(lane_policy SOURCES policy.cc policy_transfer.cc DEPS lane_nn lane_core)
+lane_add_library(lane_policy SOURCES policy.cc policy_transfer.cc policy_store.cc DEPS lane_nn lane_core)

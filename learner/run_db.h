@@ -9,6 +9,7 @@
 #include <utility>
 #include <vector>
 
+#include "core/policy_store.h"
 #include "core/sqlite.h"
 
 namespace lane::learner {
@@ -25,6 +26,8 @@ class RunDb {
   // Inserts a checkpoint and prunes to the newest `keep`, in one transaction.
   void save_checkpoint(const CheckpointRow& row, int keep);
   std::optional<CheckpointRow> latest_checkpoint();
+  // The published policy that goes with a checkpoint (core/policy_store.h), same keep.
+  void save_policy(const PolicyRow& row, int keep) { lane::save_policy(db_, row, keep); }
   int64_t checkpoint_count();
   void write_metrics(int64_t utime, int64_t updates, const std::vector<std::pair<std::string, double>>& values);
 

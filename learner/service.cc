@@ -67,7 +67,8 @@ void LearnerService::on_control(const control_t& c) {
 
 void LearnerService::publish_policy() {
   ++policy_version_;
-  int chunks = publisher_.publish(policy_version_, agent_->policy_bytes());
+  published_ = agent_->policy_bytes();
+  int chunks = publisher_.publish(policy_version_, published_);
   spdlog::debug("published policy v{} ({} chunks)", policy_version_, chunks);
 }
 
@@ -80,6 +81,7 @@ void LearnerService::checkpoint() {
   r.policy_version = policy_version_;
   r.state = agent_->save_state();
   db_.save_checkpoint(r, o_.keep_checkpoints);
+  if (!published_.empty()) db_.save_policy({policy_version_, r.utime, r.updates, r.env_steps, published_}, o_.keep_checkpoints);
   spdlog::info("checkpoint at update {} ({} bytes)", r.updates, r.state.size());
 }
 

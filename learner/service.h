@@ -81,6 +81,7 @@ class LearnerService {
   TrainBatch tb_;
 
   int64_t env_steps_ = 0, policy_version_ = -1;
+  std::vector<uint8_t> published_;  // payload of policy_version_, stored with each checkpoint
   bool resumed_ = false, diverged_ = false, paused_ = false, shutdown_ = false, checkpoint_req_ = false;
   uint64_t bad_batches_ = 0, demo_short_ = 0;
   // Metrics accumulated since the last report.

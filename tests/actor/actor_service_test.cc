@@ -6,13 +6,16 @@
 
 #include <unistd.h>
 
+#include <cstdio>
 #include <fstream>
 #include <map>
 
 #include "actor/actor_service.h"
+#include "actor/learned_policy.h"
 #include "core/channels.h"
 #include "core/chunking.h"
 #include "core/control.h"
+#include "core/policy_store.h"
 #include "core/signals.h"
 #include "lane/episode_t.hpp"
 #include "lane/transition_t.hpp"
@@ -195,6 +198,43 @@ TEST(ActorService, EvaluateRunsDeterministicEpisodesWithoutTransitions) {
   for (auto& r : peer.records) EXPECT_EQ(r.policy_version, 1);
   // The two eval episodes used the same deterministic policy on distinct seeds: no records.
   EXPECT_LE(peer.records.size(), static_cast<size_t>(actor.counters().env_steps + actor.counters().episodes + 1));
+}
+
+// A policy stored in a run database runs on the env as lane-env --policy learned does: the
+// newest or a given version, deterministic actions equal to the Policy's own tanh(mu); a missing
+// file, a database without policies and a policy of the wrong shape are one-line errors.
+TEST(LearnedPolicy, RunsAStoredPolicyAndRefusesWhatDoesNotFit) {
+  const std::string path = ::testing::TempDir() + "/learned_policy_test.db";
+  std::remove(path.c_str());
+  auto env = make_env(state_env());
+  const int proprio = env->proprio_dim();
+  {
+    Db db(path);
+    EXPECT_THROW(LearnedPolicy::from_db(path, -1, *env, true), std::runtime_error);  // no table yet
+    save_policy(db, {3, 1, 30, 60, state_policy_bytes(proprio)}, 5);
+    save_policy(db, {4, 2, 40, 80, state_policy_bytes(proprio + 3)}, 5);
+  }
+  try {
+    LearnedPolicy::from_db(path, -1, *env, true);  // newest = v4, wrong proprio size
+    ADD_FAILURE() << "v4 does not fit the env";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("proprio"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(LearnedPolicy::from_db(path + ".missing", -1, *env, true), std::runtime_error);
+  EXPECT_THROW(LearnedPolicy::from_db(path, 7, *env, true), std::runtime_error);
+  auto lp = LearnedPolicy::from_db(path, 3, *env, true);
+  EXPECT_EQ(lp->version(), 3);
+  EXPECT_EQ(lp->env_steps, 60);
+  Policy ref = Policy::from_bytes(state_policy_bytes(proprio));
+  std::mt19937 rng(0);
+  Observation obs = env->reset(1);
+  lp->reset(1);
+  for (int k = 0; k < 5; ++k) {
+    const Action a = lp->act(*env, obs);
+    const std::vector<float> want = ref.act(nullptr, obs.proprio.data(), true, rng);
+    for (int i = 0; i < 7; ++i) EXPECT_FLOAT_EQ(a[size_t(i)], want[size_t(i)]);
+    obs = env->step(a).obs;
+  }
 }
 
 }  // namespace

@@ -159,7 +159,9 @@ TEST(Env, StepResponseSettlesAtFiveHertz) {
   c.policy_hz = 20;
   for (const AxisResponse& r : measure_step_response(c)) {
     EXPECT_LT(r.own_step, 0.2) << "axis " << r.axis << " sign " << r.sign;
-    if (r.axis > 0) EXPECT_GT(r.total, 1.5 * r.own_step) << "axis " << r.axis;  // still moving
+    if (r.axis > 0) {
+      EXPECT_GT(r.total, 1.5 * r.own_step) << "axis " << r.axis;  // still moving
+    }
   }
   c.policy_hz = 5;
   for (const AxisResponse& r : measure_step_response(c)) {

@@ -1,7 +1,10 @@
 #include <gtest/gtest.h>
 
+#include <cstdio>
+
 #include "core/node.h"
 #include "core/policy.h"
+#include "core/policy_store.h"
 #include "core/policy_transfer.h"
 #include "core/transport.h"
 #include "learner/sac_agent.h"
@@ -54,6 +57,28 @@ TEST(Policy, RejectsCorruptBytes) {
   bad = bytes;
   bad[8 + 4 * 4] = 9;  // action_dim 3 -> 9: parameter shapes no longer match
   EXPECT_THROW(Policy::from_bytes(bad), nn::FormatError);
+}
+
+// The policies table: newest / by version, same version replaced, pruned to `keep`, and a read of
+// a database without the table finds nothing and creates nothing.
+TEST(PolicyStore, SaveLoadReplaceAndPrune) {
+  const std::string path = ::testing::TempDir() + "/policy_store_test.db";
+  std::remove(path.c_str());
+  Db db(path);
+  EXPECT_FALSE(load_policy(db).has_value());
+  EXPECT_FALSE(db.has_table("policies"));
+  for (int64_t v : {3, 4, 5}) save_policy(db, {v, 100 * v, 10 * v, 20 * v, {uint8_t(v), 7}}, 2);
+  auto newest = load_policy(db);
+  ASSERT_TRUE(newest.has_value());
+  EXPECT_EQ(newest->policy_version, 5);
+  EXPECT_EQ(newest->updates, 50);
+  EXPECT_EQ(newest->env_steps, 100);
+  EXPECT_EQ(newest->payload, (std::vector<uint8_t>{5, 7}));
+  EXPECT_EQ(load_policy(db, 4)->utime, 400);
+  EXPECT_FALSE(load_policy(db, 3).has_value());  // pruned: keep 2
+  save_policy(db, {5, 1, 2, 3, {9}}, 2);          // a second checkpoint at the same version
+  EXPECT_EQ(load_policy(db)->payload, (std::vector<uint8_t>{9}));
+  EXPECT_TRUE(load_policy(db, 4).has_value());
 }
 
 TEST(PolicyTransfer, SignedChunksReassembleAndWrongKeysAreRefused) {

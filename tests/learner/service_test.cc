@@ -8,6 +8,7 @@
 #include "core/channels.h"
 #include "core/heartbeat.h"
 #include "core/policy.h"
+#include "core/policy_store.h"
 #include "core/policy_transfer.h"
 #include "core/transport.h"
 #include "learner/service.h"
@@ -83,6 +84,7 @@ TEST(LearnerService, UtdGateBadBatchesPolicyAndResume) {
   Bus w(c.spec);
   auto& [bus, tl, tr, ta, ln, rn, an, replay, receiver] = w;
   auto spin = [&](LearnerService& s, int n) { w.spin(s, n); };
+  std::vector<uint8_t> last_published;
   {
     Db db(path);
     LearnerService s(ln, db, c, o, std::nullopt);
@@ -113,6 +115,7 @@ TEST(LearnerService, UtdGateBadBatchesPolicyAndResume) {
     float a[3];
     p.act(one.obs.data(), one.proprio.data(), true, rng, a);
     for (float v : a) EXPECT_LE(std::abs(v), 1.f);
+    last_published = latest->second;
     s.checkpoint();  // as on SIGTERM
   }
   {
@@ -133,6 +136,13 @@ TEST(LearnerService, UtdGateBadBatchesPolicyAndResume) {
     Db check(path);
     RunDb rdb(check);
     EXPECT_EQ(rdb.checkpoint_count(), 1);
+    // The checkpoint stored the exact payload the actors got as v5 (lane-env --policy learned).
+    auto stored = load_policy(check);
+    ASSERT_TRUE(stored.has_value());
+    EXPECT_EQ(stored->policy_version, 5);
+    EXPECT_EQ(stored->updates, 10);
+    EXPECT_EQ(stored->payload, last_published);
+    EXPECT_FALSE(load_policy(check, 4).has_value());
   }
 }
 

@@ -1,0 +1,52 @@
+#include "actor/learned_policy.h"
+
+#include <filesystem>
+#include <stdexcept>
+
+#include "core/policy_store.h"
+
+namespace lane {
+
+std::string policy_fits_env(const PolicySpec& s, const Env& env) {
+  const EnvConfig& e = env.config();
+  const int want_cams = e.render ? 2 : 0;
+  if (s.action_dim != 7) return "policy has " + std::to_string(s.action_dim) + " actions, the env 7";
+  if (s.n_cameras != want_cams)
+    return "policy reads " + std::to_string(s.n_cameras) + " cameras, the env renders " + std::to_string(want_cams);
+  if (s.pixels() && (s.height != e.image_size || s.width != e.image_size))
+    return "policy images are " + std::to_string(s.height) + "x" + std::to_string(s.width) + ", the env's " +
+           std::to_string(e.image_size) + "x" + std::to_string(e.image_size);
+  if (s.proprio_dim != 0 && s.proprio_dim != env.proprio_dim())
+    return "policy reads " + std::to_string(s.proprio_dim) + " proprio values, the env gives " +
+           std::to_string(env.proprio_dim()) + " (env.proprio)";
+  return "";
+}
+
+std::unique_ptr<LearnedPolicy> LearnedPolicy::from_db(const std::string& db_path, int64_t version, const Env& env,
+                                                      bool deterministic) {
+  if (!std::filesystem::exists(db_path)) throw std::runtime_error("no run database at " + db_path);
+  Db db(db_path);
+  const auto row = load_policy(db, version);
+  if (!row)
+    throw std::runtime_error(db_path + " holds no stored policy" +
+                             (version >= 0 ? " v" + std::to_string(version) : std::string()) +
+                             " (the learner stores one with every checkpoint)");
+  Policy p = Policy::from_bytes(row->payload);  // nn::FormatError on damaged bytes
+  const std::string why = policy_fits_env(p.spec(), env);
+  if (!why.empty()) throw std::runtime_error("policy v" + std::to_string(row->policy_version) + ": " + why);
+  auto lp = std::make_unique<LearnedPolicy>(std::move(p), row->policy_version, deterministic);
+  lp->env_steps = row->env_steps;
+  return lp;
+}
+
+LearnedPolicy::LearnedPolicy(Policy p, int64_t version, bool deterministic)
+    : policy_(std::move(p)), version_(version), deterministic_(deterministic) {}
+
+Action LearnedPolicy::act(const Env&, const Observation& obs) {
+  Action a{};
+  const float* proprio = policy_.spec().proprio_dim > 0 ? obs.proprio.data() : nullptr;
+  policy_.act(obs.images.data(), proprio, deterministic_, rng_, a.data());
+  return a;
+}
+
+}  // namespace lane

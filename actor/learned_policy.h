@@ -1,0 +1,41 @@
+// A trained policy on an Env: policy_fits_env() is the shape check every consumer applies (the
+// actor refuses a policy that fails it), and LearnedPolicy runs a policy the learner stored in a
+// run database (core/policy_store.h) as an EnvPolicy — `lane-env --policy learned`, `lane watch`.
+#pragma once
+
+#include <memory>
+#include <random>
+#include <string>
+
+#include "actor/env.h"
+#include "actor/policies.h"
+#include "core/policy.h"
+
+namespace lane {
+
+// "" when the policy's inputs and outputs fit env (cameras and their size, proprio, 7 actions);
+// otherwise one line saying what differs.
+std::string policy_fits_env(const PolicySpec& s, const Env& env);
+
+class LearnedPolicy : public EnvPolicy {
+ public:
+  // The stored policy of `version` (newest when < 0) in the run database at db_path. Throws
+  // std::runtime_error (one line) when the file has no such policy or it does not fit env.
+  static std::unique_ptr<LearnedPolicy> from_db(const std::string& db_path, int64_t version, const Env& env,
+                                                bool deterministic);
+  LearnedPolicy(Policy p, int64_t version, bool deterministic);
+
+  void reset(uint64_t seed) override { rng_.seed(uint32_t(seed)); }
+  // tanh(mu) when deterministic (as evaluation episodes), else a sample.
+  Action act(const Env& env, const Observation& obs) override;
+  int64_t version() const { return version_; }
+  int64_t env_steps = 0;  // of the run when the policy was stored (0 when unknown)
+
+ private:
+  Policy policy_;
+  int64_t version_;
+  bool deterministic_;
+  std::mt19937 rng_{0};
+};
+
+}  // namespace lane
