@@ -132,7 +132,10 @@ bool Embedder::work(int max_steps) {
   if (!trainer_.active()) {
     if (!round_due()) return false;
     steps_at_round_ = env_steps_;
-    trainer_.begin_round();
+    // Until a model is served, every round trains from the initial parameters: run it to
+    // embed_iters (the plateau stop cut reach's first models at 300 steps with an unused latent:
+    // spread 0.06-0.11, 83-96% of transitions "near" the demo; docs/EMBEDDER.md).
+    trainer_.begin_round(status_.model_version == 0);
   }
   for (int i = 0; i < max_steps && trainer_.step(cache_); ++i) {
   }

@@ -23,8 +23,9 @@ void Trainer::restore_optimizer(const std::vector<uint8_t>& state, int64_t steps
   adam_->set_steps(steps);
 }
 
-void Trainer::begin_round() {
+void Trainer::begin_round(bool full) {
   active_ = true;
+  full_ = full;
   iters_ = 0;
   ema_ = last_check_ = -1;
   acc_ = recent_ = LossTerms{};
@@ -83,7 +84,7 @@ bool Trainer::step(const FeatureCache& cache) {
     acc_ = LossTerms{};
     acc_n_ = 0;
     // Early stop on the reconstruction error: below stop_mse, or no longer improving.
-    if (iters_ >= o_.min_iters) {
+    if (!full_ && iters_ >= o_.min_iters) {
       if (ema_ < o_.stop_mse) active_ = false;
       if (last_check_ > 0 && ema_ > last_check_ * (1.0 - o_.plateau)) active_ = false;
     }

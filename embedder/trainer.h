@@ -28,7 +28,9 @@ struct TrainOptions {
 class Trainer {
  public:
   Trainer(EmbedModel<float>& model, TrainOptions o, uint32_t seed);
-  void begin_round();
+  // full: no early stop this round (a model trained from scratch: the reconstruction error
+  // first plateaus while the decoder fits the mean features and the latent is still unused).
+  void begin_round(bool full = false);
   // One step; false (and no step) once the round is over or there is nothing to train on.
   bool step(const FeatureCache& cache);
   bool active() const { return active_; }
@@ -49,7 +51,7 @@ class Trainer {
   TrainOptions o_;
   std::mt19937 rng_;
   std::unique_ptr<nn::Adam<float>> adam_;
-  bool active_ = false;
+  bool active_ = false, full_ = false;
   int iters_ = 0;
   double ema_ = -1, last_check_ = -1;
   LossTerms acc_, recent_;

@@ -1,5 +1,6 @@
 // The collapse guard: a trained model whose latent means all sit at one point (spread below
 // embedder.min_spread) is not served; the previous model stays and the rejection is counted.
+// And the first model (nothing served yet) is trained to embed_iters, never cut by the early stop.
 #include <gtest/gtest.h>
 
 #include <random>
@@ -10,7 +11,8 @@ namespace lane::embedder {
 namespace {
 
 // A state-feature embedder fed one straight demo and random-walk episodes, one round trained.
-EmbedderStatus one_round(double min_spread, int64_t* optimizer_steps = nullptr) {
+EmbedderStatus one_round(double min_spread, int64_t* optimizer_steps = nullptr, int rounds = 1,
+                         double plateau = 0.005) {
   EmbedderOptions o;
   o.features.kind = "state";
   o.features.state_dim = 2;
@@ -18,6 +20,11 @@ EmbedderStatus one_round(double min_spread, int64_t* optimizer_steps = nullptr) 
   o.model.hidden = {32, 32};
   o.train.batch = 32;
   o.train.max_iters = o.train.min_iters = 200;
+  if (plateau > 0.005) {  // a plateau test that always fires at the first check after min_iters
+    o.train.min_iters = 50;
+    o.train.check_every = 50;
+    o.train.plateau = plateau;
+  }
   o.embed_every = 50;
   o.min_spread = min_spread;
   Embedder e(o);
@@ -34,6 +41,12 @@ EmbedderStatus one_round(double min_spread, int64_t* optimizer_steps = nullptr) 
     for (int t = 0; t <= 20; ++t, x += 0.1f * u(rng), y += 0.1f * u(rng)) add(0, ep, t, x, y, false);
   }
   while (!e.work(1000)) {
+  }
+  for (int r = 1; r < rounds; ++r) {
+    for (int t = 0; t <= 50; ++t) add(1, r, t, u(rng), u(rng), false);  // embed_every more steps
+    e.relabel();
+    while (!e.work(1000)) {
+    }
   }
   const auto bonuses = e.relabel();
   EmbedderStatus s = e.status();
@@ -59,6 +72,15 @@ TEST(CollapseGuard, AModelBelowTheSpreadFloorIsRejected) {
   EXPECT_EQ(steps, 0) << "the next round starts from the serving model with fresh optimizer moments";
   EXPECT_EQ(s.rejected_models, 1);
   EXPECT_GT(s.spread, 0.0);
+}
+
+TEST(CollapseGuard, TheFirstModelTrainsTheFullRoundLaterOnesMayStopEarly) {
+  const EmbedderStatus first = one_round(0.02, nullptr, 1, 10.0);
+  EXPECT_EQ(first.model_version, 1);
+  EXPECT_EQ(first.train_iters, 200);  // plateau would have stopped it at 100
+  const EmbedderStatus second = one_round(0.02, nullptr, 2, 10.0);
+  EXPECT_EQ(second.model_version, 2);
+  EXPECT_EQ(second.train_iters, 100);  // the first check after min_iters: 2 x check_every
 }
 
 }  // namespace

@@ -90,9 +90,12 @@ TEST(EmbedderService, BonusesStatusRejectAndResume) {
         keys.insert({b.actor_id[size_t(i)], b.episode_id[size_t(i)], b.step[size_t(i)]});
         EXPECT_GE(b.bonus[size_t(i)], 0);
         EXPECT_LE(b.bonus[size_t(i)], float(c.r_e));
-        if (b.actor_id[size_t(i)] == -1 && b.step[size_t(i)] == 4) EXPECT_EQ(b.bonus[size_t(i)], 0) << "goal state";
-        if (b.actor_id[size_t(i)] == -1 && b.step[size_t(i)] == 3)
+        if (b.actor_id[size_t(i)] == -1 && b.step[size_t(i)] == 4) {
+          EXPECT_EQ(b.bonus[size_t(i)], 0) << "goal state";
+        }
+        if (b.actor_id[size_t(i)] == -1 && b.step[size_t(i)] == 3) {
           EXPECT_NEAR(b.bonus[size_t(i)], 0.98f, 1e-6) << "one step before the goal, on the demo";
+        }
       }
     }
     EXPECT_EQ(keys.size(), 28u);
