@@ -57,19 +57,19 @@ int main(int argc, char** argv) {
     if (!task.empty()) cfg.set("env.task=" + task);  // validated against the task list
     std::unique_ptr<lane::Env> env;
     try {
+      if (response->parsed()) {  // its own env without cameras
+        const char* axes = "xyz";
+        for (const lane::AxisResponse& r : lane::measure_step_response(ec, seed)) {
+          std::printf("{\"bench\": \"env\", \"name\": \"step_response\", \"axis\": \"%c%c\", "
+                      "\"own_step\": %.3f, \"total\": %.3f, \"policy_hz\": %g, \"task\": \"%s\"}\n",
+                      r.sign > 0 ? '+' : '-', axes[r.axis], r.own_step, r.total, ec.policy_hz, ec.task.c_str());
+        }
+        return 0;
+      }
       env = lane::make_env(ec);
     } catch (const lane::EnvError& e) {
       if (e.bad_config) throw lane::ConfigError(e.what());  // exit 2
       throw;
-    }
-    if (response->parsed()) {
-      const char* axes = "xyz";
-      for (const lane::AxisResponse& r : lane::measure_step_response(ec, seed)) {
-        std::printf("{\"bench\": \"env\", \"name\": \"step_response\", \"axis\": \"%c%c\", "
-                    "\"own_step\": %.3f, \"total\": %.3f, \"policy_hz\": %g, \"task\": \"%s\"}\n",
-                    r.sign > 0 ? '+' : '-', axes[r.axis], r.own_step, r.total, ec.policy_hz, ec.task.c_str());
-      }
-      return 0;
     }
     if (demos->parsed()) {
       // Keep only successful demos; try at most 2n seeds.
