@@ -154,7 +154,7 @@ class BulletEnv : public Env {
       renderer_->render(scene_, front_, &o.images);
       renderer_->render(scene_, wrist_camera(), &o.images);
     }
-    if (cfg_.proprio == "pose" || cfg_.proprio == "pose+prev_action") {
+    if (proprio_has_pose(cfg_)) {
       const Eigen::Vector3d p = state_.tool.translation();
       const Eigen::Quaterniond q(state_.tool.linear());
       o.proprio = {static_cast<float>(p.x()), static_cast<float>(p.y()),
@@ -162,7 +162,7 @@ class BulletEnv : public Env {
                    static_cast<float>(q.x()), static_cast<float>(q.y()),
                    static_cast<float>(q.z()), static_cast<float>(state_.gripper_width)};
     }
-    if (cfg_.proprio == "prev_action" || cfg_.proprio == "pose+prev_action")
+    if (proprio_has_prev_action(cfg_))
       o.proprio.insert(o.proprio.end(), prev_action_.begin(), prev_action_.end());
     return o;
   }

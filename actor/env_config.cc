@@ -13,11 +13,11 @@ const std::vector<std::string>& proprio_modes() {
   return modes;
 }
 
-int proprio_dim(const EnvConfig& c) {
-  const bool pose = c.proprio == "pose" || c.proprio == "pose+prev_action";
-  const bool prev = c.proprio == "prev_action" || c.proprio == "pose+prev_action";
-  return (pose ? 8 : 0) + (prev ? 7 : 0);
+bool proprio_has_pose(const EnvConfig& c) { return c.proprio == "pose" || c.proprio == "pose+prev_action"; }
+bool proprio_has_prev_action(const EnvConfig& c) {
+  return c.proprio == "prev_action" || c.proprio == "pose+prev_action";
 }
+int proprio_dim(const EnvConfig& c) { return (proprio_has_pose(c) ? 8 : 0) + (proprio_has_prev_action(c) ? 7 : 0); }
 
 void register_env_config(Config& cfg, EnvConfig* c) {
   cfg.add("env.task", &c->task, "task to run", task_names());

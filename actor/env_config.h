@@ -34,7 +34,9 @@ struct EnvConfig {
 const std::vector<std::string>& task_names();
 const std::vector<std::string>& proprio_modes();
 
-// Length of the proprio vector the config's observations carry.
+// Which parts the proprio vector carries, and its length.
+bool proprio_has_pose(const EnvConfig& c);
+bool proprio_has_prev_action(const EnvConfig& c);
 int proprio_dim(const EnvConfig& c);
 
 void register_env_config(Config& cfg, EnvConfig* c);
