@@ -50,6 +50,7 @@ class BulletEnv : public Env {
     if (!solve_ik(*model_, tool_down(task_->home()), osc_params_.posture, &home_q_))
       throw EnvError("robot cannot reach the home pose of task '" + cfg.task + "'");
     osc_params_.posture = home_q_;
+    home_rot_ = model_->tcp_pose(home_q_, model_->finger_max()).linear();
     if (cfg.render) {
       try {
         renderer_ = std::make_unique<Renderer>(cfg.image_size, cfg.image_size);
@@ -98,6 +99,7 @@ class BulletEnv : public Env {
     Eigen::Vector3d p = target_.translation();
     p = p.cwiseMax(Eigen::Vector3d(0.2, -0.45, 0.003)).cwiseMin(Eigen::Vector3d(0.85, 0.45, 0.5));
     target_.translation() = p;
+    target_.linear() = limit_turn(target_.linear(), home_rot_, cfg_.max_turn);
     width_target_ = gripper_width_from_action(a[6], lim_);
     for (int k = 0; k < substeps_; ++k) {
       const ArmState s = world_->arm_state();
@@ -188,6 +190,7 @@ class BulletEnv : public Env {
   GripperParams grip_;
   ActionLimits lim_;
   Vec7 home_q_;
+  Eigen::Matrix3d home_rot_ = Eigen::Matrix3d::Identity();  // tool orientation at home_q_
   Camera front_;
   int hand_ = -1;
   int substeps_ = 25;

@@ -38,6 +38,8 @@ void register_env_config(Config& cfg, EnvConfig* c) {
   cfg.add("env.grip_force", &c->grip_force, 1, 200, "gripper force per finger, N");
   cfg.add("env.max_translation", &c->max_translation, 0.001, 0.2, "m per step at |a|=1");
   cfg.add("env.max_rotation", &c->max_rotation, 0.01, 1.5, "rad per axis per step at |a|=1");
+  cfg.add("env.max_turn", &c->max_turn, 0.0, 3.2,
+          "orientation workspace: rad the tool may turn from the home orientation (>= pi: no limit)");
 }
 
 }  // namespace lane

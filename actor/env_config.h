@@ -29,6 +29,7 @@ struct EnvConfig {
   double grip_force = 40;        // N per finger
   double max_translation = 0.05; // m per policy step at |a| = 1
   double max_rotation = 0.5;     // rad per axis per policy step at |a| = 1
+  double max_turn = 3.2;         // rad the tool may turn away from the task's home orientation
 };
 
 const std::vector<std::string>& task_names();

@@ -15,6 +15,17 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
+
+namespace {
+
+// Tool centre to task goal (m); reported for reach, where the goal is the target point.
+double tool_to_goal(const lane::TaskState& st) {
+  return (st.tool.translation() - st.goal).norm();
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
   CLI::App app{"lane-env: run a LaNE task environment (Bullet + EGL) with a scripted, simple or learned policy"};
   app.name("lane-env");
@@ -45,8 +56,11 @@ int main(int argc, char** argv) {
   demos->add_option("--seed", seed, "seed of the first demo episode");
 
   auto* response = app.add_subcommand(
-      "response", "tool displacement after one full translation command from rest (JSON lines)");
+      "response", "tool displacement after one translation command from rest (JSON lines)");
   response->fallthrough();
+  float command = 1;
+  response->add_option("--command", command, "command magnitude, fraction of the full step")
+      ->check(CLI::Range(0.01, 1.0));
 
   return lane::run_cli(app, argc, argv, [&]() -> int {
     lane::init_logging("lane-env", common.log_level);
@@ -59,10 +73,12 @@ int main(int argc, char** argv) {
     try {
       if (response->parsed()) {  // its own env without cameras
         const char* axes = "xyz";
-        for (const lane::AxisResponse& r : lane::measure_step_response(ec, seed)) {
+        for (const lane::AxisResponse& r : lane::measure_step_response(ec, seed, 5, command)) {
           std::printf("{\"bench\": \"env\", \"name\": \"step_response\", \"axis\": \"%c%c\", "
-                      "\"own_step\": %.3f, \"total\": %.3f, \"policy_hz\": %g, \"task\": \"%s\"}\n",
-                      r.sign > 0 ? '+' : '-', axes[r.axis], r.own_step, r.total, ec.policy_hz, ec.task.c_str());
+                      "\"command\": %g, \"own_step\": %.3f, \"total\": %.3f, \"policy_hz\": %g, "
+                      "\"task\": \"%s\"}\n",
+                      r.sign > 0 ? '+' : '-', axes[r.axis], command, r.own_step, r.total,
+                      ec.policy_hz, ec.task.c_str());
         }
         return 0;
       }
@@ -110,9 +126,15 @@ int main(int argc, char** argv) {
       if (writer) writer->write(obs, name);
       bool success = false;
       int k = 0;
+      double closest = tool_to_goal(env->true_state());
+      const Eigen::Quaterniond rot0(env->true_state().tool.rotation());
       for (k = 1; k <= env->max_steps(); ++k) {
         lane::StepResult r = env->step(pol->act(*env, obs));
         obs = std::move(r.obs);
+        closest = std::min(closest, tool_to_goal(env->true_state()));
+        spdlog::debug("episode {} step {}: tool {:.1f} cm from the goal, turned {:.0f} deg", e, k,
+                      100 * tool_to_goal(env->true_state()),
+                      180 / M_PI * rot0.angularDistance(Eigen::Quaterniond(env->true_state().tool.rotation())));
         std::snprintf(name, sizeof name, "%s_ep%03d_step%03d", ec.task.c_str(), e, k);
         if (writer) writer->write(obs, name);
         if (r.terminal || r.truncated) {
@@ -122,8 +144,14 @@ int main(int argc, char** argv) {
       }
       steps += std::min(k, env->max_steps());
       successes += success;
-      spdlog::info("episode {} seed {}: {} after {} steps", e, s, success ? "success" : "failure",
-                   std::min(k, env->max_steps()));
+      if (ec.task == "reach")
+        spdlog::info("episode {} seed {}: {} after {} steps, tool came within {:.1f} cm of the "
+                     "target",
+                     e, s, success ? "success" : "failure", std::min(k, env->max_steps()),
+                     100 * closest);
+      else
+        spdlog::info("episode {} seed {}: {} after {} steps", e, s,
+                     success ? "success" : "failure", std::min(k, env->max_steps()));
     }
     const auto& st = env->stats();
     std::printf("{\"name\": \"clamped_actions\", \"value\": %lld}\n",

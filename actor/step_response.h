@@ -1,5 +1,5 @@
-// How far the tool follows one policy step: from rest, command a full translation along one
-// world axis for a single step, then hold (zero actions), and measure the displacement along that
+// How far the tool follows one policy step: from rest, command a translation (`command` of the
+// full range, in (0, 1]) along one world axis for a single step, then hold (zero actions), and measure the displacement along that
 // axis. `own_step` is the fraction of the commanded displacement reached by the end of the
 // commanded step; `total` the fraction reached once the arm has settled. With own_step well below
 // total, the tool is still moving when the next observation is taken: a one-frame policy cannot
@@ -20,6 +20,7 @@ struct AxisResponse {
 };
 
 // One result per axis and sign (6), each from a fresh reset(seed). Throws EnvError as make_env.
-std::vector<AxisResponse> measure_step_response(EnvConfig cfg, uint64_t seed = 0, int settle_steps = 5);
+std::vector<AxisResponse> measure_step_response(EnvConfig cfg, uint64_t seed = 0,
+                                               int settle_steps = 5, float command = 1);
 
 }  // namespace lane

@@ -25,6 +25,14 @@ Eigen::Isometry3d target_from_action(const Eigen::Isometry3d& tool, const Action
   return t;
 }
 
+Eigen::Matrix3d limit_turn(const Eigen::Matrix3d& target, const Eigen::Matrix3d& home,
+                           double max_turn) {
+  const Eigen::Quaterniond qh(home), qt(target);
+  const double turn = qh.angularDistance(qt);
+  if (turn <= max_turn) return target;
+  return qh.slerp(max_turn / turn, qt).toRotationMatrix();
+}
+
 double gripper_width_from_action(float g, const ActionLimits& lim) {
   const double c = std::clamp(static_cast<double>(g), -1.0, 1.0);
   return lim.max_width * 0.5 * (1.0 - c);

@@ -25,4 +25,9 @@ Eigen::Isometry3d target_from_action(const Eigen::Isometry3d& tool, const Action
                                      const ActionLimits& lim);
 double gripper_width_from_action(float g, const ActionLimits& lim);
 
+// The orientation workspace: `target` turned back toward `home` (on the shortest arc) so that it
+// is at most `max_turn` rad from it; returned unchanged when already within (or max_turn >= pi).
+Eigen::Matrix3d limit_turn(const Eigen::Matrix3d& target, const Eigen::Matrix3d& home,
+                           double max_turn);
+
 }  // namespace lane

@@ -168,6 +168,37 @@ TEST(Env, StepResponseSettlesAtFiveHertz) {
     EXPECT_GT(r.own_step, 0.5) << "axis " << r.axis << " sign " << r.sign;
     EXPECT_LT(std::abs(r.total - r.own_step), 0.1) << "axis " << r.axis << " sign " << r.sign;
   }
+  // A small correction is followed in proportion (no dead band): a 0.1 and a 0.4 command reach
+  // the same fraction of what they ask for, within 0.05.
+  const auto small = measure_step_response(c, 0, 5, 0.1f);
+  const auto mid = measure_step_response(c, 0, 5, 0.4f);
+  ASSERT_EQ(small.size(), mid.size());
+  for (size_t i = 0; i < small.size(); ++i) {
+    EXPECT_GT(small[i].total, 0.5) << "axis " << small[i].axis;
+    EXPECT_NEAR(small[i].total, mid[i].total, 0.05) << "axis " << small[i].axis;
+  }
+}
+
+// The orientation workspace (env.max_turn): 30 steps of full rotation commands turn the tool
+// far from home without it, and not past the limit (+ the controller's small overshoot) with it.
+TEST(Env, MaxTurnBoundsTheToolOrientation) {
+  auto turned = [](double max_turn) {
+    EnvConfig c = state_cfg("reach");
+    c.policy_hz = 5;
+    c.max_rotation = 0.1;
+    c.max_turn = max_turn;
+    auto env = make_env(c);
+    env->reset(3);
+    const Eigen::Quaterniond q0(env->true_state().tool.rotation());
+    double worst = 0;
+    for (int k = 0; k < 30; ++k) {
+      env->step(Action{0, 0, 0, 1, 1, 1, 0});
+      worst = std::max(worst, q0.angularDistance(Eigen::Quaterniond(env->true_state().tool.rotation())));
+    }
+    return worst;
+  };
+  EXPECT_GT(turned(3.2), 1.0);
+  EXPECT_LT(turned(0.35), 0.35 + 0.08);
 }
 
 TEST(Env, BadConfigIsAClearError) {

@@ -46,6 +46,20 @@ TEST(ActionMap, DeltasRespectLimits) {
   EXPECT_NEAR(gripper_width_from_action(1, lim), 0.0, 1e-12);
 }
 
+TEST(ActionMap, LimitTurnKeepsTheTargetWithinTheOrientationWorkspace) {
+  const Eigen::Matrix3d home = model().tcp_pose(OscParams().posture).linear();
+  const Eigen::Vector3d axis = Eigen::Vector3d(1, 2, -0.5).normalized();
+  const Eigen::Matrix3d far = Eigen::AngleAxisd(1.0, axis).toRotationMatrix() * home;
+  const Eigen::Matrix3d near = Eigen::AngleAxisd(0.2, axis).toRotationMatrix() * home;
+  // Within the limit: unchanged. Beyond: 0.3 rad from home, on the same arc (world axis kept).
+  EXPECT_TRUE(limit_turn(near, home, 0.3).isApprox(near, 1e-12));
+  const Eigen::Matrix3d lim = limit_turn(far, home, 0.3);
+  const Eigen::AngleAxisd rel(lim * home.transpose());
+  EXPECT_NEAR(rel.angle(), 0.3, 1e-9);
+  EXPECT_NEAR(rel.axis().dot(axis), 1.0, 1e-9);
+  EXPECT_TRUE(limit_turn(far, home, 3.2).isApprox(far, 1e-12));  // >= pi: no limit
+}
+
 TEST(Osc, TorquesWithinEffortAndForceClamped) {
   OscParams p;
   OscController osc(model(), p);
