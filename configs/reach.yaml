@@ -7,6 +7,7 @@ env:
   image_size: 64          # paper 128 -> crop 112 on a GPU; 64 on 2 CPU cores
   render: true
   policy_hz: 5            # the tool settles within a step (lane-env response; paper's real robot ~2 Hz)
+  max_rotation: 0.1       # rad per step at |a| = 1 (default 0.5 is for 20 Hz; DECISIONS.md)
 actor:
   eval_every: 100         # env steps per actor between evaluation rounds
   eval_episodes: 5        # x 2 actors = 10 evaluation episodes per round
