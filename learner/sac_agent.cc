@@ -12,10 +12,13 @@ namespace lane::learner {
 
 namespace {
 
-nn::Sequential<float> make_critic(const PolicySpec& s, const std::string& name) {
-  // Q(h, a): [feature; proprio; action] -> hidden x L -> 1 (paper 7.10).
+nn::Sequential<float> make_critic(const SacConfig& c, const std::string& name) {
+  // Q(h, a): [feature; proprio; action] -> hidden x L -> 1 (paper 7.10), optionally with
+  // LayerNorm before each hidden activation.
+  const PolicySpec& s = c.spec;
   return nn::make_mlp<float>(name, s.head_input() + s.action_dim,
-                             std::vector<int>(size_t(s.hidden_layers), s.hidden), 1);
+                             std::vector<int>(size_t(s.hidden_layers), s.hidden), 1, nn::Act::kRelu,
+                             c.critic_layernorm);
 }
 
 void check_finite(float v, const char* what, int64_t update) {
@@ -60,10 +63,10 @@ SacAgent::SacAgent(const SacConfig& c)
       rng_(uint32_t(c.seed)),
       enc_(make_policy_encoder(c.spec, "encoder")),
       enc_t_(make_policy_encoder(c.spec, "encoder_target")),
-      q1_(make_critic(c.spec, "q1")),
-      q2_(make_critic(c.spec, "q2")),
-      q1_t_(make_critic(c.spec, "q1_target")),
-      q2_t_(make_critic(c.spec, "q2_target")),
+      q1_(make_critic(c, "q1")),
+      q2_(make_critic(c, "q2")),
+      q1_t_(make_critic(c, "q1_target")),
+      q2_t_(make_critic(c, "q2_target")),
       actor_(make_policy_actor(c.spec, "actor")),
       log_alpha_("log_alpha", 1, 1),
       head_(c.spec.action_dim, c.spec.log_std_min, c.spec.log_std_max) {

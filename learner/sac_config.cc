@@ -22,6 +22,7 @@ void register_sac_config(Config& cfg, SacConfig& c, int64_t* seed, bool* render)
   cfg.add("learner.alpha_beta1", &c.alpha_beta1, 0.0, 0.9999, "temperature Adam beta1 (DrQ 0.5)");
   cfg.add("learner.init_temperature", &c.init_temperature, 1e-8, 100.0, "initial SAC temperature");
   cfg.add("learner.target_entropy", &c.target_entropy, -1000.0, 1000.0, "target entropy (0: -|A|)");
+  cfg.add("learner.critic_layernorm", &c.critic_layernorm, "LayerNorm before each critic hidden activation (RLPD)");
   cfg.add("learner.value_clip", &c.value_clip, "clip TD targets to [r_live/(1-gamma), r_done]");
   cfg.add("learner.augment", &c.augment, "random-shift augmentation of o and o' (DrQ)");
   cfg.add("learner.aug_pad", &c.aug_pad, 0, 64, "random-shift padding (pixels)");

@@ -22,6 +22,7 @@ struct SacConfig {
   float alpha_lr = 1e-4f, alpha_beta1 = 0.5f;  // DrQ's temperature optimizer
   float init_temperature = 0.1f;
   float target_entropy = 0;         // 0: -|A| (SAC default)
+  bool critic_layernorm = false;    // LayerNorm in the critics' hidden layers (RLPD)
   bool value_clip = true;           // clip y to [r_live/(1-gamma), r_done] (paper 4.4)
   float r_live = -1.f, r_done = 100.f;
   bool augment = true;              // DrQ random shift of o and o' on every batch

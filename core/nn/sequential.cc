@@ -72,13 +72,15 @@ std::string Sequential<T>::describe() const {
 }
 
 template <class T>
-Sequential<T> make_mlp(const std::string& name, int in, const std::vector<int>& hidden, int out, Act act) {
+Sequential<T> make_mlp(const std::string& name, int in, const std::vector<int>& hidden, int out, Act act,
+                       bool layernorm) {
   Sequential<T> net(name);
   int prev = in;
   int idx = 0;
   auto pfx = [&](int i) { return name + "." + std::to_string(i); };
   for (int h : hidden) {
     net.template emplace<Linear<T>>(prev, h, pfx(idx++) + ".fc");
+    if (layernorm) net.template emplace<LayerNorm<T>>(h, h, T(1e-5), pfx(idx++) + ".ln");
     if (act != Act::kNone) {
       net.template emplace<Activation<T>>(act, h);
       idx++;
@@ -114,8 +116,8 @@ Sequential<T> make_conv_encoder(const std::string& name, const ConvEncoderSpec& 
 
 template class Sequential<float>;
 template class Sequential<double>;
-template Sequential<float> make_mlp<float>(const std::string&, int, const std::vector<int>&, int, Act);
-template Sequential<double> make_mlp<double>(const std::string&, int, const std::vector<int>&, int, Act);
+template Sequential<float> make_mlp<float>(const std::string&, int, const std::vector<int>&, int, Act, bool);
+template Sequential<double> make_mlp<double>(const std::string&, int, const std::vector<int>&, int, Act, bool);
 template Sequential<float> make_conv_encoder<float>(const std::string&, const ConvEncoderSpec&);
 template Sequential<double> make_conv_encoder<double>(const std::string&, const ConvEncoderSpec&);
 

@@ -60,10 +60,12 @@ class Sequential {
   std::vector<ParamList<T>> layer_params_;
 };
 
-// in -> [hidden_i, act]* -> out (no activation on the output). Names: "<name>.<i>.fc.weight" etc.
+// in -> [hidden_i, (LayerNorm,) act]* -> out (no activation on the output). Names:
+// "<name>.<i>.fc.weight", "<name>.<i>.ln.gamma" etc. layernorm: normalize every hidden layer
+// before its activation (as RLPD's critics: bounds how far Q extrapolates off the data).
 template <class T>
 Sequential<T> make_mlp(const std::string& name, int in, const std::vector<int>& hidden, int out,
-                       Act act = Act::kRelu);
+                       Act act = Act::kRelu, bool layernorm = false);
 
 // The pixel encoder of DrQ/LaNE: convs (3x3, `filters` channels, given strides, valid padding,
 // ReLU after each), flatten, then (when feature_dim > 0) Linear -> LayerNorm [-> tanh].

@@ -166,6 +166,12 @@ TEST(SacAgent, LoadStateRejectsAnotherArchitecture) {
   auto before = b.save_state();
   EXPECT_THROW(b.load_state(a.save_state()), nn::FormatError);
   EXPECT_EQ(b.save_state(), before);
+  // Critics with LayerNorm are another architecture too.
+  SacConfig ln = pixel_config();
+  ln.critic_layernorm = true;
+  SacAgent d(ln);
+  EXPECT_THROW(d.load_state(a.save_state()), nn::FormatError);
+  EXPECT_NO_THROW(SacAgent(ln).load_state(d.save_state()));
 }
 
 TEST(SacAgent, BcPretrainingLowersDemoActionError) {

@@ -279,6 +279,27 @@ TEST(Sequential, MlpGradCheckAndNames) {
   check_network(mlp, 3, rng);
 }
 
+TEST(Sequential, MlpWithLayerNormGradCheckAndNames) {
+  std::mt19937 rng(8);
+  auto mlp = make_mlp<double>("q1", 5, {7, 6}, 1, Act::kRelu, /*layernorm=*/true);
+  mlp.init(rng);
+  ASSERT_EQ(mlp.size(), 7u);  // fc ln relu fc ln relu fc
+  auto ps = mlp.params();
+  ASSERT_EQ(ps.size(), 10u);
+  EXPECT_EQ(ps[2]->name, "q1.1.ln.gamma");
+  EXPECT_EQ(ps[9]->name, "q1.6.fc.bias");
+  // Each hidden layer's pre-activation is normalized: mean 0, variance 1 per sample (gamma 1, beta 0).
+  Sequential<double>::Workspace ws;
+  const Matd x = random_mat(5, 3, rng) * 50.0;
+  mlp.forward(x, ws);
+  const Matd& ln = ws.out[1];
+  for (Eigen::Index j = 0; j < ln.cols(); ++j) {
+    EXPECT_NEAR(ln.col(j).mean(), 0.0, 1e-9);
+    EXPECT_NEAR((ln.col(j).array() - ln.col(j).mean()).square().mean(), 1.0, 1e-3);
+  }
+  check_network(mlp, 3, rng);
+}
+
 TEST(Sequential, TwoForwardsOneNetworkAccumulateGradients) {
   // Q(h, a) and Q(h, pi(h)) use the same critic: two workspaces, gradients add up.
   std::mt19937 rng(7);
