@@ -66,9 +66,13 @@ def main():
         lines.append(f"| **{v} mean** | {n} seeds | {mean('first_success_step'):.0f} | "
                      f"{(sum(reached) / len(reached)) if reached else -1:.0f} ({len(reached)}/{n} reached) | "
                      f"**{mean('final_success'):.2f}** | {mean('wall_s'):.0f} |")
-        # Mean curve on a common grid of env steps.
-        grid = list(range(0, a.steps + 1, max(1, a.steps // 40)))
+        # Mean curve on a common grid of env steps, ending at the final evaluation (taken a few
+        # steps past the budget, when the actors stop).
         curves = [eval_curve(db) for _, db, _ in rs]
+        grid = list(range(0, a.steps + 1, max(1, a.steps // 40)))
+        last_x = max((xs[-1] for xs, _ in curves if xs), default=0)
+        if last_x > grid[-1]:
+            grid.append(last_x)
         mean_curve = []
         for g in grid:
             vals = []
