@@ -47,19 +47,21 @@ double cpu_s(pid_t pid) {
 
 }  // namespace
 
-int run(const char* argv0, int n, int rounds, int hidden);
+int run(const char* argv0, int n, int rounds, int hidden, bool critic_layernorm);
 
 int main(int argc, char** argv) {
   CLI::App app{"Learner updates/s end to end (batches from lane-replay over LCM) vs the pure update",
                "lane-bench-learner"};
   int n = 30, rounds = 3, hidden = 256;
+  bool critic_layernorm = false;
   app.add_option("--updates", n, "timed updates per phase")->check(CLI::Range(1, 100000));
   app.add_option("--rounds", rounds, "rounds of (pure phase, end-to-end phase)")->check(CLI::Range(1, 1000));
   app.add_option("--hidden", hidden, "MLP width")->check(CLI::Range(8, 4096));
-  return lane::run_cli(app, argc, argv, [&] { return run(argv[0], n, rounds, hidden); });
+  app.add_flag("--critic-layernorm", critic_layernorm, "critics with LayerNorm (learner.critic_layernorm)");
+  return lane::run_cli(app, argc, argv, [&] { return run(argv[0], n, rounds, hidden, critic_layernorm); });
 }
 
-int run(const char* argv0, int n, int rounds, int hidden) {
+int run(const char* argv0, int n, int rounds, int hidden, bool critic_layernorm) {
   if (!std::getenv("LANE_IN_NETNS")) {
     std::fprintf(stderr, "lane-bench-learner: run inside scripts/netns (it publishes LCM)\n");
     return 2;
@@ -82,6 +84,7 @@ int run(const char* argv0, int n, int rounds, int hidden) {
   lane::nn::set_num_threads(2);
   lane::learner::SacConfig c;
   c.spec.hidden = hidden;
+  c.critic_layernorm = critic_layernorm;
   lane::learner::SacAgent agent(c);
   auto transport = lane::make_lcm_transport(lane::default_lcm_url());
   lane::Node node(*transport, "bench-learner");
