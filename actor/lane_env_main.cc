@@ -16,6 +16,7 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <string>
 
 namespace {
 
@@ -131,9 +132,9 @@ int main(int argc, char** argv) {
       for (k = 1; k <= env->max_steps(); ++k) {
         lane::StepResult r = env->step(pol->act(*env, obs));
         obs = std::move(r.obs);
-        closest = std::min(closest, tool_to_goal(env->true_state()));
-        spdlog::debug("episode {} step {}: tool {:.1f} cm from the goal, turned {:.0f} deg", e, k,
-                      100 * tool_to_goal(env->true_state()),
+        const double d = tool_to_goal(env->true_state());
+        closest = std::min(closest, d);
+        spdlog::debug("episode {} step {}: tool {:.1f} cm from the goal, turned {:.0f} deg", e, k, 100 * d,
                       180 / M_PI * rot0.angularDistance(Eigen::Quaterniond(env->true_state().tool.rotation())));
         std::snprintf(name, sizeof name, "%s_ep%03d_step%03d", ec.task.c_str(), e, k);
         if (writer) writer->write(obs, name);
@@ -144,14 +145,10 @@ int main(int argc, char** argv) {
       }
       steps += std::min(k, env->max_steps());
       successes += success;
-      if (ec.task == "reach")
-        spdlog::info("episode {} seed {}: {} after {} steps, tool came within {:.1f} cm of the "
-                     "target",
-                     e, s, success ? "success" : "failure", std::min(k, env->max_steps()),
-                     100 * closest);
-      else
-        spdlog::info("episode {} seed {}: {} after {} steps", e, s,
-                     success ? "success" : "failure", std::min(k, env->max_steps()));
+      const std::string approach =
+          ec.task == "reach" ? fmt::format(", tool came within {:.1f} cm of the target", 100 * closest) : "";
+      spdlog::info("episode {} seed {}: {} after {} steps{}", e, s, success ? "success" : "failure",
+                   std::min(k, env->max_steps()), approach);
     }
     const auto& st = env->stats();
     std::printf("{\"name\": \"clamped_actions\", \"value\": %lld}\n",

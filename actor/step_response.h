@@ -1,6 +1,6 @@
 // How far the tool follows one policy step: from rest, command a translation (`command` of the
-// full range, in (0, 1]) along one world axis for a single step, then hold (zero actions), and measure the displacement along that
-// axis. `own_step` is the fraction of the commanded displacement reached by the end of the
+// full range, in (0, 1]) along one world axis for a single step, then hold (zero actions), and
+// measure the displacement along that axis. `own_step` is the fraction of the commanded displacement reached by the end of the
 // commanded step; `total` the fraction reached once the arm has settled. With own_step well below
 // total, the tool is still moving when the next observation is taken: a one-frame policy cannot
 // see that motion (the reason reach runs at 5 Hz, docs/RESULTS.md).
