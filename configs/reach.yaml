@@ -20,6 +20,7 @@ learner:
   learning_starts: 100
   hidden: 256             # paper 1024 (learner.hidden=1024 restores it; 4x slower here)
   critic_layernorm: true  # LayerNorm in the critics (RLPD): steadier reach (RESULTS.md)
+  alpha_lr: 1.0e-3        # temperature lr (DrQ's 1e-4 barely moves it in 2,000 updates; RESULTS.md)
   publish_every: 50
   checkpoint_every: 250
 embedder:

@@ -135,7 +135,8 @@ int run(const char* argv0, int n, int rounds, int hidden, bool critic_layernorm)
   waitpid(replay, nullptr, 0);
   sh("rm -rf " + dir);
   const std::string cfg = "\"config\": \"2x64x64 cams, batch 128, hidden " + std::to_string(hidden) +
-                          ", 2 threads, " + std::to_string(rounds) + " rounds of " + std::to_string(n / rounds) + "\"";
+                          (critic_layernorm ? ", critic LayerNorm" : "") + ", 2 threads, " + std::to_string(rounds) +
+                          " rounds of " + std::to_string(n / rounds) + "\"";
   std::printf("{\"bench\": \"learner\", \"name\": \"pure_update_ms\", \"value\": %.2f, \"unit\": \"ms\", \"n\": %d, %s}\n",
               pure * 1e3, n, cfg.c_str());
   std::printf("{\"bench\": \"learner\", \"name\": \"updates_per_s\", \"value\": %.3f, \"unit\": \"1/s\", \"baseline\": %.3f, \"n\": %d, %s}\n",
