@@ -45,7 +45,7 @@ struct EmbedderStatus {
   int64_t model_version = 0;  // 0: untrained (no bonuses published)
   double epsilon = 0;
   LossTerms loss;             // means over the end of the last round
-  double near_fraction = 0;   // fraction of transitions within epsilon of a demo state
+  double near_fraction = 0;   // fraction of transitions within the bonus radius of a demo state
   int64_t n_transitions = 0;
   int n_demos = 0;
   int train_iters = 0;        // steps of the last round

@@ -32,6 +32,8 @@ void register_config(Config& cfg, EmbedderConfig& c) {
   cfg.add("embedder.embed_every", &c.embed_every, 1, 100000000, "env steps between training rounds");
   cfg.add("embedder.embed_iters", &c.embed_iters, 1, 100000000, "max gradient steps per round");
   cfg.add("embedder.alpha", &c.alpha, 0.0, 1.0, "bonus discount per step to success (Eq. 13)");
+  cfg.add("embedder.epsilon_scale", &c.epsilon_scale, 0.01, 100.0,
+          "bonus radius in units of epsilon (Eq. 13: 1; see docs/EMBEDDER.md)");
   cfg.add("embedder.r_e", &c.r_e, 0.0, 1000.0, "nominal exploration reward; keep r_e <= |r_live| (paper 4.4)");
   cfg.add("embedder.bonus", &c.bonus, "progress (Eq. 13) | l2_inverse | none (ablations)",
           {"progress", "l2_inverse", "none"});
@@ -72,6 +74,7 @@ EmbedderOptions to_options(const EmbedderConfig& c) {
   o.train.plateau = c.plateau;
   o.bonus.alpha = c.alpha;
   o.bonus.r_e = c.r_e;
+  o.bonus.epsilon_scale = c.epsilon_scale;
   o.bonus.kind = c.bonus == "none" ? BonusKind::kNone : c.bonus == "l2_inverse" ? BonusKind::kL2Inverse : BonusKind::kProgress;
   o.aug_views = c.aug_views;
   o.embed_every = c.embed_every;

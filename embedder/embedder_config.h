@@ -25,7 +25,7 @@ struct EmbedderConfig {
   double lr = 1e-3, lambda = 1.0, stop_mse = 0.0, plateau = 0.005, min_spread = 0.02;
   int batch = 128, embed_every = 300, embed_iters = 1000;
   // Bonus (Eq. 13).
-  double alpha = 0.98, r_e = 1.0;
+  double alpha = 0.98, r_e = 1.0, epsilon_scale = 1.0;
   std::string bonus = "progress";  // | l2_inverse | none
   // Service.
   int seed = 1, threads = 1, bonus_chunk = 2500, slice_ms = 50, keep_checkpoints = 3, scan_page = 256;

@@ -1,9 +1,9 @@
 // lane-embedder: the LaNE embedder service (`run`, the default) and its offline tools
-// (`distance`, `project`). See docs/EMBEDDER.md.
+// (`distance`, `project`, `near`). See docs/EMBEDDER.md.
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <cstdio>
-#include <map>
 #include <sstream>
 
 #include "core/cli.h"
@@ -56,50 +56,38 @@ int run_distance(const std::string& model_path, const std::vector<std::string>& 
 
 int run_project(const std::string& model_path, const std::string& records, const std::string& out, int max_points) {
   LoadedModel m = load_model(model_path);
-  RecordDb db(records);
-  std::map<std::pair<int, int64_t>, std::vector<std::pair<int, std::vector<float>>>> demos;
-  std::vector<std::vector<float>> others;
-  db.for_each([&](int64_t, const transition_t& t) {
-    std::vector<float> f(size_t(m.extractor->dim()));
-    m.extractor->extract({t.n_cameras, t.height, t.width, t.images.data(), t.proprio.data(), t.proprio_dim}, nullptr,
-                         f.data());
-    if (t.is_demo) {
-      demos[{t.actor_id, t.episode_id}].push_back({t.step, std::move(f)});
-    } else if (int(others.size()) < max_points) {
-      others.push_back(std::move(f));
-    }
-    return true;
-  });
-  std::vector<std::vector<float>> dfeat;
+  RecordDb db = open_records(records);
+  const EmbeddedRecords r = embed_records(m, db, max_points);
   std::vector<float> progress;
-  std::vector<int> ids;
-  int id = 0;
-  for (auto& [k, steps] : demos) {
-    std::sort(steps.begin(), steps.end(), [](auto& a, auto& b) { return a.first < b.first; });
-    const float T = float(std::max(1, steps.back().first));
-    for (auto& [t, f] : steps) {
-      dfeat.push_back(f);
-      progress.push_back(float(t) / T);
-      ids.push_back(id);
-    }
-    ++id;
-  }
-  auto to_mat = [&](const std::vector<std::vector<float>>& v) {
-    nn::Matf w(m.spec.feature_dim, Eigen::Index(v.size()));
-    for (size_t i = 0; i < v.size(); ++i)
-      w.col(Eigen::Index(i)) = Eigen::Map<const Eigen::VectorXf>(v[i].data(), w.rows());
-    return v.empty() ? nn::Matf(m.spec.latent_dim, 0) : m.embed(w);
-  };
-  write_projection_png(out, to_mat(dfeat), progress, ids, to_mat(others));
-  std::printf("wrote %s: %zu demo states (%d demos), %zu episode states\n", out.c_str(), dfeat.size(), id,
-              others.size());
+  for (size_t j = 0; j < r.demos.size(); ++j)
+    progress.push_back(float(r.demos.t[j]) / float(std::max(1, r.demos.length[size_t(r.demos.demo[j])])));
+  write_projection_png(out, r.demos.z, progress, r.demos.demo, r.others);
+  std::printf("wrote %s: %zu demo states (%zu demos), %lld episode states\n", out.c_str(), r.demos.size(),
+              r.demos.length.size(), static_cast<long long>(r.others.cols()));
+  return 0;
+}
+
+int run_near(const std::string& model_path, const std::string& records, int64_t max_states) {
+  LoadedModel m = load_model(model_path);
+  RecordDb db = open_records(records);
+  const NearReport n = near_report(embed_records(m, db, max_states));
+  std::printf("# nearest-demo distance d of the non-demo, non-goal states (model version %lld, epsilon %.4f)\n",
+              static_cast<long long>(m.version), n.epsilon);
+  std::printf("states %lld, of episodes that reached the goal %lld; median d/epsilon %.2f\n",
+              static_cast<long long>(n.states), static_cast<long long>(n.goal_episode_states), n.median_ratio);
+  std::printf("%-12s %8s %14s   matched demo progress t*/T: %5s %6s %6s %7s\n", "radius", "states", "goal-episode",
+              "0-25%", "25-50%", "50-75%", "75-100%");
+  for (size_t k = 0; k < NearReport::kRadii.size(); ++k)
+    std::printf("d <= %g eps %7.1f%% %13.1f%%   %27s %4.0f%% %5.0f%% %5.0f%% %6.0f%%\n", NearReport::kRadii[k],
+                100 * n.within[k], 100 * n.within_goal_episodes[k], "", 100 * n.phase[k][0], 100 * n.phase[k][1],
+                100 * n.phase[k][2], 100 * n.phase[k][3]);
   return 0;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"lane-embedder: LaNE representation learning and exploration bonuses (run | distance | project)", "lane-embedder"};
+  CLI::App app{"lane-embedder: LaNE representation learning and exploration bonuses (run | distance | project | near)", "lane-embedder"};
   CommonOptions common;
   add_common_options(app, common);
   auto* distance = app.add_subcommand("distance", "pairwise latent distances of observations under a saved model");
@@ -115,9 +103,15 @@ int main(int argc, char** argv) {
   project->add_option("--records", records, "RecordDb with demos and episodes (replay store or demo file)")->required();
   project->add_option("--out", out, "output PNG");
   project->add_option("--max-points", max_points, "episode states plotted at most");
+  auto* near = app.add_subcommand("near", "how much experience the bonus reaches: nearest-demo distances in epsilons");
+  int64_t max_states = -1;
+  near->add_option("--model", model_path, "embedder checkpoint db")->required();
+  near->add_option("--records", records, "RecordDb with demos and episodes (replay store)")->required();
+  near->add_option("--max-states", max_states, "non-demo states used at most, evenly over the file (-1: all)");
   app.add_subcommand("run", "run the service (default)")->fallthrough();
   distance->fallthrough();
   project->fallthrough();
+  near->fallthrough();
   std::string db_flag;
   app.add_option("--db", db_flag, "run database for the embedder's checkpoints (overrides embedder.db)");
   return run_cli(app, argc, argv, [&]() -> int {
@@ -130,6 +124,7 @@ int main(int argc, char** argv) {
     nn::set_num_threads(ec.threads);
     if (distance->parsed()) return run_distance(model_path, pngs, states);
     if (project->parsed()) return run_project(model_path, records, out, max_points);
+    if (near->parsed()) return run_near(model_path, records, max_states);
     try {  // config and features (e.g. an ONNX file that does not load) checked before any LCM I/O
       make_feature_extractor(to_options(ec).features);
     } catch (const FeatureError& e) {

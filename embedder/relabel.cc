@@ -49,11 +49,12 @@ void nearest_demos(const DemoLatents& demos, const nn::Matf& q, std::vector<Near
 
 float bonus_of(const Nearest& n, const DemoLatents& demos, double epsilon, bool goal, const BonusParams& p) {
   if (n.column < 0 || goal || p.kind == BonusKind::kNone) return 0.0f;
-  if (p.kind == BonusKind::kL2Inverse) {  // no epsilon gate: min(1, eps/d) is 1 inside epsilon
+  const double radius = p.epsilon_scale * epsilon;
+  if (p.kind == BonusKind::kL2Inverse) {  // no gate: min(1, radius/d) is 1 inside the radius
     const double d = double(n.dist);
-    return float(p.r_e * (d <= 0 ? 1.0 : std::min(1.0, epsilon / d)));
+    return float(p.r_e * (d <= 0 ? 1.0 : std::min(1.0, radius / d)));
   }
-  if (double(n.dist) > epsilon) return 0.0f;  // Eq. 13, case 2
+  if (double(n.dist) > radius) return 0.0f;  // Eq. 13, case 2
   const int steps_to_go = demos.length[size_t(n.demo)] - n.t;  // T_i* - t*
   return float(std::pow(p.alpha, double(steps_to_go)) * p.r_e);  // Eq. 13, case 1
 }

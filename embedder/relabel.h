@@ -21,6 +21,10 @@ struct BonusParams {
   BonusKind kind = BonusKind::kProgress;
   double alpha = 0.98;  // paper 7.9
   double r_e = 1.0;     // nominal exploration reward, |r_e| <= |r_live| (paper 4.4)
+  // The bonus radius in units of epsilon (Eq. 13 gates at d <= epsilon: 1). Ours: with pixel
+  // features the states of successful episodes sit a median ~3.5 epsilon from the nearest demo
+  // state, so at 1 the bonus reaches only states near the demos' start (docs/EMBEDDER.md).
+  double epsilon_scale = 1.0;
 };
 
 // The demonstration states o_t^i (Eq. 2) embedded: column j of z is demo demo[j] at step t[j].
@@ -45,8 +49,8 @@ struct Nearest {
 // recomputed exactly. Ties go to the lowest column.
 void nearest_demos(const DemoLatents& demos, const nn::Matf& queries, std::vector<Nearest>& out);
 
-// Eq. 13: the bonus r_e* of a reached observation o' (0 when d > epsilon, o' is a goal state, or
-// there is no demo).
+// Eq. 13: the bonus r_e* of a reached observation o' (0 when d > epsilon_scale * epsilon, o' is a
+// goal state, or there is no demo).
 float bonus_of(const Nearest& n, const DemoLatents& demos, double epsilon, bool goal, const BonusParams& p);
 
 }  // namespace lane::embedder

@@ -1,6 +1,10 @@
 #include "embedder/tools.h"
 
 #include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <filesystem>
+#include <limits>
+#include <map>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -12,6 +16,7 @@
 namespace lane::embedder {
 
 LoadedModel load_model(const std::string& db_path) {
+  if (!std::filesystem::exists(db_path)) throw ConfigError("model file '" + db_path + "' not found");
   CheckpointStore store(db_path);
   auto c = store.latest();
   if (!c) throw ConfigError("no embedder checkpoint in " + db_path);
@@ -66,6 +71,104 @@ nn::Matf pairwise_distances(const nn::Matf& z) {
   for (Eigen::Index i = 0; i < z.cols(); ++i)
     for (Eigen::Index j = 0; j < z.cols(); ++j) d(i, j) = (z.col(i) - z.col(j)).norm();
   return d;
+}
+
+RecordDb open_records(const std::string& path) {
+  if (!std::filesystem::exists(path)) throw ConfigError("records file '" + path + "' not found");
+  return RecordDb(path);
+}
+
+EmbeddedRecords embed_records(const LoadedModel& m, RecordDb& db, int64_t max_others) {
+  EmbeddedRecords r;
+  const Eigen::Index dim = m.spec.feature_dim, latent = m.spec.latent_dim;
+  const int64_t n_other = db.count() - db.count(true);
+  const int64_t stride = max_others < 0 || n_other <= max_others ? 1 : (n_other + max_others - 1) / max_others;
+  std::map<std::pair<int, int64_t>, std::vector<std::pair<int, std::vector<float>>>> demos;
+  std::map<std::pair<int, int64_t>, int64_t> episode_index;
+  constexpr Eigen::Index kBlock = 1024;  // features of one block at a time: the file may be large
+  nn::Matf w(dim, kBlock);
+  Eigen::Index filled = 0;
+  std::vector<float> z;
+  auto flush = [&] {
+    if (filled == 0) return;
+    const nn::Matf mu = m.embed(w.leftCols(filled));
+    z.insert(z.end(), mu.data(), mu.data() + mu.size());
+    filled = 0;
+  };
+  int64_t k = 0;
+  db.for_each([&](int64_t, const transition_t& t) {
+    const ObservationView v{t.n_cameras, t.height, t.width, t.images.data(), t.proprio.data(), t.proprio_dim};
+    if (t.is_demo) {
+      std::vector<float> f(static_cast<size_t>(dim));
+      m.extractor->extract(v, nullptr, f.data());
+      demos[{t.actor_id, t.episode_id}].push_back({t.step, std::move(f)});
+      return true;
+    }
+    const auto it = episode_index.emplace(std::make_pair(int(t.actor_id), int64_t(t.episode_id)),
+                                          int64_t(episode_index.size())).first;
+    if (it->second == int64_t(r.episode_reached_goal.size())) r.episode_reached_goal.push_back(false);
+    if (t.terminal) r.episode_reached_goal[size_t(it->second)] = true;
+    if (k++ % stride != 0) return true;
+    m.extractor->extract(v, nullptr, w.col(filled++).data());
+    r.others_episode.push_back(it->second);
+    r.others_goal.push_back(t.terminal != 0);
+    if (filled == kBlock) flush();
+    return true;
+  });
+  flush();
+  r.others = Eigen::Map<const nn::Matf>(z.data(), latent, Eigen::Index(z.size()) / latent);
+  nn::Matf dw(dim, 0);
+  for (auto& [key, steps] : demos) {
+    std::sort(steps.begin(), steps.end(), [](auto& a, auto& b) { return a.first < b.first; });
+    const int id = int(r.demos.length.size());
+    r.demos.length.push_back(int(steps.size()) - 1);  // T_i, as the service counts it
+    dw.conservativeResize(dim, dw.cols() + Eigen::Index(steps.size()));
+    for (size_t t = 0; t < steps.size(); ++t) {
+      dw.col(dw.cols() - Eigen::Index(steps.size() - t)) = Eigen::Map<const Eigen::VectorXf>(steps[t].second.data(), dim);
+      r.demos.demo.push_back(id);
+      r.demos.t.push_back(int(t));
+    }
+  }
+  r.demos.z = dw.cols() ? m.embed(dw) : nn::Matf(latent, 0);
+  return r;
+}
+
+NearReport near_report(const EmbeddedRecords& r) {
+  NearReport out;
+  out.epsilon = compute_epsilon(r.demos);
+  std::vector<Nearest> near;
+  nearest_demos(r.demos, r.others, near);
+  std::vector<double> ratios;
+  std::array<int64_t, 4> in{}, in_goal{};
+  std::array<std::array<int64_t, 4>, 4> phase{};
+  for (size_t i = 0; i < near.size(); ++i) {
+    if (r.others_goal[i] || near[i].column < 0) continue;
+    const double d = double(near[i].dist);
+    const double ratio = out.epsilon > 0 ? d / out.epsilon : (d > 0 ? std::numeric_limits<double>::infinity() : 0);
+    ratios.push_back(ratio);
+    const bool ge = r.episode_reached_goal[size_t(r.others_episode[i])];
+    out.goal_episode_states += ge;
+    const int T = r.demos.length[size_t(near[i].demo)];
+    const size_t quarter = size_t(T > 0 ? std::min(3, 4 * near[i].t / T) : 3);
+    for (size_t k = 0; k < NearReport::kRadii.size(); ++k)
+      if (ratio <= NearReport::kRadii[k]) {
+        ++in[k];
+        in_goal[k] += ge;
+        ++phase[k][quarter];
+      }
+  }
+  out.states = int64_t(ratios.size());
+  auto frac = [](int64_t a, int64_t b) { return b > 0 ? double(a) / double(b) : 0.0; };
+  for (size_t k = 0; k < 4; ++k) {
+    out.within[k] = frac(in[k], out.states);
+    out.within_goal_episodes[k] = frac(in_goal[k], out.goal_episode_states);
+    for (size_t q = 0; q < 4; ++q) out.phase[k][q] = frac(phase[k][q], in[k]);
+  }
+  if (!ratios.empty()) {
+    std::nth_element(ratios.begin(), ratios.begin() + ptrdiff_t(ratios.size() / 2), ratios.end());
+    out.median_ratio = ratios[ratios.size() / 2];
+  }
+  return out;
 }
 
 void write_projection_png(const std::string& path, const nn::Matf& demo_z, const std::vector<float>& demo_progress,

@@ -1,15 +1,19 @@
 // The offline tools of `lane-embedder`: load a checkpointed model, embed observations (PNG files,
-// point-maze states, RecordDb records), pairwise distances and the 2-D PCA plot of demo and
-// episode latents (paper Fig. 11). Owns what it loads; one thread.
+// point-maze states, RecordDb records), pairwise distances, the 2-D PCA plot of demo and
+// episode latents (paper Fig. 11) and how much experience the bonus reaches. Owns what it loads;
+// one thread.
 #pragma once
 
+#include <array>
 #include <memory>
 #include <string>
 #include <vector>
 
+#include "core/record_db.h"
 #include "embedder/features.h"
 #include "embedder/model.h"
 #include "embedder/point_maze.h"
+#include "embedder/relabel.h"
 
 namespace lane::embedder {
 
@@ -23,7 +27,7 @@ struct LoadedModel {
   nn::Matf embed(const nn::Matf& w) const;
 };
 
-// Newest checkpoint of an embedder db. Throws ConfigError when there is none.
+// Newest checkpoint of an embedder db. Throws ConfigError when the file or a checkpoint is missing.
 LoadedModel load_model(const std::string& db_path);
 
 // One observation per PNG: the cameras side by side (width = cameras x camera width).
@@ -34,6 +38,36 @@ std::vector<float> maze_features(const LoadedModel& m, const PointMaze& maze, co
 
 // Plain Euclidean distances between the columns of z (Eq. 10).
 nn::Matf pairwise_distances(const nn::Matf& z);
+
+// An existing RecordDb (ConfigError when the file is missing: reading never creates one).
+RecordDb open_records(const std::string& path);
+
+// A RecordDb embedded by a model: its demonstrations (each ordered by step) as DemoLatents, and
+// non-demo states with their episode and whether they are goal states. At most max_others
+// non-demo records (< 0: all), taken evenly over the file.
+struct EmbeddedRecords {
+  DemoLatents demos;
+  nn::Matf others;                     // (latent_dim, n)
+  std::vector<int64_t> others_episode;  // index into episode_reached_goal
+  std::vector<bool> others_goal;       // terminal: a goal state (Eq. 13 gives it no bonus)
+  std::vector<bool> episode_reached_goal;  // per non-demo episode, from all its records
+};
+EmbeddedRecords embed_records(const LoadedModel& m, RecordDb& db, int64_t max_others = -1);
+
+// How much of the experience the exploration bonus reaches (Eq. 11-13): the non-goal, non-demo
+// states' distances to their nearest demo state in units of epsilon, over all of them and over
+// the episodes that reached the goal, and which part of the demos they match.
+struct NearReport {
+  static constexpr std::array<double, 4> kRadii{1, 2, 3, 5};  // in units of epsilon
+  double epsilon = 0;
+  int64_t states = 0, goal_episode_states = 0;
+  std::array<double, 4> within{}, within_goal_episodes{};  // fraction with d <= k epsilon
+  double median_ratio = 0;                                 // median d / epsilon
+  // phase[k][q]: of the states with d <= kRadii[k], the fraction matched to quarter q of their
+  // demo (t* / T_i*; the last quarter holds the goal)
+  std::array<std::array<double, 4>, 4> phase{};
+};
+NearReport near_report(const EmbeddedRecords& r);
 
 // Projects latents onto their first two principal components and draws them: demos coloured
 // by progress t/T (blue -> red, lines along each demo), other episodes grey. Writes a PNG.

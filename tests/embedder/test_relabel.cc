@@ -74,6 +74,21 @@ TEST(Relabel, BonusFormula) {
   EXPECT_EQ(bonus_of(n2, d, eps, false, p), 0.0f);
 }
 
+TEST(Relabel, BonusRadiusScalesEpsilon) {
+  const DemoLatents d = hand_demos();
+  const double eps = 4.0 / 3.0;
+  BonusParams p;
+  p.alpha = 0.5;
+  p.r_e = 0.8;
+  p.epsilon_scale = 2;  // radius 8/3
+  Nearest n{0, 0, 0, 2.6f};  // beyond epsilon, inside 2 epsilon: demo 0, t = 0 -> 0.5^2 * 0.8
+  EXPECT_NEAR(bonus_of(n, d, eps, false, p), 0.2, 1e-7);
+  n.dist = 2.7f;  // beyond 2 epsilon
+  EXPECT_EQ(bonus_of(n, d, eps, false, p), 0.0f);
+  p.kind = BonusKind::kL2Inverse;  // min(1, radius / d)
+  EXPECT_NEAR(bonus_of(Nearest{0, 0, 0, 4.0f}, d, eps, false, p), 0.8 * (8.0 / 3.0) / 4.0, 1e-6);
+}
+
 TEST(Relabel, NearestMatchesBruteForceOnManyPoints) {
   std::mt19937 rng(2);
   std::normal_distribution<float> n01;

@@ -34,5 +34,10 @@ done
 # run.* and security.* are read by every service and checked by the learner: a typo there stops it.
 check lane-learner 2 --set run.sede=1
 check lane-learner 2 --set security.keyfile=x
+# The embedder's offline tools name a missing model or records file and never create one.
+check lane-embedder 2 distance --model "$tmp/none.db" --maze 1.5,1.5 --maze 2.5,1.5
+check lane-embedder 2 near --model "$tmp/none.db" --records "$tmp/none.db"
+check lane-embedder 2 project --model "$tmp/none.db" --records "$tmp/none.db"
+if [ -e "$tmp/none.db" ]; then echo "FAIL lane-embedder created $tmp/none.db"; fail=1; fi
 echo "checked $n binaries"
 exit $fail

@@ -1,0 +1,54 @@
+// The offline tools' numbers on hand-made latents: near_report (how much experience the bonus reaches).
+#include <gtest/gtest.h>
+
+#include "embedder/tools.h"
+
+namespace lane::embedder {
+namespace {
+
+TEST(NearReport, HandLatents) {
+  EmbeddedRecords r;
+  // One demo along the x axis, 5 states, T = 4: epsilon = 1.
+  r.demos.z = nn::Matf(2, 5);
+  r.demos.z << 0, 1, 2, 3, 4, 0, 0, 0, 0, 0;
+  r.demos.demo = {0, 0, 0, 0, 0};
+  r.demos.t = {0, 1, 2, 3, 4};
+  r.demos.length = {4};
+  // Episode 0 reached the goal (its last state); episode 1 did not.
+  r.others = nn::Matf(2, 5);
+  r.others << 0, 4, 4, 2, 10,  //
+      0.5, 1.5, 0, 2.5, 0;
+  r.others_episode = {0, 0, 0, 1, 1};
+  r.others_goal = {false, false, true, false, false};
+  r.episode_reached_goal = {true, false};
+  // Non-goal states: d / epsilon = 0.5 (t* 0), 1.5 (t* 4), 2.5 (t* 2), 6 (t* 4).
+  const NearReport n = near_report(r);
+  EXPECT_DOUBLE_EQ(n.epsilon, 1.0);
+  EXPECT_EQ(n.states, 4);
+  EXPECT_EQ(n.goal_episode_states, 2);
+  EXPECT_NEAR(n.median_ratio, 2.5, 1e-6);
+  const std::array<double, 4> within{0.25, 0.5, 0.75, 0.75}, within_goal{0.5, 1, 1, 1};
+  for (size_t k = 0; k < 4; ++k) {
+    EXPECT_NEAR(n.within[k], within[k], 1e-9) << k;
+    EXPECT_NEAR(n.within_goal_episodes[k], within_goal[k], 1e-9) << k;
+  }
+  EXPECT_NEAR(n.phase[0][0], 1, 1e-9);
+  EXPECT_NEAR(n.phase[1][0], 0.5, 1e-9);
+  EXPECT_NEAR(n.phase[1][3], 0.5, 1e-9);  // t* = T: the last quarter
+  EXPECT_NEAR(n.phase[2][2], 1.0 / 3, 1e-9);
+}
+
+TEST(NearReport, NoDemosReachesNothing) {
+  EmbeddedRecords r;
+  r.demos.z = nn::Matf(2, 0);
+  r.others = nn::Matf::Zero(2, 3);
+  r.others_episode = {0, 0, 0};
+  r.others_goal = {false, false, false};
+  r.episode_reached_goal = {false};
+  const NearReport n = near_report(r);
+  EXPECT_EQ(n.states, 0);
+  EXPECT_EQ(n.within[0], 0.0);
+}
+
+}  // namespace
+}  // namespace lane::embedder
