@@ -18,6 +18,7 @@ learner:
   utd: 1                  # paper: one update per env step
   learning_starts: 100
   hidden: 256             # paper 1024 (learner.hidden=1024 restores it; 4x slower here)
+  critic_layernorm: true  # LayerNorm in the critics (RLPD): LaNE 80% at 4,709 vs 5,358 steps (RESULTS.md)
   publish_every: 50
   checkpoint_every: 250
 embedder:
