@@ -188,7 +188,7 @@ std::vector<BonusEntry> Embedder::relabel() {
   int64_t n_near = 0;
   for (size_t i = 0; i < tr.size(); ++i) {
     const CachedRecord& r = cache_.record(tr[i]);
-    if (near[i].column >= 0 && double(near[i].dist) <= o_.bonus.epsilon_scale * epsilon_) ++n_near;
+    if (near[i].column >= 0 && double(near[i].dist) <= bonus_radius(epsilon_, o_.bonus)) ++n_near;
     out.push_back({r.key, bonus_of(near[i], demo_, epsilon_, r.terminal, o_.bonus)});
   }
   status_.near_fraction = tr.empty() ? 0.0 : double(n_near) / double(tr.size());

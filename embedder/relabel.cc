@@ -49,7 +49,7 @@ void nearest_demos(const DemoLatents& demos, const nn::Matf& q, std::vector<Near
 
 float bonus_of(const Nearest& n, const DemoLatents& demos, double epsilon, bool goal, const BonusParams& p) {
   if (n.column < 0 || goal || p.kind == BonusKind::kNone) return 0.0f;
-  const double radius = p.epsilon_scale * epsilon;
+  const double radius = bonus_radius(epsilon, p);
   if (p.kind == BonusKind::kL2Inverse) {  // no gate: min(1, radius/d) is 1 inside the radius
     const double d = double(n.dist);
     return float(p.r_e * (d <= 0 ? 1.0 : std::min(1.0, radius / d)));

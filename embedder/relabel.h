@@ -49,6 +49,9 @@ struct Nearest {
 // recomputed exactly. Ties go to the lowest column.
 void nearest_demos(const DemoLatents& demos, const nn::Matf& queries, std::vector<Nearest>& out);
 
+// Distance from a demo state within which Eq. 13 pays the bonus: epsilon_scale * epsilon.
+inline double bonus_radius(double epsilon, const BonusParams& p) { return p.epsilon_scale * epsilon; }
+
 // Eq. 13: the bonus r_e* of a reached observation o' (0 when d > epsilon_scale * epsilon, o' is a
 // goal state, or there is no demo).
 float bonus_of(const Nearest& n, const DemoLatents& demos, double epsilon, bool goal, const BonusParams& p);

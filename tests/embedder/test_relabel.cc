@@ -46,12 +46,18 @@ TEST(Relabel, NearestDemo) {
   EXPECT_NEAR(n[2].dist, 8.0, 1e-5);
 }
 
-TEST(Relabel, BonusFormula) {
-  const DemoLatents d = hand_demos();
-  const double eps = 4.0 / 3.0;
+// alpha 0.5, r_e 0.8: bonuses of hand_demos() that are easy to check by hand.
+BonusParams hand_params() {
   BonusParams p;
   p.alpha = 0.5;
   p.r_e = 0.8;
+  return p;
+}
+
+TEST(Relabel, BonusFormula) {
+  const DemoLatents d = hand_demos();
+  const double eps = 4.0 / 3.0;
+  BonusParams p = hand_params();
   Nearest n0{0, 0, 0, 0.5f};  // demo 0, t = 0: T - t = 2 -> 0.5^2 * 0.8
   EXPECT_NEAR(bonus_of(n0, d, eps, false, p), 0.2, 1e-7);
   Nearest n2{2, 0, 2, 1.0f};  // at the demo's goal step: alpha^0 r_e
@@ -77,9 +83,7 @@ TEST(Relabel, BonusFormula) {
 TEST(Relabel, BonusRadiusScalesEpsilon) {
   const DemoLatents d = hand_demos();
   const double eps = 4.0 / 3.0;
-  BonusParams p;
-  p.alpha = 0.5;
-  p.r_e = 0.8;
+  BonusParams p = hand_params();
   p.epsilon_scale = 2;  // radius 8/3
   Nearest n{0, 0, 0, 2.6f};  // beyond epsilon, inside 2 epsilon: demo 0, t = 0 -> 0.5^2 * 0.8
   EXPECT_NEAR(bonus_of(n, d, eps, false, p), 0.2, 1e-7);
