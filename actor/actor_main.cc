@@ -22,6 +22,7 @@ int main(int argc, char** argv) {
     lane::register_actor_config(cfg, &actor_cfg);
     lane::apply_config(cfg, common);
     actor_cfg.id = id;
+    if (lane::config_check_only(common, "lane-actor")) return 0;
     lane::init_logging("actor-" + std::to_string(id), common.log_level);
     lane::install_stop_handlers();
     auto transport = lane::make_lcm_transport(lane::lcm_url(common));

@@ -70,6 +70,7 @@ int main(int argc, char** argv) {
     lane::register_env_config(cfg, &ec);
     lane::apply_config(cfg, common);
     if (!task.empty()) cfg.set("env.task=" + task);  // validated against the task list
+    if (lane::config_check_only(common, "lane-env")) return 0;
     std::unique_ptr<lane::Env> env;
     try {
       if (response->parsed()) {  // its own env without cameras

@@ -13,6 +13,7 @@ namespace lane {
 void add_common_options(CLI::App& app, CommonOptions& o) {
   app.add_option("--config", o.config_path, "YAML config file (sections: run, env, actor, replay, ...)");
   app.add_option("--set", o.sets, "override one config key: section.key=value (repeatable)");
+  app.add_flag("--check-config", o.check_config, "check the configuration (--config and --set), then exit 0 without starting");
   add_transport_options(app, o);
 }
 
@@ -25,6 +26,12 @@ void add_transport_options(CLI::App& app, CommonOptions& o) {
 void apply_config(Config& cfg, const CommonOptions& o) {
   if (!o.config_path.empty()) cfg.load_file(o.config_path);
   cfg.set_all(o.sets);
+}
+
+bool config_check_only(const CommonOptions& o, const std::string& prog) {
+  if (!o.check_config) return false;
+  std::cout << prog << ": config OK\n";
+  return true;
 }
 
 std::string lcm_url(const CommonOptions& o) { return o.lcm_url.empty() ? default_lcm_url() : o.lcm_url; }

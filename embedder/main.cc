@@ -130,6 +130,7 @@ int main(int argc, char** argv) {
     } catch (const FeatureError& e) {
       throw ConfigError(std::string("embedder features: ") + e.what());
     }
+    if (config_check_only(common, "lane-embedder")) return 0;
     install_stop_handlers();
     auto transport = make_lcm_transport(lcm_url(common));
     Node node(*transport, "embedder");

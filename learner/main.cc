@@ -57,6 +57,7 @@ int main(int argc, char** argv) {
     lane::install_stop_handlers();
     lane::nn::set_num_threads(threads);
     auto key = lane::MacKey::load(key_file);
+    if (lane::config_check_only(common, "lane-learner")) return 0;
     lane::Db database(db);
     auto transport = lane::make_lcm_transport(lane::lcm_url(common));
     lane::Node node(*transport, "learner");

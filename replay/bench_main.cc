@@ -37,7 +37,7 @@ int main(int argc, char** argv) {
   CLI::App app{"lane-bench-replay: replay ingest and batch-service benchmark (run in scripts/netns)",
                "lane-bench-replay"};
   lane::CommonOptions common;
-  lane::add_common_options(app, common);
+  lane::add_transport_options(app, common);
   int records = 20000, batches = 60, window = 128, batch_size = 128, prefetch = 2, steps = 50;
   std::string dir;
   int wal_pages = 1000, page_size = 32768;

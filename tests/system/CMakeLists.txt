@@ -2,6 +2,9 @@
 add_test(NAME system_cli_errors COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_errors.sh WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(system_cli_errors PROPERTIES TIMEOUT 120 LABELS integration
   ENVIRONMENT "LANE_BIN=${CMAKE_BINARY_DIR}/bin")
+add_test(NAME system_configs COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/configs.sh WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(system_configs PROPERTIES TIMEOUT 120 LABELS integration
+  ENVIRONMENT "LANE_BIN=${CMAKE_BINARY_DIR}/bin")
 
 # The whole system headless in a private namespace (scripts/smoke), both transports, and
 # recovery from kill -9 of each service.

@@ -1,0 +1,29 @@
+# Stack (red cube on green cube) from pixels with 5 demonstrations: a longer horizon than lift
+# (57-step demos, 80-step episodes). Values not listed take the
+# defaults every binary prints with --help; the paper's settings are noted where we differ.
+run:
+  seed: 0
+env:
+  task: stack
+  image_size: 64          # paper 128 -> crop 112 on a GPU; 64 on 2 CPU cores
+  render: true
+  policy_hz: 20
+actor:
+  eval_every: 2000        # env steps per actor between evaluation rounds
+  eval_episodes: 5        # x 2 actors = 10 evaluation episodes per round
+  max_lead_steps: 50
+replay:
+  capacity: 100000
+  demo_fraction: 0.15     # p_d (paper: 0.15; 0.2 for pick-place)
+learner:
+  utd: 1                  # paper: one update per env step
+  learning_starts: 100
+  hidden: 256             # paper 1024 (learner.hidden=1024 restores it; 4x slower here)
+  critic_layernorm: true  # as lift (DECISIONS.md)
+  publish_every: 50
+  checkpoint_every: 250
+embedder:
+  embed_every: 300        # paper / authors
+  embed_iters: 1000
+  alpha: 0.98
+  r_e: 1.0                # |r_e| <= |r_live|
