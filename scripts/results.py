@@ -1,8 +1,9 @@
 #!/usr/bin/python3
 """Writes one task's section of docs/RESULTS.md from the run databases of `lane bench-learning`:
-a table (first success step, step at which eval success >= 80%, final success, wall time; per
-seed and mean per variant) and the mean learning curves per variant as a PNG.
-Usage: results.py --task T --demos N --steps S --out docs runs/bench-T-<variant>-s<seed> ..."""
+a table (first success step, step at which eval success >= 80%, final success, training-episode
+success, wall time; per seed and mean per variant) and the mean learning curves per variant as a PNG.
+Usage: results.py --task T --demos N --steps S --out docs [--command TEXT] runs/bench-T-<variant>-s<seed> ...
+--command: how the runs were made (default: the `lane bench-learning` command of these arguments)."""
 import argparse
 import datetime
 import os
@@ -35,6 +36,7 @@ def main():
     ap.add_argument("--demos", type=int, required=True)
     ap.add_argument("--steps", type=int, required=True)
     ap.add_argument("--out", required=True)
+    ap.add_argument("--command", help="how the runs were made (markdown)")
     ap.add_argument("runs", nargs="+")
     a = ap.parse_args()
     by_variant = {}
@@ -49,23 +51,25 @@ def main():
     fig, ax = plt.subplots(figsize=(7, 4))
     lines = [f"## {a.task}: {a.demos} demo(s), {a.steps} env steps",
              "",
-             f"Produced by `scripts/netns scripts/lane bench-learning --task {a.task} --demos {a.demos} "
-             f"--steps {a.steps}` on {datetime.date.today().isoformat()} (this 2-core machine, all processes "
-             "included). Steps are env steps of the whole run (2 actors); -1 = never.",
+             "Produced by " + (a.command or f"`scripts/netns scripts/lane bench-learning --task {a.task} "
+                               f"--demos {a.demos} --steps {a.steps}`") +
+             f" on {datetime.date.today().isoformat()} (this 2-core machine, all processes included). Steps "
+             "are env steps of the whole run (2 actors); -1 = never. Train success: the fraction of training "
+             "episodes (exploring policy) that reached the goal over the whole run.",
              "",
-             "| variant | seed | first success | eval >= 80% at | final success | wall s |",
-             "| --- | --- | --- | --- | --- | --- |"]
+             "| variant | seed | first success | eval >= 80% at | final success | train success | wall s |",
+             "| --- | --- | --- | --- | --- | --- | --- |"]
     for v, rs in by_variant.items():
         rs.sort()
         for seed, db, s in rs:
             lines.append(f"| {v} | {seed} | {s['first_success_step']} | {s['steps_to_80pct']} | "
-                         f"{s['final_success']:.2f} | {s['wall_s']:.0f} |")
+                         f"{s['final_success']:.2f} | {s['train_success']:.2f} | {s['wall_s']:.0f} |")
         n = len(rs)
         reached = [s["steps_to_80pct"] for _, _, s in rs if s["steps_to_80pct"] >= 0]
         mean = lambda k: sum(s[k] for _, _, s in rs) / n
         lines.append(f"| **{v} mean** | {n} seeds | {mean('first_success_step'):.0f} | "
                      f"{(sum(reached) / len(reached)) if reached else -1:.0f} ({len(reached)}/{n} reached) | "
-                     f"**{mean('final_success'):.2f}** | {mean('wall_s'):.0f} |")
+                     f"**{mean('final_success'):.2f}** | {mean('train_success'):.2f} | {mean('wall_s'):.0f} |")
         # Mean curve on a common grid of env steps, ending at the final evaluation (taken a few
         # steps past the budget, when the actors stop).
         curves = [eval_curve(db) for _, db, _ in rs]

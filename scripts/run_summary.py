@@ -3,6 +3,8 @@
 first_success_step (run env steps at the first successful episode, training or evaluation; -1 if none),
 steps_to_80pct (run env steps at the first evaluation where the last 10 evaluation episodes reach
 >= 80% success; -1 if never), final_success (success of the last 10 evaluation episodes),
+train_success (fraction of the training episodes, exploring policy, that reached the goal: a
+learning-speed measure over the whole budget with one-episode resolution; -1 if none),
 env_steps, wall_s.   Usage: run_summary.py lane.db [window]"""
 import json
 import sqlite3
@@ -23,6 +25,8 @@ def summary(db_path, window=10):
             break
     last = evals[-window:]
     final = sum(ok for _, ok in last) / len(last) if last else -1.0
+    train = [ok for _, ok, ev, _ in eps if not ev]
+    train_success = sum(train) / len(train) if train else -1.0
     steps = max([s for s, *_ in eps], default=0)
     if has("records"):
         online = db.execute("SELECT COUNT(*) FROM records WHERE is_demo=0 AND step>0").fetchone()[0]
@@ -33,12 +37,13 @@ def summary(db_path, window=10):
         if ev[0] and ev[1]:
             wall = (ev[1] - ev[0]) / 1e6
     return {"first_success_step": first, "steps_to_80pct": to80, "final_success": final,
-            "env_steps": steps, "wall_s": wall}
+            "train_success": train_success, "env_steps": steps, "wall_s": wall}
 
 
 if __name__ == "__main__":
     s = summary(sys.argv[1], int(sys.argv[2]) if len(sys.argv) > 2 else 10)
     units = {"first_success_step": "steps", "steps_to_80pct": "steps", "final_success": "fraction",
+             "train_success": "fraction",
              "env_steps": "steps", "wall_s": "s"}
     for k, v in s.items():
         print(json.dumps({"bench": "run", "name": k, "value": v, "unit": units[k]}))

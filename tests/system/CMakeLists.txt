@@ -20,3 +20,5 @@ foreach(role replay learner embedder actor)
   set_tests_properties(system_kill9_${role} PROPERTIES TIMEOUT 600 LABELS "integration;smoke" RUN_SERIAL TRUE
     ENVIRONMENT "LANE_BIN=${CMAKE_BINARY_DIR}/bin")
 endforeach()
+add_test(NAME system_run_summary COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_run_summary.py)
+set_tests_properties(system_run_summary PROPERTIES TIMEOUT 60 LABELS integration)

@@ -1,0 +1,74 @@
+#!/usr/bin/python3
+"""`lane summary` (scripts/run_summary.py) and the results table (scripts/results.py) on a run
+database made by hand, every expected number worked out below."""
+import os
+import sqlite3
+import subprocess
+import sys
+import tempfile
+
+root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+sys.path.insert(0, os.path.join(root, "scripts"))
+from run_summary import summary  # noqa: E402
+
+
+def make_db(path, second_round_ok):
+    db = sqlite3.connect(path)
+    db.execute("CREATE TABLE episodes(actor_id INTEGER, episode_id INTEGER, success INTEGER, eval INTEGER,"
+               " run_env_steps INTEGER, utime INTEGER)")
+    db.execute("CREATE TABLE records(is_demo INTEGER, step INTEGER)")
+    db.execute("CREATE TABLE run_events(utime INTEGER, event TEXT, detail TEXT)")
+    rows, t = [], 0
+    # Training episodes: 2 of 4 reach the goal, the first at 200 steps.
+    for steps, ok in [(100, 0), (200, 1), (300, 0), (400, 1)]:
+        t += 1
+        rows.append((0, t, ok, 0, steps, t))
+    # Evaluation round 1 at 500 steps: 5/10. Round 2 at 1001..1010: second_round_ok of 10.
+    for i, ok in enumerate([1, 1, 1, 1, 1, 0, 0, 0, 0, 0]):
+        t += 1
+        rows.append((1, t, ok, 1, 500, t))
+    for i in range(10):
+        t += 1
+        rows.append((1, t, 1 if i < second_round_ok else 0, 1, 1001 + i, t))
+    db.executemany("INSERT INTO episodes VALUES(?,?,?,?,?,?)", rows)
+    # 1,200 online steps (step 0 of an episode is its reset, not a step), 5 demo records.
+    db.executemany("INSERT INTO records VALUES(?,?)", [(0, 1 + i % 40) for i in range(1200)] +
+                   [(0, 0)] * 30 + [(1, 1)] * 5)
+    db.executemany("INSERT INTO run_events VALUES(?,?,?)", [(1_000_000, "start", "r"), (61_000_000, "end", "r")])
+    db.commit()
+
+
+def check(got, want):
+    for k, v in want.items():
+        assert abs(got[k] - v) < 1e-9, f"{k}: got {got[k]}, want {v}"
+
+
+with tempfile.TemporaryDirectory() as tmp:
+    make_db(os.path.join(tmp, "a.db"), 10)
+    # Window of the last 10 evaluations after k of round 2 (all succeeding): round 1's last 10-k
+    # plus k -> 5, 5, 5, 5, 5, 5, 6, 7, 8: >= 8 first at k = 8, step 1008.
+    check(summary(os.path.join(tmp, "a.db")), {"first_success_step": 200, "steps_to_80pct": 1008,
+          "final_success": 1.0, "train_success": 0.5, "env_steps": 1200, "wall_s": 60.0})
+    make_db(os.path.join(tmp, "b.db"), 7)  # never 8 of the last 10; final 7/10
+    check(summary(os.path.join(tmp, "b.db")), {"steps_to_80pct": -1, "final_success": 0.7})
+    empty = os.path.join(tmp, "empty.db")
+    sqlite3.connect(empty).close()
+    check(summary(empty), {"first_success_step": -1, "steps_to_80pct": -1, "final_success": -1,
+          "train_success": -1, "env_steps": 0, "wall_s": 0})
+
+    # results.py: two seeds of one variant -> per-seed rows and the mean row.
+    for seed, ok in [(0, 10), (1, 7)]:
+        d = os.path.join(tmp, "runs", f"bench-toy-lane-s{seed}")
+        os.makedirs(d)
+        make_db(os.path.join(d, "lane.db"), ok)
+    out = os.path.join(tmp, "docs")
+    os.makedirs(out)
+    subprocess.run([sys.executable, os.path.join(root, "scripts", "results.py"), "--task", "toy", "--demos", "1",
+                    "--steps", "1000", "--out", out, os.path.join(tmp, "runs", "bench-toy-lane-s0"),
+                    os.path.join(tmp, "runs", "bench-toy-lane-s1")], check=True, stdout=subprocess.DEVNULL)
+    text = open(os.path.join(out, "RESULTS.md")).read()
+    for line in ["| lane | 0 | 200 | 1008 | 1.00 | 0.50 | 60 |", "| lane | 1 | 200 | -1 | 0.70 | 0.50 | 60 |",
+                 "| **lane mean** | 2 seeds | 200 | 1008 (1/2 reached) | **0.85** | 0.50 | 60 |"]:
+        assert line in text, f"missing table row: {line}\n{text}"
+    assert os.path.exists(os.path.join(out, "results", "toy_curves.png"))
+print("run summary and results table: ok")
