@@ -27,7 +27,7 @@ for config in configs/*.yaml; do
   done
   [ "$task" = smoke ] || grep -q "^  task: $task\$" "$config" || { echo "FAIL $config: env.task is not $task"; fail=1; }
 done
-# A bad key is caught by --check-config (exit 2, one line).
+# A bad key is caught by --check-config: exit 2, the key named.
 printf 'learner:\n  utdd: 1\n' >"$tmp/bad.yaml"
 out=$("$bin/lane-learner" --config "$tmp/bad.yaml" --check-config 2>&1)
 rc=$?
