@@ -6,6 +6,7 @@ Usage: results.py --task T --demos N --steps S --out docs [--command TEXT] runs/
 --command: how the runs were made (default: the `lane bench-learning` command of these arguments)."""
 import argparse
 import datetime
+import itertools
 import os
 import re
 import sqlite3
@@ -28,6 +29,50 @@ def eval_curve(db_path, window=10):
         xs.append(s)
         ys.append(sum(acc) / len(acc))
     return xs, ys
+
+
+def rank_test(a, b, better):
+    """One-sided exact Mann-Whitney test that values `a` beat values `b`: returns (U, pairs, p) with
+    U = seed pairs a wins (ties count 1/2) and p = the fraction of all splits of the pooled values
+    into groups of len(a) and len(b) whose U is at least the observed one (no difference: every
+    split equally likely). better(x, y) -> 1 if x beats y, 0.5 on a tie, 0 otherwise."""
+    u = lambda xs, ys: sum(better(x, y) for x in xs for y in ys)
+    pooled, observed = a + b, u(a, b)
+    splits = list(itertools.combinations(range(len(pooled)), len(a)))
+    hits = 0
+    for idx in splits:
+        xs = [pooled[i] for i in idx]
+        ys = [pooled[i] for i in range(len(pooled)) if i not in idx]
+        hits += u(xs, ys) >= observed - 1e-12
+    return observed, len(a) * len(b), hits / len(splits)
+
+
+def higher(x, y):
+    return 1.0 if x > y else 0.5 if x == y else 0.0
+
+
+def fewer_steps(x, y):  # steps to 80%: -1 (never) is the worst
+    x, y = (float("inf") if v < 0 else v for v in (x, y))
+    return 1.0 if x < y else 0.5 if x == y else 0.0
+
+
+def comparison(by_variant, ref="lane"):
+    if ref not in by_variant:
+        return []
+    lines = ["", f"{ref} against each variant, over seeds (one-sided exact Mann-Whitney test: U = seed pairs "
+             f"{ref} wins, ties 1/2; p = the chance of a result at least this favourable to {ref} if the variant "
+             "made no difference):", ""]
+    values = lambda v, k: [s[k] for _, _, s in by_variant[v]]
+    for v in by_variant:
+        if v == ref:
+            continue
+        parts = []
+        for k, name, better in [("train_success", "train success", higher),
+                                ("steps_to_80pct", "eval >= 80% at", fewer_steps)]:
+            u, n, p = rank_test(values(ref, k), values(v, k), better)
+            parts.append(f"{name}: U = {u:g} of {n}, p = {p:.3f}")
+        lines.append(f"- {ref} vs {v}: " + "; ".join(parts))
+    return lines
 
 
 def main():
@@ -94,6 +139,7 @@ def main():
     ax.legend()
     fig.tight_layout()
     fig.savefig(os.path.join(a.out, png), dpi=100)
+    lines += comparison(by_variant)
     lines += ["", f"![{a.task} curves]({png})", ""]
     section = "\n".join(lines) + "\n"
     path = os.path.join(a.out, "RESULTS.md")

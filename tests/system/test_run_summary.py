@@ -10,6 +10,7 @@ import tempfile
 root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path.insert(0, os.path.join(root, "scripts"))
 from run_summary import summary  # noqa: E402
+from results import fewer_steps, higher, rank_test  # noqa: E402
 
 
 def make_db(path, second_round_ok):
@@ -43,6 +44,15 @@ def check(got, want):
         assert abs(got[k] - v) < 1e-9, f"{k}: got {got[k]}, want {v}"
 
 
+# Rank test by hand. [3, 4] vs [1, 2]: all 4 pairs won; of the 6 ways to pick 2 of the 4 values
+# only {3, 4} wins all 4 -> p = 1/6. [1, 2] vs [1, 2]: U = 0.5 + 0 + 1 + 0.5 = 2; splits {1, 1}: 0,
+# {2, 2}: 4, the four {1, 2}: 2 -> 5 of 6 reach 2.
+assert rank_test([3, 4], [1, 2], higher) == (4, 4, 1 / 6)
+assert rank_test([1, 2], [1, 2], higher) == (2, 4, 5 / 6)
+# Steps: fewer is better, -1 (never) loses to any step count.
+assert rank_test([500, 900], [-1, 1000], fewer_steps) == (4, 4, 1 / 6)
+assert rank_test([-1], [700], fewer_steps) == (0, 1, 1.0)
+
 with tempfile.TemporaryDirectory() as tmp:
     make_db(os.path.join(tmp, "a.db"), 10)
     # Window of the last 10 evaluations after k of round 2 (all succeeding): round 1's last 10-k
@@ -56,19 +66,24 @@ with tempfile.TemporaryDirectory() as tmp:
     check(summary(empty), {"first_success_step": -1, "steps_to_80pct": -1, "final_success": -1,
           "train_success": -1, "env_steps": 0, "wall_s": 0})
 
-    # results.py: two seeds of one variant -> per-seed rows and the mean row.
-    for seed, ok in [(0, 10), (1, 7)]:
-        d = os.path.join(tmp, "runs", f"bench-toy-lane-s{seed}")
+    # results.py: two seeds of each of two variants -> per-seed rows, the mean rows, the rank test.
+    runs = []
+    for variant, seed, ok in [("lane", 0, 10), ("lane", 1, 7), ("other", 0, 7), ("other", 1, 7)]:
+        d = os.path.join(tmp, "runs", f"bench-toy-{variant}-s{seed}")
+        runs.append(d)
         os.makedirs(d)
         make_db(os.path.join(d, "lane.db"), ok)
     out = os.path.join(tmp, "docs")
     os.makedirs(out)
     subprocess.run([sys.executable, os.path.join(root, "scripts", "results.py"), "--task", "toy", "--demos", "1",
-                    "--steps", "1000", "--out", out, os.path.join(tmp, "runs", "bench-toy-lane-s0"),
-                    os.path.join(tmp, "runs", "bench-toy-lane-s1")], check=True, stdout=subprocess.DEVNULL)
+                    "--steps", "1000", "--out", out] + runs, check=True, stdout=subprocess.DEVNULL)
     text = open(os.path.join(out, "RESULTS.md")).read()
     for line in ["| lane | 0 | 200 | 1008 | 1.00 | 0.50 | 60 |", "| lane | 1 | 200 | -1 | 0.70 | 0.50 | 60 |",
-                 "| **lane mean** | 2 seeds | 200 | 1008 (1/2 reached) | **0.85** | 0.50 | 60 |"]:
+                 "| **lane mean** | 2 seeds | 200 | 1008 (1/2 reached) | **0.85** | 0.50 | 60 |",
+                 # Train success all 0.5: U = 4 ties x 1/2 = 2, every split ties too -> p = 1.
+                 # Steps to 80%: lane [1008, -1] vs other [-1, -1]: 1 + 1 + 0.5 + 0.5 = 3 of 4; splits
+                 # holding 1008: U = 3 (3 of 6), others U = 1 -> p = 1/2.
+                 "- lane vs other: train success: U = 2 of 4, p = 1.000; eval >= 80% at: U = 3 of 4, p = 0.500"]:
         assert line in text, f"missing table row: {line}\n{text}"
     assert os.path.exists(os.path.join(out, "results", "toy_curves.png"))
 print("run summary and results table: ok")
