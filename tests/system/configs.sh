@@ -12,10 +12,8 @@ for config in configs/*.yaml; do
   for variant in none configs/variants/*.sets; do
     sets=()
     if [ "$variant" != none ]; then
-      while IFS= read -r line; do
-        [[ -z "$line" || "$line" == \#* ]] && continue
-        sets+=(--set "${line//\{steps\}/1000}")
-      done <"$variant"
+      list=$(scripts/lane variant-sets "$variant" 1000) || { echo "FAIL lane variant-sets $variant"; fail=1; }
+      [ -z "$list" ] || mapfile -t sets <<<"$list"
     fi
     for b in lane-replay lane-embedder lane-learner lane-actor lane-env; do
       n=$((n + 1))
