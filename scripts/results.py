@@ -52,8 +52,8 @@ def higher(x, y):
 
 
 def fewer_steps(x, y):  # steps to 80%: -1 (never) is the worst
-    x, y = (float("inf") if v < 0 else v for v in (x, y))
-    return 1.0 if x < y else 0.5 if x == y else 0.0
+    never_last = lambda v: float("inf") if v < 0 else v
+    return higher(never_last(y), never_last(x))
 
 
 def comparison(by_variant, ref="lane"):
