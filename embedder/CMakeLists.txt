@@ -1,7 +1,7 @@
 # lane_embedder: LaNE's representation and reward shaping (docs/EMBEDDER.md).
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs dnn)
 lane_add_library(lane_embedder
-  SOURCES gaussian_kl.cc model.cc features.cc feature_cache.cc relabel.cc trainer.cc embedder.cc
+  SOURCES gaussian_kl.cc decoder.cc model.cc features.cc feature_cache.cc relabel.cc trainer.cc embedder.cc
           embedder_config.cc checkpoint.cc point_maze.cc service.cc tools.cc
   DEPS lane_nn lane_core lane_lcmtypes ${OpenCV_LIBS})
 target_include_directories(lane_embedder PUBLIC ${OpenCV_INCLUDE_DIRS})

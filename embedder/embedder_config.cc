@@ -2,6 +2,7 @@
 
 #include <map>
 #include <sstream>
+#include <vector>
 
 namespace lane::embedder {
 
@@ -21,6 +22,12 @@ void register_config(Config& cfg, EmbedderConfig& c) {
   cfg.add("embedder.action_dim", &c.action_dim, 0, 64, "action dims");
   cfg.add("embedder.dynamics", &c.dynamics, "latent transition: locally_linear (A = I + u v^T) | mlp (ablation)",
           {"locally_linear", "mlp"});
+  cfg.add("embedder.decoder", &c.decoder,
+          "decoder of w: mlp (paper) | broadcast (pixels only: one per-pixel MLP on z + pixel coordinates, "
+          "docs/EMBEDDER.md)",
+          {"mlp", "broadcast"});
+  cfg.add("embedder.broadcast_hidden", &c.broadcast_hidden, 1, 1024, "broadcast decoder: hidden width of the per-pixel MLP");
+  cfg.add("embedder.broadcast_layers", &c.broadcast_layers, 0, 8, "broadcast decoder: hidden layers of the per-pixel MLP");
   cfg.add("embedder.transition_noise", &c.transition_noise, 0.0, 10.0, "variance added to A Sigma A^T");
   cfg.add("embedder.recon_std", &c.recon_std, 1e-4, 100.0, "sigma of the Gaussian decoder p(w|z)");
   cfg.add("embedder.lr", &c.lr, 1e-7, 1.0, "Adam learning rate (paper 4e-3: collapses here, docs/EMBEDDER.md; authors' code 1e-4)");
@@ -64,6 +71,11 @@ EmbedderOptions to_options(const EmbedderConfig& c) {
   o.model.action_dim = c.action_dim;
   o.model.hidden.assign(size_t(c.layers), c.hidden);
   o.model.dynamics = c.dynamics == "mlp" ? Dynamics::kNonLinear : Dynamics::kLocallyLinear;
+  if (c.decoder == "broadcast") {
+    if (c.features != "pixels") throw ConfigError("embedder.decoder=broadcast needs embedder.features=pixels");
+    o.model.decoder_grid = {c.cameras, c.pixel_size, c.pixel_size, 3};
+    o.model.broadcast_hidden.assign(size_t(c.broadcast_layers), c.broadcast_hidden);
+  }
   o.model.transition_noise = c.transition_noise;
   o.model.recon_std = c.recon_std;
   o.train.batch = c.batch;
@@ -89,7 +101,14 @@ std::string encode_specs(const ModelSpec& m, const FeatureSpec& f) {
   s << "feature_dim=" << m.feature_dim << "\nlatent_dim=" << m.latent_dim << "\naction_dim=" << m.action_dim
     << "\nhidden=";
   for (size_t i = 0; i < m.hidden.size(); ++i) s << (i ? "," : "") << m.hidden[i];
-  s << "\ndynamics=" << (m.dynamics == Dynamics::kNonLinear ? "mlp" : "locally_linear")
+  s << "\ndynamics=" << (m.dynamics == Dynamics::kNonLinear ? "mlp" : "locally_linear");
+  if (m.decoder_grid.views > 0) {
+    const PixelGrid& g = m.decoder_grid;
+    s << "\ndecoder_grid=" << g.views << "," << g.height << "," << g.width << "," << g.channels
+      << "\nbroadcast_hidden=";
+    for (size_t i = 0; i < m.broadcast_hidden.size(); ++i) s << (i ? "," : "") << m.broadcast_hidden[i];
+  }
+  s
     << "\ntransition_noise=" << m.transition_noise << "\nrecon_std=" << m.recon_std
     << "\nlog_std_min=" << m.log_std_min << "\nlog_std_max=" << m.log_std_max << "\nfeatures=" << f.kind
     << "\ncameras=" << f.cameras << "\npixel_size=" << f.pixel_size << "\naug_pad=" << f.aug_pad
@@ -97,6 +116,17 @@ std::string encode_specs(const ModelSpec& m, const FeatureSpec& f) {
     << "\nonnx_imagenet_norm=" << int(f.onnx_imagenet_norm) << "\nstate_dim=" << f.state_dim << "\n";
   return s.str();
 }
+
+namespace {
+std::vector<int> int_list(const std::string& text) {
+  std::vector<int> out;
+  std::istringstream in(text);
+  std::string v;
+  while (std::getline(in, v, ','))
+    if (!v.empty()) out.push_back(std::stoi(v));
+  return out;
+}
+}  // namespace
 
 void decode_specs(const std::string& text, ModelSpec& m, FeatureSpec& f) {
   std::map<std::string, std::string> kv;
@@ -115,11 +145,14 @@ void decode_specs(const std::string& text, ModelSpec& m, FeatureSpec& f) {
     m.feature_dim = std::stoi(get("feature_dim"));
     m.latent_dim = std::stoi(get("latent_dim"));
     m.action_dim = std::stoi(get("action_dim"));
-    m.hidden.clear();
-    std::istringstream hs(get("hidden"));
-    std::string h;
-    while (std::getline(hs, h, ','))
-      if (!h.empty()) m.hidden.push_back(std::stoi(h));
+    m.hidden = int_list(get("hidden"));
+    m.decoder_grid = {};  // checkpoints without the key: the MLP decoder
+    if (kv.count("decoder_grid")) {
+      const std::vector<int> g = int_list(kv["decoder_grid"]);
+      if (g.size() != 4) throw ConfigError("checkpoint spec: decoder_grid needs 4 values");
+      m.decoder_grid = {g[0], g[1], g[2], g[3]};
+      m.broadcast_hidden = int_list(get("broadcast_hidden"));
+    }
     m.dynamics = get("dynamics") == "mlp" ? Dynamics::kNonLinear : Dynamics::kLocallyLinear;
     m.transition_noise = std::stod(get("transition_noise"));
     m.recon_std = std::stod(get("recon_std"));

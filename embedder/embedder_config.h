@@ -20,6 +20,8 @@ struct EmbedderConfig {
   // Model (paper 7.10).
   int latent_dim = 16, hidden = 256, layers = 3, action_dim = 7;
   std::string dynamics = "locally_linear";  // | mlp (ablation)
+  std::string decoder = "mlp";              // | broadcast (pixels only, decoder.h)
+  int broadcast_hidden = 32, broadcast_layers = 2;
   double transition_noise = 1e-3, recon_std = 0.1;
   // Training (paper 7.9, DESIGN.md 2).
   double lr = 1e-3, lambda = 1.0, stop_mse = 0.0, plateau = 0.005, min_spread = 0.02;

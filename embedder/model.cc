@@ -10,11 +10,12 @@ template <class T>
 EmbedModel<T>::EmbedModel(const ModelSpec& spec, std::mt19937& rng)
     : spec_(spec),
       enc_(nn::make_mlp<T>("enc", spec.feature_dim, spec.hidden, 2 * spec.latent_dim, spec.activation)),
-      dec_(nn::make_mlp<T>("dec", spec.latent_dim, spec.hidden, spec.feature_dim, spec.activation)),
       trans_(spec.dynamics == Dynamics::kLocallyLinear
                  ? nn::make_mlp<T>("trans", spec.latent_dim, spec.hidden,
                                    spec.latent_dim * (3 + spec.action_dim), spec.activation)
-                 : nn::make_mlp<T>("trans", spec.latent_dim + spec.action_dim, spec.hidden, spec.latent_dim, spec.activation)) {
+                 : nn::make_mlp<T>("trans", spec.latent_dim + spec.action_dim, spec.hidden, spec.latent_dim, spec.activation)),
+      dec_(spec.latent_dim, spec.feature_dim, spec.decoder_grid.views > 0 ? spec.broadcast_hidden : spec.hidden,
+           spec.activation, spec.decoder_grid) {
   if (spec.feature_dim <= 0 || spec.latent_dim <= 0 || spec.action_dim < 0)
     throw nn::ShapeError("EmbedModel: feature_dim and latent_dim must be positive");
   enc_.init(rng);
@@ -64,7 +65,7 @@ void EmbedModel<T>::encode_mean(nn::CMap<T> w, MatT& mu, EncodeWorkspace& ws) co
 
 template <class T>
 void EmbedModel<T>::decode(const MatT& z, MatT& w_hat) const {
-  typename nn::Sequential<T>::Workspace ws;
+  typename FeatureDecoder<T>::Workspace ws;
   w_hat = dec_.forward(z, ws);
 }
 
@@ -146,8 +147,8 @@ LossTerms EmbedModel<T>::loss(const MatT& w, const MatT& a, const MatT& w_next, 
 
   const T wr = T(lw.recon), wr2 = T(lw.recon_next), wkl = T(lw.kl_prior), wd = T(lw.dynamics);
   // Decoder gradients.
-  MatT dz = *dec_.backward((T(2) * rc * wr * inv_n) * r1, ws_d_, true);
-  MatT dzhat = *dec_.backward((T(2) * rc * wr2 * inv_n) * r2, ws_d2_, true);
+  MatT dz = dec_.backward((T(2) * rc * wr * inv_n) * r1, ws_d_);
+  MatT dzhat = dec_.backward((T(2) * rc * wr2 * inv_n) * r2, ws_d2_);
   dm1 *= wd * inv_n;
   dd *= wd * inv_n;
   dmu2 *= wd * inv_n;

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "core/nn/nn.h"
+#include "embedder/decoder.h"
 
 namespace lane::embedder {
 
@@ -21,6 +22,10 @@ struct ModelSpec {
   int action_dim = 7;
   std::vector<int> hidden{256, 256, 256};  // encoder / decoder / transition hidden layers
   Dynamics dynamics = Dynamics::kLocallyLinear;
+  // Decoder shape: grid.views == 0 -> the paper's MLP (hidden above); else a spatial broadcast
+  // decoder for `pixels` features of this layout, with its own per-pixel MLP (decoder.h).
+  PixelGrid decoder_grid;
+  std::vector<int> broadcast_hidden{32, 32};
   nn::Act activation = nn::Act::kRelu;  // hidden activation (tanh in gradient checks: no kinks)
   double transition_noise = 1e-3;    // eta: variance added to A Sigma A^T
   double recon_std = 0.1;            // sigma of p(w|z) = N(D(z), sigma^2 I)
@@ -73,9 +78,11 @@ class EmbedModel {
  private:
   void split_encoder(const MatT& out, MatT& mu, MatT& log_std, MatT* dsquash) const;
   ModelSpec spec_;
-  nn::Sequential<T> enc_, dec_, trans_;
+  nn::Sequential<T> enc_, trans_;
+  FeatureDecoder<T> dec_;
   // Workspaces of the training loss (enc w, enc w', dec z, dec z_hat', transition).
-  typename nn::Sequential<T>::Workspace ws_e_, ws_e2_, ws_d_, ws_d2_, ws_m_;
+  typename nn::Sequential<T>::Workspace ws_e_, ws_e2_, ws_m_;
+  typename FeatureDecoder<T>::Workspace ws_d_, ws_d2_;
 };
 
 extern template class EmbedModel<float>;

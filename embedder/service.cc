@@ -32,6 +32,9 @@ void EmbedderService::start(bool scan_replay) {
         throw ConfigError("checkpoint in " + cfg_.db + " has " + f.kind + " features of " +
                           std::to_string(m.feature_dim) + " dims, config gives " + cfg_.features + " of " +
                           std::to_string(emb_->feature_dim()));
+      const std::string decoder = m.decoder_grid.views > 0 ? "broadcast" : "mlp";
+      if (decoder != cfg_.decoder)
+        throw ConfigError("checkpoint in " + cfg_.db + " has the " + decoder + " decoder, config gives " + cfg_.decoder);
       nn::deserialize_params(c->params, emb_->params());
       emb_->restore(c->model_version, c->env_steps);
       if (!c->optimizer.empty()) {

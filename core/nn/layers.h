@@ -52,6 +52,8 @@ class Linear : public Layer<T> {
   void init(std::mt19937& rng) override;
   Param<T>& weight() { return w_; }
   Param<T>& bias() { return b_; }
+  const Param<T>& weight() const { return w_; }
+  const Param<T>& bias() const { return b_; }
 
  private:
   Param<T> w_, b_;
@@ -87,6 +89,8 @@ class Conv2d : public Layer<T> {
   ImageShape out_shape() const { return out_; }
   Param<T>& weight() { return w_; }
   Param<T>& bias() { return b_; }
+  const Param<T>& weight() const { return w_; }
+  const Param<T>& bias() const { return b_; }
 
  private:
   // samples [b0, b1) only: col holds their patches from column 0; dx is sized for the batch

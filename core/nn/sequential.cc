@@ -15,11 +15,12 @@ Sequential<T>& Sequential<T>::add(std::unique_ptr<Layer<T>> layer) {
 }
 
 template <class T>
-const Mat<T>& Sequential<T>::forward(CMap<T> x, Workspace& ws) const {
+const Mat<T>& Sequential<T>::forward(CMap<T> x, Workspace& ws, size_t first) const {
   if (layers_.empty()) throw ShapeError(name_ + ": empty network");
-  if (x.rows() != in_size())
+  if (first >= layers_.size()) throw ShapeError(name_ + ": no layer " + std::to_string(first) + " to start from");
+  if (x.rows() != layers_[first]->in_size())
     throw ShapeError(name_ + ": input has " + std::to_string(x.rows()) + " features, expected " +
-                     std::to_string(in_size()));
+                     std::to_string(layers_[first]->in_size()));
   const size_t n = layers_.size();
   ws.out.resize(n);
   ws.grad.resize(n);
@@ -27,27 +28,29 @@ const Mat<T>& Sequential<T>::forward(CMap<T> x, Workspace& ws) const {
   ws.in_data = x.data();
   ws.in_rows = x.rows();
   ws.in_cols = x.cols();
-  for (size_t i = 0; i < n; ++i) {
-    CMap<T> xi = i == 0 ? x : cmap(ws.out[i - 1]);
+  ws.first = first;
+  for (size_t i = first; i < n; ++i) {
+    CMap<T> xi = i == first ? x : cmap(ws.out[i - 1]);
     layers_[i]->forward(xi, ws.out[i], ws.cache[i]);
   }
   return ws.out.back();
 }
 
 template <class T>
-const Mat<T>* Sequential<T>::backward(const Mat<T>& dy, Workspace& ws, bool want_dx) {
+const Mat<T>* Sequential<T>::backward(const Mat<T>& dy, Workspace& ws, bool want_dx, size_t first) {
   const size_t n = layers_.size();
-  if (ws.out.size() != n || ws.in_data == nullptr) throw ShapeError(name_ + ": backward without forward");
+  if (ws.out.size() != n || ws.in_data == nullptr || ws.first != first)
+    throw ShapeError(name_ + ": backward without its forward");
   if (dy.rows() != ws.out.back().rows() || dy.cols() != ws.out.back().cols())
     throw ShapeError(name_ + ": output gradient shape differs from output");
   const Mat<T>* g = &dy;
-  for (size_t i = n; i-- > 0;) {
-    CMap<T> xi = i == 0 ? CMap<T>(ws.in_data, ws.in_rows, ws.in_cols) : cmap(ws.out[i - 1]);
-    Mat<T>* dx = (i > 0 || want_dx) ? &ws.grad[i] : nullptr;
+  for (size_t i = n; i-- > first;) {
+    CMap<T> xi = i == first ? CMap<T>(ws.in_data, ws.in_rows, ws.in_cols) : cmap(ws.out[i - 1]);
+    Mat<T>* dx = (i > first || want_dx) ? &ws.grad[i] : nullptr;
     layers_[i]->backward(xi, ws.out[i], *g, dx, ws.cache[i]);
     g = dx;
   }
-  return want_dx ? &ws.grad[0] : nullptr;
+  return want_dx ? &ws.grad[first] : nullptr;
 }
 
 template <class T>

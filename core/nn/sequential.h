@@ -22,6 +22,7 @@ class Sequential {
     std::vector<Mat<T>> out;   // out[i] = output of layer i
     std::vector<Mat<T>> grad;  // grad[i] = dL/d(input of layer i)
     std::vector<Cache<T>> cache;
+    size_t first = 0;
   };
 
   explicit Sequential(std::string name = "net") : name_(std::move(name)) {}
@@ -36,11 +37,13 @@ class Sequential {
   }
 
   // x: (in_size, B) contiguous; must stay alive and unchanged until backward(ws). Returns ws's output.
-  const Mat<T>& forward(CMap<T> x, Workspace& ws) const;
-  const Mat<T>& forward(const Mat<T>& x, Workspace& ws) const { return forward(cmap(x), ws); }
+  // first > 0: x is the input of layer `first` (the caller computed the layers before it).
+  const Mat<T>& forward(CMap<T> x, Workspace& ws, size_t first = 0) const;
+  const Mat<T>& forward(const Mat<T>& x, Workspace& ws, size_t first = 0) const { return forward(cmap(x), ws, first); }
   // From dL/d(output) of the forward pass recorded in ws: accumulates parameter gradients and,
   // when want_dx, returns dL/dx (owned by ws); else returns nullptr and skips that product.
-  const Mat<T>* backward(const Mat<T>& dy, Workspace& ws, bool want_dx = false);
+  // `first` must be the forward pass's: dx is then dL/d(input of layer first).
+  const Mat<T>* backward(const Mat<T>& dy, Workspace& ws, bool want_dx = false, size_t first = 0);
 
   ParamList<T> params();  // in layer order; names are "<net>.<index>.<layer>.<tensor>"
   void zero_grad() { lane::nn::zero_grad(params()); }
@@ -50,6 +53,7 @@ class Sequential {
   Eigen::Index out_size() const { return layers_.empty() ? 0 : layers_.back()->out_size(); }
   size_t size() const { return layers_.size(); }
   Layer<T>& layer(size_t i) { return *layers_[i]; }
+  const Layer<T>& layer(size_t i) const { return *layers_[i]; }
   const std::string& name() const { return name_; }
   // One line per layer: kind and sizes.
   std::string describe() const;

@@ -24,15 +24,19 @@ struct Case {
   const char* name;
   nn::Act act = nn::Act::kTanh;  // smooth: finite differences never straddle a ReLU kink
   double tol = 1e-5;  // relative, floor 1e-2: FD round-off on a loss of ~100 is ~1e-8 absolute; a wrong term ~1e-1
+  PixelGrid grid{};    // views > 0: spatial broadcast decoder onto this feature layout
 };
 
 void gradcheck(const Case& cs) {
   std::mt19937 rng(11);
   ModelSpec spec;
-  spec.feature_dim = 6;
+  const int fd = cs.grid.views > 0 ? cs.grid.dim() : 6;
+  spec.feature_dim = fd;
   spec.latent_dim = 3;
   spec.action_dim = 2;
   spec.hidden = {5, 4};
+  spec.decoder_grid = cs.grid;
+  spec.broadcast_hidden = {4, 3};
   spec.dynamics = cs.dyn;
   spec.activation = cs.act;
   spec.recon_std = 0.5;
@@ -42,7 +46,7 @@ void gradcheck(const Case& cs) {
   for (auto* p : m.params())
     if (p->name.rfind("trans", 0) == 0) p->value = randm(p->value.rows(), p->value.cols(), rng, 0.4);
   const int n = 4;
-  Md w = randm(6, n, rng), a = randm(2, n, rng), w2 = randm(6, n, rng), eps = randm(3, n, rng);
+  Md w = randm(fd, n, rng), a = randm(2, n, rng), w2 = randm(fd, n, rng), eps = randm(3, n, rng);
   m.zero_grad();
   const LossTerms t = m.loss(w, a, w2, eps, cs.lw, true);
   ASSERT_TRUE(std::isfinite(t.total));
@@ -73,6 +77,50 @@ TEST(ModelGrad, NonLinearAblation) { gradcheck({Dynamics::kNonLinear, {1, 1, 1, 
 TEST(ModelGrad, NonLinearDynamicsKl) { gradcheck({Dynamics::kNonLinear, {0, 0, 0, 1}, "nonlinear dyn"}); }
 // ReLU (the default): kinks allow ~1e-5 finite-difference error; a wrong gradient scores ~1e-1.
 TEST(ModelGrad, AllTermsRelu) { gradcheck({Dynamics::kLocallyLinear, {1, 1, 1, 0.7}, "relu", nn::Act::kRelu, 1e-3}); }
+
+// Spatial broadcast decoder (decoder.h): two cameras (one-hot view inputs), and one camera.
+TEST(ModelGrad, BroadcastDecoderAllTerms) {
+  gradcheck({Dynamics::kLocallyLinear, {1, 1, 1, 0.7}, "broadcast", nn::Act::kTanh, 1e-5, PixelGrid{2, 2, 3, 2}});
+}
+TEST(ModelGrad, BroadcastDecoderOneCamera) {
+  gradcheck({Dynamics::kLocallyLinear, {1, 1, 0, 0}, "broadcast 1 view", nn::Act::kTanh, 1e-5, PixelGrid{1, 3, 2, 3}});
+}
+
+// The broadcast decoder writes pixel (view, y, x) channel c to feature (view*H*W + y*W + x)*C + c,
+// the `pixels` layout, with x, y in [-1, 1]: a linear per-pixel net (no hidden layer) set to
+// channel 0 = x, channel 1 = y + camera 1, channel 2 = z_0, and one background value show it.
+TEST(Model, BroadcastDecoderLayout) {
+  const PixelGrid g{2, 2, 3, 3};
+  FeatureDecoder<double> dec(1, g.dim(), {}, nn::Act::kTanh, g);
+  auto ps = dec.params();  // weight (3, 1 + 2 + 2), bias (3), background (24)
+  ASSERT_EQ(ps.size(), 3u);
+  ASSERT_EQ(ps[0]->value.rows(), 3);
+  ASSERT_EQ(ps[0]->value.cols(), 5);
+  ps[0]->value.setZero();
+  ps[1]->value.setZero();
+  ps[2]->value.setZero();
+  ps[2]->value(5, 0) = 0.5;  // feature 5 = pixel (0, 0, 1) channel 2
+  ps[0]->value(0, 1) = 1;  // x
+  ps[0]->value(1, 2) = 1;  // y
+  ps[0]->value(1, 4) = 1;  // camera 1
+  ps[0]->value(2, 0) = 1;  // z_0
+  Md z(1, 2);
+  z << 0.25, -2;
+  typename FeatureDecoder<double>::Workspace ws;
+  const Md w = dec.forward(z, ws);
+  ASSERT_EQ(w.rows(), g.dim());
+  ASSERT_EQ(w.cols(), 2);
+  for (int b = 0; b < 2; ++b)
+    for (int v = 0; v < 2; ++v)
+      for (int y = 0; y < 2; ++y)
+        for (int x = 0; x < 3; ++x) {
+          const int f = ((v * 2 + y) * 3 + x) * 3;
+          EXPECT_DOUBLE_EQ(w(f, b), -1 + x) << f;
+          EXPECT_DOUBLE_EQ(w(f + 1, b), (y == 0 ? -1 : 1) + v) << f;
+          EXPECT_DOUBLE_EQ(w(f + 2, b), z(0, b) + (f == 3 ? 0.5 : 0)) << f;
+        }
+  EXPECT_THROW(FeatureDecoder<double>(1, g.dim() + 1, {}, nn::Act::kTanh, g), nn::ShapeError);
+}
 
 TEST(Model, KlPriorHandValue) {
   // With a zero encoder (mu = 0, raw log-std 0 -> log sigma = (lo+hi)/2), KL = k/2 (s^2 - 1 - 2 log s).

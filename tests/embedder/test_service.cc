@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <set>
+#include <vector>
 
 #include "core/channels.h"
 #include "core/node.h"
@@ -143,6 +144,37 @@ TEST(EmbedderService, BonusesStatusRejectAndResume) {
   EmbedderService svc3(node3, c3);
   EXPECT_THROW(svc3.start(false), ConfigError);
   std::remove(db.c_str());
+}
+
+// embedder.decoder=broadcast: the grid comes from the pixel features, survives the checkpoint
+// spec, and is refused for features without a pixel layout; old specs decode to the MLP.
+TEST(EmbedderConfig, BroadcastDecoderOptionsAndSpecs) {
+  EmbedderConfig c;
+  c.decoder = "broadcast";
+  c.broadcast_hidden = 24;
+  c.broadcast_layers = 3;
+  const EmbedderOptions o = to_options(c);
+  EXPECT_EQ(o.model.decoder_grid.views, 2);
+  EXPECT_EQ(o.model.decoder_grid.height, 16);
+  EXPECT_EQ(o.model.decoder_grid.width, 16);
+  EXPECT_EQ(o.model.decoder_grid.dim(), 1536);
+  EXPECT_EQ(o.model.broadcast_hidden, (std::vector<int>{24, 24, 24}));
+  ModelSpec m = o.model;
+  m.feature_dim = 1536;
+  ModelSpec back;
+  FeatureSpec f;
+  decode_specs(encode_specs(m, o.features), back, f);
+  EXPECT_EQ(back.decoder_grid.views, 2);
+  EXPECT_EQ(back.decoder_grid.dim(), 1536);
+  EXPECT_EQ(back.broadcast_hidden, m.broadcast_hidden);
+  ModelSpec mlp = to_options(EmbedderConfig{}).model;
+  mlp.feature_dim = 1536;
+  back.decoder_grid.views = 5;
+  decode_specs(encode_specs(mlp, o.features), back, f);
+  EXPECT_EQ(back.decoder_grid.views, 0) << "a spec without decoder_grid is the MLP decoder";
+  c.features = "state";
+  c.state_dim = 4;
+  EXPECT_THROW(to_options(c), ConfigError);
 }
 
 TEST(CheckpointStore, KeepsTheNewestWithTheirOptimizerState) {
