@@ -20,6 +20,18 @@ std::vector<std::string> PointMaze::default_layout() {
           "#######"};
 }
 
+std::vector<std::string> PointMaze::room_layout() {
+  return {"#########",  //
+          "#.......#",  //
+          "#.......#",  //
+          "#..###..#",  //
+          "#..###..#",  //
+          "#..###..#",  //
+          "#.......#",  //
+          "#.......#",  //
+          "#########"};
+}
+
 PointMaze::PointMaze(std::vector<std::string> layout, int px_per_cell, double radius, double max_step)
     : layout_(std::move(layout)), px_(px_per_cell), radius_(radius), max_step_(max_step) {
   if (layout_.empty() || layout_[0].empty()) throw std::invalid_argument("PointMaze: empty layout");

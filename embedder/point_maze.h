@@ -21,6 +21,8 @@ class PointMaze {
   explicit PointMaze(std::vector<std::string> layout = default_layout(), int px_per_cell = 6,
                      double radius = 0.3, double max_step = 0.3);
   static std::vector<std::string> default_layout();
+  // A 7 x 7 room around a 3 x 3 wall block: a 2-D free space (the corridor above is a 1-D track).
+  static std::vector<std::string> room_layout();
 
   int rows() const { return int(layout_.size()); }
   int cols() const { return int(layout_[0].size()); }

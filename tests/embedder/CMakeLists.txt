@@ -1,4 +1,7 @@
 lane_add_test(lane_embedder_test
-  SOURCES test_kl.cc test_model.cc test_features.cc test_relabel.cc test_point_maze.cc test_service.cc test_collapse_guard.cc test_tools.cc
+  SOURCES test_kl.cc test_model.cc test_features.cc test_relabel.cc test_service.cc test_collapse_guard.cc test_tools.cc
   DEPS lane_embedder TIMEOUT 240)
+# The point-maze acceptance check trains two models (~3 min on one core): its own ctest entry, so
+# it runs beside the rest of the suite.
+lane_add_test(lane_point_maze_test SOURCES test_point_maze.cc DEPS lane_embedder TIMEOUT 900)
 lane_add_executable(lane-bench-embedder SOURCES bench_embedder.cc DEPS lane_embedder)

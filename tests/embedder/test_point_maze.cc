@@ -61,27 +61,37 @@ double spearman(const std::vector<double>& a, const std::vector<double>& b) {
   return sab / std::sqrt(saa * sbb);
 }
 
-TEST(PointMaze, LatentDistanceOrdersByGeodesicFarBetterThanPixels) {
-  PointMaze maze(PointMaze::default_layout(), 6, 0.45);
+struct MazeScores {
+  double latent = 0, pixels = 0;              // Spearman with the geodesic distance, all probe pairs
+  double local_latent = 0, local_pixels = 0;  // pairs within 3 cells of geodesic distance
+};
+
+// Trains the embedder on random interactions in `maze` (60 episodes of 40 steps from random free
+// starts, `steps` training steps), then scores latent and raw pixel distances of 50 probe states against
+// the true geodesic distance. broadcast: the spatial broadcast decoder (2 x 64 per pixel).
+MazeScores train_and_score(const PointMaze& maze, bool broadcast, int steps, uint32_t seed) {
   EmbedderOptions o;
   o.features.cameras = 1;
-  o.features.pixel_size = maze.height_px() / 2;  // 21 x 21 x 3 = 1323 dims
+  o.features.pixel_size = maze.height_px() / 2;  // corridor 21 x 21 x 3 = 1323 dims, room 27 x 27 x 3
   o.features.aug_pad = 0;
   o.aug_views = 0;
   o.model.action_dim = 2;
   o.model.hidden = {128, 128};
+  if (broadcast) {
+    o.model.decoder_grid = {1, o.features.pixel_size, o.features.pixel_size, 3};
+    o.model.broadcast_hidden = {64, 64};
+  }
   o.train.batch = 64;
-  o.train.max_iters = 2500;
+  o.train.max_iters = steps;
   o.train.lr = 2e-3;
   o.model.recon_std = 0.05;
-  o.train.min_iters = 2500;  // no early stop: a fixed budget
+  o.train.min_iters = steps;  // no early stop: a fixed budget
   o.embed_every = 1;
-  o.seed = 3;
+  o.seed = seed;
   Embedder e(o);
   std::mt19937 rng(9);
   std::uniform_real_distribution<double> ua(-1, 1);
   std::vector<uint8_t> img;
-  // Random interactions: 60 episodes of 40 steps from random free starts.
   for (int ep = 0; ep < 60; ++ep) {
     MazeState s = maze.sample_free(rng);
     for (int t = 0; t <= 40; ++t) {
@@ -94,7 +104,8 @@ TEST(PointMaze, LatentDistanceOrdersByGeodesicFarBetterThanPixels) {
   }
   while (!e.work(500)) {
   }
-  ASSERT_EQ(e.status().model_version, 1);
+  EXPECT_EQ(e.status().model_version, 1) << "the trained model was refused (collapsed)";
+  if (e.status().model_version != 1) return {};
   std::printf("point maze training: recon_mse %.5f kl %.2f dynamics %.2f\n", e.status().loss.recon_mse,
               e.status().loss.kl_prior, e.status().loss.dynamics);
   // Probe states: pairwise latent, pixel and geodesic distances.
@@ -121,11 +132,15 @@ TEST(PointMaze, LatentDistanceOrdersByGeodesicFarBetterThanPixels) {
       dp.push_back(std::sqrt(p));
     }
   }
-  const double rho_latent = spearman(dl, dg), rho_pixel = spearman(dp, dg);
-  // Reference: the true positions' Euclidean distance (what a perfect position code would give).
-  std::printf("point maze: spearman(euclidean position, geodesic) = %.3f\n", spearman(de, dg));
-  // Local ordering (pairs within 3 cells of geodesic distance): the neighbourhood where the
-  // nearest-demo search and epsilon act; pixel distance saturates once the disks stop overlapping.
+  MazeScores r;
+  r.latent = spearman(dl, dg);
+  r.pixels = spearman(dp, dg);
+  // References: the true positions' Euclidean distance (what a perfect position code gives), and
+  // how close the latent is to such a code.
+  std::printf("point maze: spearman(euclidean position, geodesic) = %.3f; spearman(latent, euclidean) = %.3f\n",
+              spearman(de, dg), spearman(dl, de));
+  // Local ordering: the neighbourhood where the nearest-demo search and epsilon act; pixel
+  // distance saturates once the disks stop overlapping.
   std::vector<double> ll, lp, lg;
   for (size_t i = 0; i < dg.size(); ++i)
     if (dg[i] < 3.0) {
@@ -133,13 +148,31 @@ TEST(PointMaze, LatentDistanceOrdersByGeodesicFarBetterThanPixels) {
       lp.push_back(dp[i]);
       lg.push_back(dg[i]);
     }
-  const double loc_latent = spearman(ll, lg), loc_pixel = spearman(lp, lg);
-  std::printf("point maze: spearman(latent, geodesic) = %.3f, spearman(pixels, geodesic) = %.3f (all %zu pairs); "
-              "within 3 cells (%zu pairs): %.3f vs %.3f, ratio %.2f\n",
-              rho_latent, rho_pixel, dg.size(), lg.size(), loc_latent, loc_pixel,
-              loc_latent / std::max(1e-3, loc_pixel));
-  EXPECT_GT(rho_latent, rho_pixel);
-  EXPECT_GT(loc_latent, 0.5);
+  r.local_latent = spearman(ll, lg);
+  r.local_pixels = spearman(lp, lg);
+  std::printf("point maze: spearman(latent, geodesic) = %.3f, spearman(pixels, geodesic) = %.3f, ratio %.2f "
+              "(all %zu pairs); within 3 cells (%zu pairs): %.3f vs %.3f\n",
+              r.latent, r.pixels, r.latent / std::max(1e-3, r.pixels), dg.size(), lg.size(), r.local_latent,
+              r.local_pixels);
+  return r;
+}
+
+// The acceptance check, with the broadcast decoder (docs/EMBEDDER.md): in the room the
+// latent orders states by geodesic distance ~3x better than raw pixels (seed 3: 0.92 vs 0.24;
+// other model seeds in docs/EMBEDDER.md); the paper's MLP decoder there is mostly refused as
+// collapsed.
+TEST(PointMaze, LatentDistanceOrdersByGeodesicFarBetterThanPixels) {
+  const MazeScores r = train_and_score(PointMaze(PointMaze::room_layout(), 6, 0.45), true, 5000, 3);
+  EXPECT_GT(r.latent, 2.0 * r.pixels);
+  EXPECT_GT(r.local_latent, 0.5);
+}
+
+// The paper's MLP decoder on the S-shaped corridor: better than pixels, not far better (ratio
+// 1.1-1.4 over seeds; docs/EMBEDDER.md).
+TEST(PointMaze, MlpDecoderOnTheCorridorBeatsPixels) {
+  const MazeScores r = train_and_score(PointMaze(PointMaze::default_layout(), 6, 0.45), false, 2500, 3);
+  EXPECT_GT(r.latent, r.pixels);
+  EXPECT_GT(r.local_latent, 0.5);
 }
 
 }  // namespace
