@@ -42,6 +42,11 @@ nn::Linear<T>& FeatureDecoder<T>::first_layer() {
   return static_cast<nn::Linear<T>&>(net_.layer(0));
 }
 
+template <class T>
+const nn::Linear<T>& FeatureDecoder<T>::first_layer() const {
+  return static_cast<const nn::Linear<T>&>(net_.layer(0));
+}
+
 // The first layer of the per-pixel net on [z_b; coords_p] is W_z z_b + (W_c coords_p + bias): one
 // product per sample and one per pixel, summed, instead of a product per (sample, pixel).
 template <class T>
@@ -49,7 +54,7 @@ nn::CMap<T> FeatureDecoder<T>::forward(const MatT& z, Workspace& ws) const {
   if (z.rows() != latent_dim_) throw nn::ShapeError("FeatureDecoder: latent size mismatch");
   if (!broadcast()) return nn::cmap(net_.forward(z, ws.net));
   const Eigen::Index n = z.cols(), pixels = coords_.cols(), k = latent_dim_;
-  const auto& first = static_cast<const nn::Linear<T>&>(net_.layer(0));
+  const nn::Linear<T>& first = first_layer();
   const MatT& w = first.weight().value;
   const MatT hz = w.leftCols(k) * z;
   MatT hc = w.rightCols(coords_.rows()) * coords_;

@@ -46,6 +46,7 @@ class FeatureDecoder {
 
  private:
   nn::Linear<T>& first_layer();
+  const nn::Linear<T>& first_layer() const;
   int latent_dim_, feature_dim_;
   PixelGrid grid_;
   nn::Sequential<T> net_;

@@ -75,6 +75,8 @@ int run_near(const std::string& model_path, const std::string& records, int64_t 
               static_cast<long long>(m.version), n.epsilon);
   std::printf("states %lld, of episodes that reached the goal %lld; median d/epsilon %.2f\n",
               static_cast<long long>(n.states), static_cast<long long>(n.goal_episode_states), n.median_ratio);
+  std::printf("squared-distance gate of the authors' code (d^2 <= mean step d^2): d <= %.2f epsilon\n",
+              n.rms_step_ratio);
   std::printf("%-12s %8s %14s   matched demo progress t*/T: %5s %6s %6s %7s\n", "radius", "states", "goal-episode",
               "0-25%", "25-50%", "50-75%", "75-100%");
   for (size_t k = 0; k < NearReport::kRadii.size(); ++k)

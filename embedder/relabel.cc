@@ -5,15 +5,19 @@
 
 namespace lane::embedder {
 
+std::vector<double> demo_step_distances(const DemoLatents& d) {
+  std::vector<double> out;
+  for (size_t j = 0; j + 1 < d.size(); ++j)
+    if (d.demo[j] == d.demo[j + 1] && d.t[j + 1] == d.t[j] + 1)
+      out.push_back(double((d.z.col(Eigen::Index(j)) - d.z.col(Eigen::Index(j + 1))).norm()));
+  return out;
+}
+
 double compute_epsilon(const DemoLatents& d) {
+  const std::vector<double> steps = demo_step_distances(d);
   double sum = 0;
-  int64_t n = 0;
-  for (size_t j = 0; j + 1 < d.size(); ++j) {
-    if (d.demo[j] != d.demo[j + 1] || d.t[j + 1] != d.t[j] + 1) continue;
-    sum += double((d.z.col(Eigen::Index(j)) - d.z.col(Eigen::Index(j + 1))).norm());  // Eq. 10, Q = I
-    ++n;
-  }
-  return n ? sum / double(n) : 0.0;
+  for (double s : steps) sum += s;
+  return steps.empty() ? 0.0 : sum / double(steps.size());
 }
 
 void nearest_demos(const DemoLatents& demos, const nn::Matf& q, std::vector<Nearest>& out) {

@@ -35,7 +35,9 @@ struct DemoLatents {
   size_t size() const { return demo.size(); }
 };
 
-// Eq. 11: mean over demos i and steps t < T_i of d(o_t^i, o_{t+1}^i). 0 without any pair.
+// d(o_t^i, o_{t+1}^i) for every demo i and step t < T_i (Eq. 10, Q = I).
+std::vector<double> demo_step_distances(const DemoLatents& d);
+// Eq. 11: the mean of demo_step_distances. 0 without any pair.
 double compute_epsilon(const DemoLatents& d);
 
 struct Nearest {

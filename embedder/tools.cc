@@ -2,6 +2,7 @@
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <limits>
 #include <map>
@@ -136,6 +137,10 @@ EmbeddedRecords embed_records(const LoadedModel& m, RecordDb& db, int64_t max_ot
 NearReport near_report(const EmbeddedRecords& r) {
   NearReport out;
   out.epsilon = compute_epsilon(r.demos);
+  double sq = 0;
+  const std::vector<double> steps = demo_step_distances(r.demos);
+  for (double d : steps) sq += d * d;
+  if (out.epsilon > 0) out.rms_step_ratio = std::sqrt(sq / double(steps.size())) / out.epsilon;
   std::vector<Nearest> near;
   nearest_demos(r.demos, r.others, near);
   std::vector<double> ratios;

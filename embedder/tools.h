@@ -60,6 +60,9 @@ EmbeddedRecords embed_records(const LoadedModel& m, RecordDb& db, int64_t max_ot
 struct NearReport {
   static constexpr std::array<double, 4> kRadii{1, 2, 3, 5};  // in units of epsilon
   double epsilon = 0;
+  // The gate of the authors' code, squared distances on both sides (d^2 <= mean step d^2), is
+  // d <= rms_step: the root mean square of the demo step distances, in units of epsilon (>= 1).
+  double rms_step_ratio = 0;
   int64_t states = 0, goal_episode_states = 0;
   std::array<double, 4> within{}, within_goal_episodes{};  // fraction with d <= k epsilon
   double median_ratio = 0;                                 // median d / epsilon

@@ -1,6 +1,8 @@
 // The offline tools' numbers on hand-made latents: near_report (how much experience the bonus reaches).
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "embedder/tools.h"
 
 namespace lane::embedder {
@@ -24,6 +26,7 @@ TEST(NearReport, HandLatents) {
   // Non-goal states: d / epsilon = 0.5 (t* 0), 1.5 (t* 4), 2.5 (t* 2), 6 (t* 4).
   const NearReport n = near_report(r);
   EXPECT_DOUBLE_EQ(n.epsilon, 1.0);
+  EXPECT_DOUBLE_EQ(n.rms_step_ratio, 1.0);  // equal steps: RMS = mean
   EXPECT_EQ(n.states, 4);
   EXPECT_EQ(n.goal_episode_states, 2);
   EXPECT_NEAR(n.median_ratio, 2.5, 1e-6);
@@ -36,6 +39,20 @@ TEST(NearReport, HandLatents) {
   EXPECT_NEAR(n.phase[1][0], 0.5, 1e-9);
   EXPECT_NEAR(n.phase[1][3], 0.5, 1e-9);  // t* = T: the last quarter
   EXPECT_NEAR(n.phase[2][2], 1.0 / 3, 1e-9);
+}
+
+TEST(NearReport, RmsStepOfUnequalSteps) {
+  EmbeddedRecords r;
+  // Steps of 1 and 3: epsilon = 2, RMS = sqrt((1 + 9) / 2) = sqrt(5), ratio sqrt(5) / 2.
+  r.demos.z = nn::Matf(1, 3);
+  r.demos.z << 0, 1, 4;
+  r.demos.demo = {0, 0, 0};
+  r.demos.t = {0, 1, 2};
+  r.demos.length = {2};
+  r.others = nn::Matf(1, 0);
+  const NearReport n = near_report(r);
+  EXPECT_DOUBLE_EQ(n.epsilon, 2.0);
+  EXPECT_NEAR(n.rms_step_ratio, std::sqrt(5.0) / 2, 1e-12);
 }
 
 TEST(NearReport, NoDemosReachesNothing) {
