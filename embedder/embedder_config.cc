@@ -9,6 +9,8 @@ namespace lane::embedder {
 void register_config(Config& cfg, EmbedderConfig& c) {
   cfg.add("embedder.features", &c.features, "frozen features w: pixels | onnx | state", {"pixels", "onnx", "state"});
   cfg.add("embedder.cameras", &c.cameras, 1, 8, "cameras per observation (pixels, onnx)");
+  cfg.add("embedder.camera", &c.camera, -1, 7,
+          "camera the features use (pixels, onnx): -1 every camera, k only camera k (0 front, 1 wrist)");
   cfg.add("embedder.pixel_size", &c.pixel_size, 2, 256, "pixels: side each camera is resized to (16: 1536 dims for 2)");
   cfg.add("embedder.aug_pad", &c.aug_pad, 0, 32, "random-shift augmentation pad in pixels (0: none)");
   cfg.add("embedder.aug_views", &c.aug_views, 0, 16, "augmented feature views cached per record for training");
@@ -59,6 +61,10 @@ EmbedderOptions to_options(const EmbedderConfig& c) {
   EmbedderOptions o;
   o.features.kind = c.features;
   o.features.cameras = c.cameras;
+  o.features.camera = c.camera;
+  if (c.camera >= c.cameras)
+    throw ConfigError("embedder.camera: " + std::to_string(c.camera) + " selected of " + std::to_string(c.cameras) +
+                      " cameras (0 .. cameras - 1, or -1 for all)");
   o.features.pixel_size = c.pixel_size;
   o.features.aug_pad = c.aug_pad;
   o.features.onnx_path = c.onnx_model;
@@ -73,7 +79,7 @@ EmbedderOptions to_options(const EmbedderConfig& c) {
   o.model.dynamics = c.dynamics == "mlp" ? Dynamics::kNonLinear : Dynamics::kLocallyLinear;
   if (c.decoder == "broadcast") {
     if (c.features != "pixels") throw ConfigError("embedder.decoder=broadcast needs embedder.features=pixels");
-    o.model.decoder_grid = {c.cameras, c.pixel_size, c.pixel_size, 3};
+    o.model.decoder_grid = {o.features.used_cameras(), c.pixel_size, c.pixel_size, 3};
     o.model.broadcast_hidden.assign(size_t(c.broadcast_layers), c.broadcast_hidden);
   }
   o.model.transition_noise = c.transition_noise;
@@ -111,7 +117,7 @@ std::string encode_specs(const ModelSpec& m, const FeatureSpec& f) {
   s
     << "\ntransition_noise=" << m.transition_noise << "\nrecon_std=" << m.recon_std
     << "\nlog_std_min=" << m.log_std_min << "\nlog_std_max=" << m.log_std_max << "\nfeatures=" << f.kind
-    << "\ncameras=" << f.cameras << "\npixel_size=" << f.pixel_size << "\naug_pad=" << f.aug_pad
+    << "\ncameras=" << f.cameras << "\ncamera=" << f.camera << "\npixel_size=" << f.pixel_size << "\naug_pad=" << f.aug_pad
     << "\nonnx_model=" << f.onnx_path << "\nonnx_input=" << f.onnx_input
     << "\nonnx_imagenet_norm=" << int(f.onnx_imagenet_norm) << "\nstate_dim=" << f.state_dim << "\n";
   return s.str();
@@ -160,6 +166,7 @@ void decode_specs(const std::string& text, ModelSpec& m, FeatureSpec& f) {
     m.log_std_max = std::stod(get("log_std_max"));
     f.kind = get("features");
     f.cameras = std::stoi(get("cameras"));
+    f.camera = kv.count("camera") ? std::stoi(kv["camera"]) : -1;  // older checkpoints: every camera
     f.pixel_size = std::stoi(get("pixel_size"));
     f.aug_pad = std::stoi(get("aug_pad"));
     f.onnx_path = get("onnx_model");

@@ -13,6 +13,7 @@ struct EmbedderConfig {
   // Features (paper 4.2): pixels | onnx | state.
   std::string features = "pixels";
   int cameras = 2, pixel_size = 16, aug_pad = 4, aug_views = 2;
+  int camera = -1;  // -1: every camera; k: only camera k (pixels, onnx)
   std::string onnx_model;
   int onnx_input = 224;
   bool onnx_imagenet_norm = true;

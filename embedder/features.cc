@@ -17,6 +17,11 @@ void check_finite(const float* v, int n, const char* what) {
 
 namespace {
 
+void check_camera(const FeatureSpec& s) {
+  if (s.camera >= s.cameras)
+    throw FeatureError("camera " + std::to_string(s.camera) + " selected of " + std::to_string(s.cameras) + " cameras");
+}
+
 void check_images(const ObservationView& o, int cameras) {
   if (o.n_cameras != cameras)
     throw FeatureError("observation has " + std::to_string(o.n_cameras) + " cameras, features expect " +
@@ -41,15 +46,16 @@ class PixelFeatures : public FeatureExtractor {
  public:
   explicit PixelFeatures(const FeatureSpec& s) : s_(s) {
     if (s.cameras <= 0 || s.pixel_size <= 0) throw FeatureError("pixels: cameras and pixel_size must be > 0");
+    check_camera(s);
   }
   std::string kind() const override { return "pixels"; }
-  int dim() const override { return s_.cameras * s_.pixel_size * s_.pixel_size * 3; }
+  int dim() const override { return s_.used_cameras() * s_.pixel_size * s_.pixel_size * 3; }
   bool byte_exact() const override { return true; }
   void extract(const ObservationView& o, std::mt19937* rng, float* out) override {
     check_images(o, s_.cameras);
     const int per = s_.pixel_size * s_.pixel_size * 3;
-    for (int c = 0; c < s_.cameras; ++c) {
-      cv::Mat img = camera_image(o, c, s_.aug_pad, rng, buf_);
+    for (int c = 0; c < s_.used_cameras(); ++c) {
+      cv::Mat img = camera_image(o, s_.source_camera(c), s_.aug_pad, rng, buf_);
       cv::resize(img, small_, cv::Size(s_.pixel_size, s_.pixel_size), 0, 0, cv::INTER_AREA);
       const uint8_t* p = small_.ptr<uint8_t>(0);
       for (int i = 0; i < per; ++i) out[c * per + i] = float(p[i]) / 255.0f;
@@ -66,6 +72,7 @@ class OnnxFeatures : public FeatureExtractor {
  public:
   explicit OnnxFeatures(const FeatureSpec& s) : s_(s) {
     if (s.onnx_input <= 0) throw FeatureError("onnx: onnx_input must be > 0");
+    check_camera(s);
     try {
       net_ = cv::dnn::readNetFromONNX(s.onnx_path);
     } catch (const cv::Exception& e) {
@@ -80,11 +87,11 @@ class OnnxFeatures : public FeatureExtractor {
     if (per_camera_ <= 0) throw FeatureError("onnx: model '" + s.onnx_path + "' produced no output");
   }
   std::string kind() const override { return "onnx"; }
-  int dim() const override { return s_.cameras * per_camera_; }
+  int dim() const override { return s_.used_cameras() * per_camera_; }
   void extract(const ObservationView& o, std::mt19937* rng, float* out) override {
     check_images(o, s_.cameras);
-    for (int c = 0; c < s_.cameras; ++c) {
-      cv::Mat y = run(camera_image(o, c, s_.aug_pad, rng, buf_));
+    for (int c = 0; c < s_.used_cameras(); ++c) {
+      cv::Mat y = run(camera_image(o, s_.source_camera(c), s_.aug_pad, rng, buf_));
       if (static_cast<int>(y.total()) != per_camera_)
         throw FeatureError("onnx: output size changed from " + std::to_string(per_camera_) + " to " +
                            std::to_string(y.total()));

@@ -28,6 +28,9 @@ struct ObservationView {
 struct FeatureSpec {
   std::string kind = "pixels";  // pixels | onnx | state
   int cameras = 2;              // cameras every observation must carry (pixels, onnx)
+  int camera = -1;              // pixels, onnx: -1 uses every camera, k only camera k (0 front, 1 wrist)
+  int used_cameras() const { return camera < 0 ? cameras : 1; }
+  int source_camera(int c) const { return camera < 0 ? c : camera; }  // observation camera of feature block c
   int pixel_size = 16;          // pixels: each camera resized to pixel_size^2 x 3 (2 cams: 1536 dims)
   int aug_pad = 4;              // random-shift pad in source pixels (DrQ); 0 = no augmentation
   std::string onnx_path;        // onnx: model file

@@ -1,9 +1,10 @@
 // lane-embedder: the LaNE embedder service (`run`, the default) and its offline tools
-// (`distance`, `project`, `near`). See docs/EMBEDDER.md.
+// (`distance`, `project`, `near`, `fit`). See docs/EMBEDDER.md.
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
 #include <cstdio>
+#include <filesystem>
 #include <sstream>
 
 #include "core/cli.h"
@@ -13,6 +14,7 @@
 #include "core/record_db.h"
 #include "core/signals.h"
 #include "core/transport.h"
+#include "embedder/fit.h"
 #include "embedder/service.h"
 #include "embedder/tools.h"
 
@@ -86,10 +88,30 @@ int run_near(const std::string& model_path, const std::string& records, int64_t 
   return 0;
 }
 
+int run_fit(const EmbedderConfig& ec, const std::string& records, const std::string& out) {
+  if (std::filesystem::exists(out)) throw ConfigError("fit: --out '" + out + "' exists; give a new file");
+  RecordDb db = open_records(records);
+  const int64_t total = db.count() - db.count(true);
+  Embedder e(to_options(ec));
+  const FitReport r = fit_records(e, db, [&](const EmbedderStatus& s) {
+    std::fprintf(stderr, "\rround %lld: model v%lld | epsilon %.4f | near %.1f%% | spread %.3f | %d iters | env steps %lld/%lld   ",
+                 static_cast<long long>(s.model_version + s.rejected_models), static_cast<long long>(s.model_version),
+                 s.epsilon, 100 * s.near_fraction, s.spread, s.train_iters, static_cast<long long>(e.env_steps()),
+                 static_cast<long long>(total));
+  });
+  std::fprintf(stderr, "\n");
+  if (r.status.model_version == 0) throw ConfigError("fit: no model was trained (too few records for embed_every?)");
+  CheckpointStore(out).save(make_checkpoint(e), 1);
+  std::printf("wrote %s: model v%lld after %d rounds on %lld records (%lld rejected), epsilon %.4f, near %.1f%%\n",
+              out.c_str(), static_cast<long long>(r.status.model_version), r.rounds, static_cast<long long>(r.records),
+              static_cast<long long>(r.rejected), r.status.epsilon, 100 * r.status.near_fraction);
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"lane-embedder: LaNE representation learning and exploration bonuses (run | distance | project | near)", "lane-embedder"};
+  CLI::App app{"lane-embedder: LaNE representation learning and exploration bonuses (run | distance | project | near | fit)", "lane-embedder"};
   CommonOptions common;
   add_common_options(app, common);
   auto* distance = app.add_subcommand("distance", "pairwise latent distances of observations under a saved model");
@@ -110,7 +132,14 @@ int main(int argc, char** argv) {
   near->add_option("--model", model_path, "embedder checkpoint db")->required();
   near->add_option("--records", records, "RecordDb with demos and episodes (replay store)")->required();
   near->add_option("--max-states", max_states, "non-demo states used at most, evenly over the file (-1: all)");
+  auto* fit = app.add_subcommand(
+      "fit", "train the embedder offline on a run's records with the config's embedder.* keys, on the service's "
+             "schedule; writes the final model as a new checkpoint db (for near / project)");
+  std::string fit_out;
+  fit->add_option("--records", records, "RecordDb with demos and episodes (replay store)")->required();
+  fit->add_option("--out", fit_out, "checkpoint db to create")->required();
   app.add_subcommand("run", "run the service (default)")->fallthrough();
+  fit->fallthrough();
   distance->fallthrough();
   project->fallthrough();
   near->fallthrough();
@@ -127,6 +156,7 @@ int main(int argc, char** argv) {
     if (distance->parsed()) return run_distance(model_path, pngs, states);
     if (project->parsed()) return run_project(model_path, records, out, max_points);
     if (near->parsed()) return run_near(model_path, records, max_states);
+    if (fit->parsed()) return run_fit(ec, records, fit_out);
     try {  // config and features (e.g. an ONNX file that does not load) checked before any LCM I/O
       make_feature_extractor(to_options(ec).features);
     } catch (const FeatureError& e) {

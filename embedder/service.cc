@@ -32,6 +32,9 @@ void EmbedderService::start(bool scan_replay) {
         throw ConfigError("checkpoint in " + cfg_.db + " has " + f.kind + " features of " +
                           std::to_string(m.feature_dim) + " dims, config gives " + cfg_.features + " of " +
                           std::to_string(emb_->feature_dim()));
+      if (f.camera != emb_->options().features.camera)
+        throw ConfigError("checkpoint in " + cfg_.db + " uses camera " + std::to_string(f.camera) +
+                          ", config gives embedder.camera=" + std::to_string(emb_->options().features.camera));
       const std::string decoder = m.decoder_grid.views > 0 ? "broadcast" : "mlp";
       if (decoder != cfg_.decoder)
         throw ConfigError("checkpoint in " + cfg_.db + " has the " + decoder + " decoder, config gives " + cfg_.decoder);
@@ -181,17 +184,20 @@ void EmbedderService::publish_status() {
   if (node_.publish(channel::kEmbedder, m) == 0) ++stats_.status_messages;
 }
 
-void EmbedderService::save_checkpoint() {
-  if (!store_) return;
+Checkpoint make_checkpoint(Embedder& e) {
   Checkpoint c;
-  c.model_version = emb_->status().model_version;
-  c.env_steps = emb_->env_steps();
-  c.epsilon = emb_->status().epsilon;
-  c.specs = encode_specs(emb_->model().spec(), emb_->options().features);
-  c.params = nn::serialize_params(emb_->params());
-  c.optimizer = emb_->trainer().optimizer_state();
-  c.optimizer_steps = emb_->trainer().optimizer_steps();
-  store_->save(c, cfg_.keep_checkpoints);
+  c.model_version = e.status().model_version;
+  c.env_steps = e.env_steps();
+  c.epsilon = e.status().epsilon;
+  c.specs = encode_specs(e.model().spec(), e.options().features);
+  c.params = nn::serialize_params(e.params());
+  c.optimizer = e.trainer().optimizer_state();
+  c.optimizer_steps = e.trainer().optimizer_steps();
+  return c;
+}
+
+void EmbedderService::save_checkpoint() {
+  if (store_) store_->save(make_checkpoint(*emb_), cfg_.keep_checkpoints);
 }
 
 }  // namespace lane::embedder

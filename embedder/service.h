@@ -17,6 +17,9 @@
 
 namespace lane::embedder {
 
+// The embedder's serving model, optimizer and counters as a checkpoint (service and `fit`).
+Checkpoint make_checkpoint(Embedder& e);
+
 struct ServiceStats {
   uint64_t records = 0, rejected = 0, duplicates = 0, bonus_messages = 0, status_messages = 0, rounds = 0;
 };

@@ -38,6 +38,15 @@ TEST(PixelFeatures, DownsamplesEachCameraByAreaMean) {
   EXPECT_FLOAT_EQ(f[0], 40.0f / 255);  // top-left pixel of camera 0: mean of the 2x2 block
   EXPECT_FLOAT_EQ(f[3], 0.0f);         // top-right
   EXPECT_FLOAT_EQ(f[12], 200.0f / 255);  // camera 1
+  // embedder.camera = 1: only camera 1's block; camera 2 of 2 does not exist.
+  s.camera = 1;
+  auto wrist = make_feature_extractor(s);
+  EXPECT_EQ(wrist->dim(), 2 * 2 * 3);
+  std::vector<float> g(size_t(wrist->dim()));
+  wrist->extract(o, nullptr, g.data());
+  for (size_t i = 0; i < g.size(); ++i) EXPECT_FLOAT_EQ(g[i], f[12 + i]) << i;
+  s.camera = 2;
+  EXPECT_THROW(make_feature_extractor(s), FeatureError);
 }
 
 TEST(PixelFeatures, AugmentedViewsDifferButStayClose) {

@@ -1,5 +1,6 @@
 // The service over the in-memory bus: transitions in, bonuses and status out, a NaN record
-// rejected with nothing published for it, and resume from the SQLite checkpoint.
+// rejected with nothing published for it, and resume from the SQLite checkpoint; `fit` replays
+// the same schedule on a record file.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -12,8 +13,11 @@
 #include "core/nn/serialize.h"
 #include "core/sqlite.h"
 #include "core/transport.h"
+#include "core/record_db.h"
 #include "embedder/checkpoint.h"
+#include "embedder/fit.h"
 #include "embedder/service.h"
+#include "embedder/tools.h"
 #include "lane/bonus_t.hpp"
 #include "lane/embedder_status_t.hpp"
 
@@ -143,6 +147,13 @@ TEST(EmbedderService, BonusesStatusRejectAndResume) {
   Node node3(ts3, "embedder");
   EmbedderService svc3(node3, c3);
   EXPECT_THROW(svc3.start(false), ConfigError);
+  // So is one that selects another camera than the checkpoint's (same feature size).
+  EmbedderConfig c5 = c;
+  c5.camera = 1;
+  MemoryTransport ts5(bus);
+  Node node5(ts5, "embedder");
+  EmbedderService svc5(node5, c5);
+  EXPECT_THROW(svc5.start(false), ConfigError);
   std::remove(db.c_str());
 }
 
@@ -172,6 +183,21 @@ TEST(EmbedderConfig, BroadcastDecoderOptionsAndSpecs) {
   back.decoder_grid.views = 5;
   decode_specs(encode_specs(mlp, o.features), back, f);
   EXPECT_EQ(back.decoder_grid.views, 0) << "a spec without decoder_grid is the MLP decoder";
+  // One camera selected: the grid has one view; the selection survives the spec; a spec without
+  // the key (older checkpoints) uses every camera; a camera beyond `cameras` is refused.
+  c.camera = 1;
+  const EmbedderOptions one = to_options(c);
+  EXPECT_EQ(one.model.decoder_grid.views, 1);
+  EXPECT_EQ(one.model.decoder_grid.dim(), 768);
+  decode_specs(encode_specs(m, one.features), back, f);
+  EXPECT_EQ(f.camera, 1);
+  std::string old_spec = encode_specs(m, one.features);
+  old_spec.erase(old_spec.find("camera=1\n"), 9);
+  decode_specs(old_spec, back, f);
+  EXPECT_EQ(f.camera, -1);
+  c.camera = 2;
+  EXPECT_THROW(to_options(c), ConfigError);
+  c.camera = -1;
   c.features = "state";
   c.state_dim = 4;
   EXPECT_THROW(to_options(c), ConfigError);
@@ -216,6 +242,52 @@ TEST(CheckpointStore, KeepsTheNewestWithTheirOptimizerState) {
     EXPECT_EQ(n.col_int(0), 1) << "version 2's optimizer row went with its checkpoint (keep 2)";
   }
   std::remove(db.c_str());
+}
+
+// fit_records on a record file: one demo, two episodes of 24 env steps each and a NaN record.
+// With embed_every 20 the rounds come at env steps 20 and 40 (the last 8 are cached, not trained
+// on), the NaN record is counted as rejected, and the checkpoint loads as the tools load one.
+TEST(Fit, ReplaysTheServiceScheduleOnARecordFile) {
+  const std::string path = ::testing::TempDir() + "lane_embedder_fit_test.db", out = path + ".model";
+  std::remove(path.c_str());
+  std::remove(out.c_str());
+  {
+    RecordDb db(path);
+    for (int t = 0; t <= 4; ++t) db.insert(record(-1, 0, t, 0.25f * t, 0, true, t == 4));
+    for (int ep = 1; ep <= 2; ++ep)
+      for (int t = 0; t <= 24; ++t) db.insert(record(0, ep, t, 0.04f * t, 0.01f * float(ep), false, false));
+    db.insert(record(1, 9, 1, NAN, 0, false, false));
+  }
+  EmbedderConfig c;
+  c.features = "state";
+  c.state_dim = 2;
+  c.action_dim = 2;
+  c.hidden = 16;
+  c.layers = 1;
+  c.embed_every = 20;
+  c.embed_iters = 40;
+  c.batch = 16;
+  Embedder e(to_options(c));
+  RecordDb db(path);
+  std::vector<int64_t> versions;
+  const FitReport r = fit_records(e, db, [&](const EmbedderStatus& s) { versions.push_back(s.model_version); });
+  EXPECT_EQ(r.records, 5 + 2 * 25);
+  EXPECT_EQ(r.rejected, 1);
+  EXPECT_EQ(r.rounds, 2);
+  EXPECT_EQ(e.env_steps(), 48);
+  ASSERT_EQ(versions.size(), 2u);
+  EXPECT_EQ(r.status.model_version, versions.back());
+  EXPECT_GE(r.status.model_version, 1);
+  EXPECT_GT(r.status.epsilon, 0);
+  CheckpointStore(out).save(make_checkpoint(e), 1);
+  const LoadedModel m = load_model(out);
+  EXPECT_EQ(m.version, r.status.model_version);
+  EXPECT_EQ(m.spec.feature_dim, 2);
+  nn::Matf direct, w = nn::Matf::Zero(2, 1);
+  e.latents({0}, direct);  // cache record 0: the demo's first state, (0, 0)
+  EXPECT_TRUE(m.embed(w).isApprox(direct, 1e-5f)) << "the saved model is the serving model";
+  std::remove(path.c_str());
+  std::remove(out.c_str());
 }
 
 }  // namespace
