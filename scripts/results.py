@@ -56,22 +56,26 @@ def fewer_steps(x, y):  # steps to 80%: -1 (never) is the worst
     return higher(never_last(y), never_last(x))
 
 
-def comparison(by_variant, ref="lane"):
-    if ref not in by_variant:
+def comparison(by_variant):
+    """lane against every other variant, and each other lane_* variant (LaNE with a change) against
+    the variants that are not LaNE (its ablations and baselines)."""
+    refs = [r for r in by_variant if r == "lane"] + sorted(r for r in by_variant if r.startswith("lane_"))
+    if not refs:
         return []
-    lines = ["", f"{ref} against each variant, over seeds (one-sided exact Mann-Whitney test: U = seed pairs "
-             f"{ref} wins, ties 1/2; p = the chance of a result at least this favourable to {ref} if the variant "
-             "made no difference):", ""]
+    lines = ["", "Each LaNE variant against the others, over seeds (one-sided exact Mann-Whitney test: U = seed "
+             "pairs the first wins, ties 1/2; p = the chance of a result at least this favourable to the first "
+             "if the variant made no difference):", ""]
     values = lambda v, k: [s[k] for _, _, s in by_variant[v]]
-    for v in by_variant:
-        if v == ref:
-            continue
-        parts = []
-        for k, name, better in [("train_success", "train success", higher),
-                                ("steps_to_80pct", "eval >= 80% at", fewer_steps)]:
-            u, n, p = rank_test(values(ref, k), values(v, k), better)
-            parts.append(f"{name}: U = {u:g} of {n}, p = {p:.3f}")
-        lines.append(f"- {ref} vs {v}: " + "; ".join(parts))
+    for ref in refs:
+        for v in by_variant:
+            if v == ref or (ref != "lane" and v.startswith("lane")):
+                continue
+            parts = []
+            for k, name, better in [("train_success", "train success", higher),
+                                    ("steps_to_80pct", "eval >= 80% at", fewer_steps)]:
+                u, n, p = rank_test(values(ref, k), values(v, k), better)
+                parts.append(f"{name}: U = {u:g} of {n}, p = {p:.3f}")
+            lines.append(f"- {ref} vs {v}: " + "; ".join(parts))
     return lines
 
 

@@ -68,7 +68,7 @@ with tempfile.TemporaryDirectory() as tmp:
 
     # results.py: two seeds of each of two variants -> per-seed rows, the mean rows, the rank test.
     runs = []
-    for variant, seed, ok in [("lane", 0, 10), ("lane", 1, 7), ("other", 0, 7), ("other", 1, 7)]:
+    for variant, seed, ok in [("lane", 0, 10), ("lane", 1, 7), ("other", 0, 7), ("other", 1, 7), ("lane_x", 0, 10)]:
         d = os.path.join(tmp, "runs", f"bench-toy-{variant}-s{seed}")
         runs.append(d)
         os.makedirs(d)
@@ -85,5 +85,9 @@ with tempfile.TemporaryDirectory() as tmp:
                  # holding 1008: U = 3 (3 of 6), others U = 1 -> p = 1/2.
                  "- lane vs other: train success: U = 2 of 4, p = 1.000; eval >= 80% at: U = 3 of 4, p = 0.500"]:
         assert line in text, f"missing table row: {line}\n{text}"
+    # A LaNE variant (lane_*) is compared with lane and with the non-LaNE variants, not ranked as ref
+    # against lane: lane [1008, -1] vs lane_x [1008]: 0.5 + 0 = 0.5 of 2.
+    assert "- lane vs lane_x: train success: U = 1 of 2" in text, text
+    assert "- lane_x vs other: " in text and "- lane_x vs lane:" not in text, text
     assert os.path.exists(os.path.join(out, "results", "toy_curves.png"))
 print("run summary and results table: ok")
