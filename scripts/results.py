@@ -72,7 +72,7 @@ def comparison(by_variant):
                 continue
             parts = []
             for k, name, better in [("train_success", "train success", higher),
-                                    ("steps_to_80pct", "eval >= 80% at", fewer_steps)]:
+                                    ("rounds_to_80pct", "eval >= 80% in rounds", fewer_steps)]:
                 u, n, p = rank_test(values(ref, k), values(v, k), better)
                 parts.append(f"{name}: U = {u:g} of {n}, p = {p:.3f}")
             lines.append(f"- {ref} vs {v}: " + "; ".join(parts))

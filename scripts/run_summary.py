@@ -2,7 +2,9 @@
 """Summary of one run, from its database, as JSON lines (CONVENTIONS.md):
 first_success_step (run env steps at the first successful episode, training or evaluation; -1 if none),
 steps_to_80pct (run env steps at the first evaluation where the last 10 evaluation episodes reach
->= 80% success; -1 if never), final_success (success of the last 10 evaluation episodes),
+>= 80% success; -1 if never), rounds_to_80pct (the same point counted in evaluation rounds, 1 = an
+actor's first round: two runs reaching 80% in the same round tie, whatever steps the round came at;
+-1 if never), final_success (success of the last 10 evaluation episodes),
 train_success (fraction of the training episodes, exploring policy, that reached the goal: a
 learning-speed measure over the whole budget with one-episode resolution; -1 if none),
 env_steps, wall_s.   Usage: run_summary.py lane.db [window]"""
@@ -14,18 +16,26 @@ import sys
 def summary(db_path, window=10):
     db = sqlite3.connect(db_path)
     has = lambda t: db.execute("SELECT 1 FROM sqlite_master WHERE type='table' AND name=?", (t,)).fetchone()
-    eps = db.execute("SELECT run_env_steps, success, eval, utime FROM episodes ORDER BY utime").fetchall() if has("episodes") else []
-    first = next((s for s, ok, ev, _ in eps if ok), -1)
-    evals = [(s, ok) for s, ok, ev, _ in eps if ev]
-    to80 = -1
+    eps = db.execute("SELECT run_env_steps, success, eval, utime, actor_id, actor_env_steps FROM episodes "
+                     "ORDER BY utime").fetchall() if has("episodes") else []
+    first = next((s for s, ok, ev, *_ in eps if ok), -1)
+    # An actor's evaluation round: its eval episodes at one actor_env_steps value (it does not step
+    # the env for training while it evaluates); rounds numbered 1, 2, ... per actor.
+    round_steps = {}
+    for _, _, ev, _, actor, actor_steps in eps:
+        if ev:
+            round_steps.setdefault(actor, set()).add(actor_steps)
+    round_of = {a: {v: i + 1 for i, v in enumerate(sorted(vs))} for a, vs in round_steps.items()}
+    evals = [(s, ok, round_of[a][st]) for s, ok, ev, _, a, st in eps if ev]
+    to80, rounds80 = -1, -1
     for i in range(window - 1, len(evals)):
         w = evals[i - window + 1:i + 1]
-        if sum(ok for _, ok in w) >= 0.8 * window:
-            to80 = evals[i][0]
+        if sum(ok for _, ok, _ in w) >= 0.8 * window:
+            to80, rounds80 = evals[i][0], evals[i][2]
             break
     last = evals[-window:]
-    final = sum(ok for _, ok in last) / len(last) if last else -1.0
-    train = [ok for _, ok, ev, _ in eps if not ev]
+    final = sum(ok for _, ok, _ in last) / len(last) if last else -1.0
+    train = [ok for _, ok, ev, *_ in eps if not ev]
     train_success = sum(train) / len(train) if train else -1.0
     steps = max([s for s, *_ in eps], default=0)
     if has("records"):
@@ -36,13 +46,14 @@ def summary(db_path, window=10):
         ev = db.execute("SELECT MIN(CASE WHEN event='start' THEN utime END), MAX(CASE WHEN event='end' THEN utime END) FROM run_events").fetchone()
         if ev[0] and ev[1]:
             wall = (ev[1] - ev[0]) / 1e6
-    return {"first_success_step": first, "steps_to_80pct": to80, "final_success": final,
+    return {"first_success_step": first, "steps_to_80pct": to80, "rounds_to_80pct": rounds80, "final_success": final,
             "train_success": train_success, "env_steps": steps, "wall_s": wall}
 
 
 if __name__ == "__main__":
     s = summary(sys.argv[1], int(sys.argv[2]) if len(sys.argv) > 2 else 10)
-    units = {"first_success_step": "steps", "steps_to_80pct": "steps", "final_success": "fraction",
+    units = {"first_success_step": "steps", "steps_to_80pct": "steps", "rounds_to_80pct": "rounds",
+             "final_success": "fraction",
              "train_success": "fraction",
              "env_steps": "steps", "wall_s": "s"}
     for k, v in s.items():

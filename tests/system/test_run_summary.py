@@ -13,25 +13,26 @@ from run_summary import summary  # noqa: E402
 from results import fewer_steps, higher, rank_test  # noqa: E402
 
 
-def make_db(path, second_round_ok):
+def make_db(path, second_round_ok, second_round_at=1001):
     db = sqlite3.connect(path)
     db.execute("CREATE TABLE episodes(actor_id INTEGER, episode_id INTEGER, success INTEGER, eval INTEGER,"
-               " run_env_steps INTEGER, utime INTEGER)")
+               " run_env_steps INTEGER, utime INTEGER, actor_env_steps INTEGER)")
     db.execute("CREATE TABLE records(is_demo INTEGER, step INTEGER)")
     db.execute("CREATE TABLE run_events(utime INTEGER, event TEXT, detail TEXT)")
     rows, t = [], 0
     # Training episodes: 2 of 4 reach the goal, the first at 200 steps.
     for steps, ok in [(100, 0), (200, 1), (300, 0), (400, 1)]:
         t += 1
-        rows.append((0, t, ok, 0, steps, t))
-    # Evaluation round 1 at 500 steps: 5/10. Round 2 at 1001..1010: second_round_ok of 10.
+        rows.append((0, t, ok, 0, steps, t, steps))
+    # Evaluation round 1 at 500 steps: 5/10. Round 2 at 1001..1010 by default (actor 1 at 1000 of its own
+    # steps throughout the round): second_round_ok of 10.
     for i, ok in enumerate([1, 1, 1, 1, 1, 0, 0, 0, 0, 0]):
         t += 1
-        rows.append((1, t, ok, 1, 500, t))
+        rows.append((1, t, ok, 1, 500, t, 250))
     for i in range(10):
         t += 1
-        rows.append((1, t, 1 if i < second_round_ok else 0, 1, 1001 + i, t))
-    db.executemany("INSERT INTO episodes VALUES(?,?,?,?,?,?)", rows)
+        rows.append((1, t, 1 if i < second_round_ok else 0, 1, second_round_at + i, t, 500))
+    db.executemany("INSERT INTO episodes VALUES(?,?,?,?,?,?,?)", rows)
     # 1,200 online steps (step 0 of an episode is its reset, not a step), 5 demo records.
     db.executemany("INSERT INTO records VALUES(?,?)", [(0, 1 + i % 40) for i in range(1200)] +
                    [(0, 0)] * 30 + [(1, 1)] * 5)
@@ -57,13 +58,16 @@ with tempfile.TemporaryDirectory() as tmp:
     make_db(os.path.join(tmp, "a.db"), 10)
     # Window of the last 10 evaluations after k of round 2 (all succeeding): round 1's last 10-k
     # plus k -> 5, 5, 5, 5, 5, 5, 6, 7, 8: >= 8 first at k = 8, step 1008.
-    check(summary(os.path.join(tmp, "a.db")), {"first_success_step": 200, "steps_to_80pct": 1008,
+    check(summary(os.path.join(tmp, "a.db")), {"first_success_step": 200, "steps_to_80pct": 1008, "rounds_to_80pct": 2,
           "final_success": 1.0, "train_success": 0.5, "env_steps": 1200, "wall_s": 60.0})
+    # The same round 2 at other run steps (the other actor trained on meanwhile): same round count.
+    make_db(os.path.join(tmp, "c.db"), 10, 1201)
+    check(summary(os.path.join(tmp, "c.db")), {"steps_to_80pct": 1208, "rounds_to_80pct": 2})
     make_db(os.path.join(tmp, "b.db"), 7)  # never 8 of the last 10; final 7/10
-    check(summary(os.path.join(tmp, "b.db")), {"steps_to_80pct": -1, "final_success": 0.7})
+    check(summary(os.path.join(tmp, "b.db")), {"steps_to_80pct": -1, "rounds_to_80pct": -1, "final_success": 0.7})
     empty = os.path.join(tmp, "empty.db")
     sqlite3.connect(empty).close()
-    check(summary(empty), {"first_success_step": -1, "steps_to_80pct": -1, "final_success": -1,
+    check(summary(empty), {"first_success_step": -1, "steps_to_80pct": -1, "rounds_to_80pct": -1, "final_success": -1,
           "train_success": -1, "env_steps": 0, "wall_s": 0})
 
     # results.py: two seeds of each of two variants -> per-seed rows, the mean rows, the rank test.
@@ -81,12 +85,12 @@ with tempfile.TemporaryDirectory() as tmp:
     for line in ["| lane | 0 | 200 | 1008 | 1.00 | 0.50 | 60 |", "| lane | 1 | 200 | -1 | 0.70 | 0.50 | 60 |",
                  "| **lane mean** | 2 seeds | 200 | 1008 (1/2 reached) | **0.85** | 0.50 | 60 |",
                  # Train success all 0.5: U = 4 ties x 1/2 = 2, every split ties too -> p = 1.
-                 # Steps to 80%: lane [1008, -1] vs other [-1, -1]: 1 + 1 + 0.5 + 0.5 = 3 of 4; splits
-                 # holding 1008: U = 3 (3 of 6), others U = 1 -> p = 1/2.
-                 "- lane vs other: train success: U = 2 of 4, p = 1.000; eval >= 80% at: U = 3 of 4, p = 0.500"]:
+                 # Rounds to 80%: lane [2, -1] vs other [-1, -1]: 1 + 1 + 0.5 + 0.5 = 3 of 4; splits
+                 # holding lane's 2: U = 3 (3 of 6), others U = 1 -> p = 1/2.
+                 "- lane vs other: train success: U = 2 of 4, p = 1.000; eval >= 80% in rounds: U = 3 of 4, p = 0.500"]:
         assert line in text, f"missing table row: {line}\n{text}"
     # A LaNE variant (lane_*) is compared with lane and with the non-LaNE variants, not ranked as ref
-    # against lane: lane [1008, -1] vs lane_x [1008]: 0.5 + 0 = 0.5 of 2.
+    # against lane; train success all 0.5: lane vs lane_x is 2 ties = 1 of 2.
     assert "- lane vs lane_x: train success: U = 1 of 2" in text, text
     assert "- lane_x vs other: " in text and "- lane_x vs lane:" not in text, text
     assert os.path.exists(os.path.join(out, "results", "toy_curves.png"))
