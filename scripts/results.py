@@ -95,6 +95,9 @@ def main():
         if not m or not os.path.exists(db):
             continue
         by_variant.setdefault(m.group(1), []).append((int(m.group(2)), db, summary(db)))
+    # LaNE first, then LaNE with changes, then ablations and baselines.
+    order = lambda v: (0 if v == "lane" else 1 if v.startswith("lane_") else 2, v)
+    by_variant = {v: by_variant[v] for v in sorted(by_variant, key=order)}
     os.makedirs(os.path.join(a.out, "results"), exist_ok=True)
     png = f"results/{a.task}_curves.png"
     fig, ax = plt.subplots(figsize=(7, 4))
