@@ -41,9 +41,8 @@ transition_t record(int actor, int64_t ep, int step, float x, float y, bool demo
   return t;
 }
 
-TEST(EmbedderService, BonusesStatusRejectAndResume) {
-  const std::string db = ::testing::TempDir() + "lane_embedder_service_test.db";
-  std::remove(db.c_str());
+// 2-d state features, a small model, a round every 20 env steps.
+EmbedderConfig small_state_config() {
   EmbedderConfig c;
   c.features = "state";
   c.state_dim = 2;
@@ -53,6 +52,13 @@ TEST(EmbedderService, BonusesStatusRejectAndResume) {
   c.embed_every = 20;
   c.embed_iters = 40;
   c.batch = 16;
+  return c;
+}
+
+TEST(EmbedderService, BonusesStatusRejectAndResume) {
+  const std::string db = ::testing::TempDir() + "lane_embedder_service_test.db";
+  std::remove(db.c_str());
+  EmbedderConfig c = small_state_config();
   c.db = db;
   auto bus = std::make_shared<MemoryBus>();
   MemoryTransport ts(bus), tc(bus);
@@ -258,15 +264,7 @@ TEST(Fit, ReplaysTheServiceScheduleOnARecordFile) {
       for (int t = 0; t <= 24; ++t) db.insert(record(0, ep, t, 0.04f * t, 0.01f * float(ep), false, false));
     db.insert(record(1, 9, 1, NAN, 0, false, false));
   }
-  EmbedderConfig c;
-  c.features = "state";
-  c.state_dim = 2;
-  c.action_dim = 2;
-  c.hidden = 16;
-  c.layers = 1;
-  c.embed_every = 20;
-  c.embed_iters = 40;
-  c.batch = 16;
+  EmbedderConfig c = small_state_config();
   Embedder e(to_options(c));
   RecordDb db(path);
   std::vector<int64_t> versions;
