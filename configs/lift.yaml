@@ -26,3 +26,4 @@ embedder:
   embed_iters: 1000
   alpha: 0.98
   r_e: 1.0                # |r_e| <= |r_live|
+  decoder: broadcast      # paper: MLP. Train success 0.64 vs 0.62 (MLP), 0.58 without the bonus (docs/DECISIONS.md)
