@@ -1,5 +1,6 @@
 # Stack (red cube on green cube) from pixels with 5 demonstrations: a longer horizon than lift
-# (57-step demos, 80-step episodes). Not tuned: lift's settings; no variant learns it in 20,000 steps
+# (57-step demos, 80-step episodes). Not tuned: lift's settings but the paper's MLP decoder
+# (lift's broadcast decoder is not measured on stack); no variant learns it in 20,000 steps
 # (docs/RESULTS.md, stack), first successes at 10-16k. Values not listed take the
 # defaults every binary prints with --help; the paper's settings are noted where we differ.
 run:
