@@ -14,6 +14,11 @@ int main(int argc, char** argv) {
   lane::add_common_options(app, common);
   int id = 0;
   app.add_option("--id", id, "actor id (0..63)")->check(CLI::Range(0, 63));
+  int64_t start_steps = 0;
+  app.add_option("--start-steps", start_steps,
+                 "training steps this actor id already has in the run (a restart or resume; scripts/lane reads "
+                 "them from the replay's DB)")
+      ->check(CLI::NonNegativeNumber);
   return lane::run_cli(app, argc, argv, [&] {
     lane::Config cfg;
     lane::EnvConfig env_cfg;
@@ -22,6 +27,7 @@ int main(int argc, char** argv) {
     lane::register_actor_config(cfg, &actor_cfg);
     lane::apply_config(cfg, common);
     actor_cfg.id = id;
+    actor_cfg.start_steps = start_steps;
     if (lane::config_check_only(common, "lane-actor")) return 0;
     lane::init_logging("actor-" + std::to_string(id), common.log_level);
     lane::install_stop_handlers();

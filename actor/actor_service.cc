@@ -29,10 +29,16 @@ void register_actor_config(Config& cfg, ActorConfig* c) {
   cfg.add("actor.seed_noise", &c->seed_noise, 0.0, 10.0, "std of the seeding-phase action noise");
   cfg.set_borrowing(true);
   cfg.add("run.seed", &c->seed, 0, int64_t(1) << 40, "seed of the run");
+  cfg.add("run.steps", &c->run_steps, 0, int64_t(1) << 40, "env-step budget of the run (0 = none)");
   cfg.add("learner.utd", &c->utd, 0.0, 1000.0, "learner updates per env step (0: unlimited, no pacing)");
   cfg.add("learner.learning_starts", &c->warmup_steps, 0, int64_t(1) << 40, "env steps before the first update");
   cfg.add("security.key_file", &c->key_file, "MAC key file for policies and control (empty: $LANE_KEY_FILE or none)");
   cfg.set_borrowing(false);
+}
+
+int64_t actor_step_share(int64_t run_steps, int count, int id) {
+  if (run_steps <= 0 || count <= 0) return 0;
+  return run_steps / count + (id < run_steps % count ? 1 : 0);
 }
 
 ActorService::ActorService(Node& node, std::unique_ptr<Env> env, const ActorConfig& cfg)
@@ -42,7 +48,9 @@ ActorService::ActorService(Node& node, std::unique_ptr<Env> env, const ActorConf
       key_(MacKey::load(cfg.key_file)),
       outbox_(OutboxOptions{cfg.id, now_us(), static_cast<size_t>(cfg.outbox_capacity), cfg.resend_timeout_s}),
       heartbeat_(node, "actor"),
-      next_eval_at_(cfg.eval_every > 0 ? cfg.eval_every : -1),
+      share_(actor_step_share(cfg.run_steps, cfg.count, cfg.id)),
+      next_eval_at_(cfg.eval_every > 0 ? (cfg.start_steps / cfg.eval_every + 1) * cfg.eval_every : -1),
+      episode_counter_(cfg.start_steps),  // episode seeds of a restarted actor differ from its first ones
       epoch_(outbox_.options().actor_epoch),
       rng_(static_cast<uint32_t>(cfg.seed * 1000003 + cfg.id * 7919 + 17)) {
   node_.subscribe<policy_chunk_t>(channel::kPolicy, [this](const policy_chunk_t& c) { on_policy_chunk(c); },
@@ -50,6 +58,7 @@ ActorService::ActorService(Node& node, std::unique_ptr<Env> env, const ActorConf
   node_.subscribe<ack_t>(channel::kAck, [this](const ack_t& a) { outbox_.on_ack(a); }, channel::kSmallQueue);
   node_.subscribe<control_t>(channel::kControl, [this](const control_t& c) { on_control(c); }, channel::kSmallQueue);
   node_.subscribe<stats_t>(channel::kStats, [this](const stats_t& s) { on_learner_stats(s); }, channel::kSmallQueue);
+  n_.env_steps = cfg.start_steps;
   heartbeat_.set_state("running");
 }
 
@@ -207,6 +216,7 @@ void ActorService::run_episode(bool eval) {
   for (;;) {
     if (!eval) wait_for_learner();
     if (stop_requested() || shutdown_) return;
+    if (!eval && at_share()) return;  // the budget ends mid-episode: no LANE_EPISODE for the cut one
     Action a = choose_action(obs, eval);
     StepResult r = env_->step(a);
     ++len;
@@ -242,14 +252,29 @@ bool ActorService::drain(double timeout_s) {
 }
 
 int ActorService::run() {
-  spdlog::info("actor {} on task {} (epoch {})", cfg_.id, env_->task(), epoch_);
+  spdlog::info("actor {} on task {} (epoch {}, from step {}, share {})", cfg_.id, env_->task(), epoch_,
+               n_.env_steps, share_);
+  bool held = false;
   while (!stop_requested() && !shutdown_) {
     if (cfg_.max_steps > 0 && n_.env_steps >= cfg_.max_steps) break;
     bool scheduled = next_eval_at_ > 0 && n_.env_steps >= next_eval_at_;
     if ((scheduled || eval_requested_) && policy_) {
       eval_requested_ = false;
       if (scheduled) next_eval_at_ += cfg_.eval_every;
+      heartbeat_.set_state("evaluating");
       for (int i = 0; i < cfg_.eval_episodes && !stop_requested() && !shutdown_; ++i) run_episode(true);
+      heartbeat_.set_state(held ? "done" : "running");
+      heartbeat_.tick(true);  // lane-monitor asks a holding actor for more rounds when it shows "done"
+      continue;
+    }
+    if (at_share()) {  // the run's budget: hold, keep acking and evaluating until shutdown
+      if (!held) {
+        held = true;
+        spdlog::info("took its share of the run's budget ({} steps); holding", share_);
+        heartbeat_.set_state("done");
+        heartbeat_.tick(true);
+      }
+      pump(50);
       continue;
     }
     run_episode(false);

@@ -33,6 +33,11 @@ struct ActorConfig {
   int eval_every = 1000;         // env steps of this actor between evaluation rounds (0 = off)
   int eval_episodes = 5;         // episodes per evaluation round of this actor
   int64_t max_steps = 0;         // stop after this many training steps (0 = run until stopped)
+  int64_t run_steps = 0;         // run.steps: the run's step budget (0 = none); this actor takes
+                                 // its share (actor_step_share), then holds: no more training
+                                 // steps, evaluations on request, until shutdown
+  int64_t start_steps = 0;       // training steps this actor id already has in the run (stored
+                                 // by the replay; scripts/lane passes them on every start)
   int outbox_capacity = 4096;
   double resend_timeout_s = 0.5;
   bool sync_with_learner = true; // pace the env to the learner's updates (update-to-data ratio)
@@ -44,8 +49,12 @@ struct ActorConfig {
   std::string key_file;          // security.key_file: MAC key for policies and control
 };
 
-// Registers actor.* (and the shared run.seed, security.key_file, learner.utd) keys.
+// Registers actor.* (and the shared run.seed, run.steps, security.key_file, learner.utd) keys.
 void register_actor_config(Config& cfg, ActorConfig* c);
+
+// Actor `id`'s share of a run budget of `run_steps` env steps split over `count` actors: the
+// shares differ by at most one and sum to run_steps (0 when run_steps is 0: no budget).
+int64_t actor_step_share(int64_t run_steps, int count, int id);
 
 struct ActorCounters {
   int64_t env_steps = 0;         // training steps taken (published)
@@ -61,7 +70,8 @@ class ActorService {
  public:
   ActorService(Node& node, std::unique_ptr<Env> env, const ActorConfig& cfg);
 
-  // Runs until stop_requested(), a "shutdown" control, or max_steps. Returns 0.
+  // Runs until stop_requested(), a "shutdown" control, or max_steps (holding once its share of
+  // run_steps is taken). Returns 0.
   int run();
   // One episode (training or evaluation). Exposed for tests.
   void run_episode(bool eval);
@@ -74,6 +84,7 @@ class ActorService {
   const Outbox& outbox() const { return outbox_; }
 
  private:
+  bool at_share() const { return share_ > 0 && n_.env_steps >= share_; }
   void pump(int timeout_ms);            // handle messages, send due records, heartbeat, stats
   void wait_for_learner();
   void send_due();
@@ -99,6 +110,7 @@ class ActorService {
   bool eval_requested_ = false;
   bool paused_ = false;
   bool shutdown_ = false;
+  int64_t share_;                       // training steps this actor id takes in the run (0 = no limit)
   int64_t next_eval_at_;
   int64_t episode_counter_ = 0;
   int64_t episode_id_ = 0;

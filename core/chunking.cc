@@ -18,9 +18,12 @@ std::vector<std::pair<size_t, size_t>> chunk_ranges(size_t total, size_t chunk_s
 
 Reassembler::Result Reassembler::add(int64_t id, int index, int count, int64_t total,
                                      const uint8_t* data, size_t size, double now_s) {
+  // Bounds before anything is allocated: a chunk table of `count` entries is made on the first
+  // chunk, so count is bounded by max_chunks and by total (every chunk but a lone empty one
+  // carries a byte).
   if (count <= 0 || index < 0 || index >= count || total < 0 ||
       static_cast<size_t>(total) > max_total_ || static_cast<int64_t>(size) > total ||
-      (count > 1 && size == 0))
+      static_cast<size_t>(count) > max_chunks_ || (count > 1 && count > total) || (count > 1 && size == 0))
     return Result::kRejected;
   auto it = open_.find(id);
   if (it == open_.end()) {

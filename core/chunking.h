@@ -21,8 +21,10 @@ class Reassembler {
  public:
   enum class Result { kIncomplete, kComplete, kDuplicate, kRejected };
 
-  explicit Reassembler(size_t max_total_bytes = size_t(1) << 30, size_t max_open = 64)
-      : max_total_(max_total_bytes), max_open_(max_open) {}
+  // Limits on what a (possibly hostile) sender can make this receiver hold: bytes of one
+  // payload, chunks of one payload, payloads open at once (the oldest is dropped for a new one).
+  explicit Reassembler(size_t max_total_bytes = size_t(1) << 30, size_t max_open = 64, size_t max_chunks = 65536)
+      : max_total_(max_total_bytes), max_open_(max_open), max_chunks_(max_chunks) {}
 
   // Adds one chunk; kRejected when index/count/total are inconsistent with earlier chunks of
   // the same id or out of bounds. `now_s` is any monotonic clock in seconds.
@@ -49,6 +51,7 @@ class Reassembler {
   };
   size_t max_total_;
   size_t max_open_;
+  size_t max_chunks_;
   std::map<int64_t, Partial> open_;
 };
 

@@ -23,6 +23,13 @@ bool Heartbeat::tick(bool force) {
   hb.uptime_s = now - start_s_;
   hb.detail = detail_;
   node_.publish(channel::kHeartbeat, hb);
+  // Received messages this process could not decode, per channel, once any were.
+  const auto& rejected = node_.decode_error_counts();
+  if (!rejected.empty()) {
+    std::vector<std::pair<std::string, double>> v;
+    for (auto& [ch, n] : rejected) v.emplace_back("rejected_" + ch, double(n));
+    publish_stats(node_, role_, v);
+  }
   return true;
 }
 

@@ -1,5 +1,7 @@
 // Periodic LANE_HEARTBEAT and LANE_STATS publisher for a service. tick() is cheap; call it in
-// every loop iteration. Not thread-safe (uses the service's Node).
+// every loop iteration. With every heartbeat, once the Node rejected any received message, it
+// also publishes LANE_STATS `rejected_<channel>` (messages that did not decode, per channel).
+// Not thread-safe (uses the service's Node).
 #pragma once
 
 #include <string>

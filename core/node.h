@@ -53,7 +53,13 @@ class Node {
         [this, handler = std::move(handler)](const std::string& ch, const uint8_t* data, size_t size) {
           if (pending_error_) return;
           T msg;
-          if (msg.decode(data, 0, static_cast<int>(size)) < 0) {
+          int rc = -1;
+          try {  // the decoders are bounded (lcmtypes/harden_decoders.cmake); this is the backstop
+            rc = size > size_t(INT32_MAX) ? -1 : msg.decode(data, 0, static_cast<int>(size));
+          } catch (...) {
+            rc = -1;
+          }
+          if (rc < 0) {
             ++decode_errors_[ch];
             return;
           }
@@ -89,6 +95,9 @@ class Node {
     auto it = decode_errors_.find(channel);
     return it == decode_errors_.end() ? 0 : it->second;
   }
+  // Received messages that did not decode, per channel (heartbeat.h publishes them as
+  // `rejected_<channel>` in LANE_STATS).
+  const std::map<std::string, uint64_t>& decode_error_counts() const { return decode_errors_; }
   uint64_t publish_errors() const { return publish_errors_; }
 
  private:

@@ -9,9 +9,12 @@ foreach(f ${LANE_LCM_FILES})
   list(APPEND cpp_headers ${cpp_dir}/lane/${n}.hpp)
   list(APPEND java_sources ${java_dir}/lane/${n}.java)
 endforeach()
+# lcm-gen's C++ decoders, then every length they read bounded before anything is allocated
+# (harden_decoders.cmake).
 add_custom_command(OUTPUT ${cpp_headers}
   COMMAND ${LCM_GEN} -x --cpp-hpath ${cpp_dir} ${LANE_LCM_FILES}
-  DEPENDS ${LANE_LCM_FILES} COMMENT "lcm-gen C++")
+  COMMAND ${CMAKE_COMMAND} -DDIR=${cpp_dir} -P ${CMAKE_CURRENT_SOURCE_DIR}/harden_decoders.cmake
+  DEPENDS ${LANE_LCM_FILES} ${CMAKE_CURRENT_SOURCE_DIR}/harden_decoders.cmake COMMENT "lcm-gen C++ (hardened decoders)")
 add_custom_command(OUTPUT ${java_sources}
   COMMAND ${LCM_GEN} -j --jpath ${java_dir} ${LANE_LCM_FILES}
   DEPENDS ${LANE_LCM_FILES} COMMENT "lcm-gen Java")

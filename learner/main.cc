@@ -12,13 +12,15 @@
 namespace {
 
 void register_options(lane::Config& cfg, lane::learner::LearnerOptions& o, std::string* db, std::string* key,
-                      int* threads) {
+                      int* threads, int64_t* run_steps) {
   cfg.add("learner.db", db, "run database (checkpoints, metrics); --db overrides");
   cfg.add("learner.utd", &o.utd, 0.0, 1000.0, "max updates per online env step (paper 1; 0: unlimited)");
   cfg.add("learner.learning_starts", &o.learning_starts, 0, INT64_MAX, "online env steps before SAC updates");
   cfg.add("learner.publish_every", &o.publish_every, 0, 1 << 30, "updates between LANE_POLICY versions");
   cfg.add("learner.checkpoint_every", &o.checkpoint_every, 0, 1 << 30, "updates between checkpoints");
   cfg.add("learner.keep_checkpoints", &o.keep_checkpoints, 1, 1000, "checkpoints kept in the run DB");
+  cfg.add("learner.keep_policies", &o.keep_policies, 1, 100000,
+          "newest published policies kept in the run DB (the best-evaluated one is kept too)");
   cfg.add("learner.demo_fraction", &o.demo_fraction, -1.0, 1.0,
           "demo fraction p_d requested per batch (< 0: the replay's, possibly annealed)");
   cfg.add("learner.prioritized", &o.prioritized, "prioritized replay: PER batches, |TD| priorities back (MoDem)");
@@ -26,7 +28,8 @@ void register_options(lane::Config& cfg, lane::learner::LearnerOptions& o, std::
   cfg.add("learner.stats_period_s", &o.stats_period_s, 0.01, 3600.0, "LANE_STATS / metrics period");
   cfg.add("learner.prefetch", &o.prefetch, 1, 64, "batch requests kept in flight");
   cfg.add("learner.threads", threads, 1, 64, "threads of the numeric kernels");
-  // The learner owns security.* (and run.*, sac_config.cc): every service reads them, one checks them.
+  // The learner owns security.* and run.* (run.seed: sac_config.cc): every service reads them, one checks them.
+  cfg.add("run.steps", run_steps, 0, INT64_MAX, "env-step budget of the run (0 = none; the actors take shares)");
   cfg.add("security.key_file", key, "MAC key file for LANE_POLICY / LANE_CONTROL (else $LANE_KEY_FILE)");
 }
 
@@ -46,9 +49,10 @@ int main(int argc, char** argv) {
     int64_t seed = 1;
     std::string db = "lane.db", key_file;
     int threads = 2;
+    int64_t run_steps = 0;
     bool render = true;
     lane::learner::register_sac_config(cfg, sac, &seed, &render);
-    register_options(cfg, o, &db, &key_file, &threads);
+    register_options(cfg, o, &db, &key_file, &threads, &run_steps);
     lane::apply_config(cfg, common);
     lane::learner::finish_sac_config(sac, render);
     sac.seed = uint64_t(seed);

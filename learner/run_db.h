@@ -26,8 +26,9 @@ class RunDb {
   // Inserts a checkpoint and prunes to the newest `keep`, in one transaction.
   void save_checkpoint(const CheckpointRow& row, int keep);
   std::optional<CheckpointRow> latest_checkpoint();
-  // The published policy that goes with a checkpoint (core/policy_store.h), same keep.
+  // Every published policy (core/policy_store.h): the newest `keep` and the best are kept.
   void save_policy(const PolicyRow& row, int keep) { lane::save_policy(db_, row, keep); }
+  int64_t newest_policy_version() { return lane::newest_policy_version(db_); }
   int64_t checkpoint_count();
   void write_metrics(int64_t utime, int64_t updates, const std::vector<std::pair<std::string, double>>& values);
 

@@ -27,7 +27,8 @@ LearnerService::LearnerService(Node& node, Db& db, const SacConfig& sac, const L
   if (auto row = db_.latest_checkpoint()) {
     agent_->load_state(row->state);  // nn::FormatError: config does not match the checkpoint
     env_steps_ = row->env_steps;
-    policy_version_ = row->policy_version;
+    // Versions never repeat: a checkpoint older than the newest stored policy continues after it.
+    policy_version_ = std::max(row->policy_version, db_.newest_policy_version());
     resumed_ = true;
     spdlog::info("resumed from checkpoint {} (updates {}, env steps {}, policy v{})", row->id, row->updates,
                  row->env_steps, row->policy_version);
@@ -68,6 +69,7 @@ void LearnerService::on_control(const control_t& c) {
 void LearnerService::publish_policy() {
   ++policy_version_;
   published_ = agent_->policy_bytes();
+  db_.save_policy({policy_version_, now_us(), agent_->updates(), env_steps_, published_}, o_.keep_policies);
   int chunks = publisher_.publish(policy_version_, published_);
   spdlog::debug("published policy v{} ({} chunks)", policy_version_, chunks);
 }
@@ -81,7 +83,6 @@ void LearnerService::checkpoint() {
   r.policy_version = policy_version_;
   r.state = agent_->save_state();
   db_.save_checkpoint(r, o_.keep_checkpoints);
-  if (!published_.empty()) db_.save_policy({policy_version_, r.utime, r.updates, r.env_steps, published_}, o_.keep_checkpoints);
   spdlog::info("checkpoint at update {} ({} bytes)", r.updates, r.state.size());
 }
 

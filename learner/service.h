@@ -30,6 +30,7 @@ struct LearnerOptions {
   int publish_every = 100;         // updates between LANE_POLICY versions
   int checkpoint_every = 1000;     // updates between checkpoints
   int keep_checkpoints = 3;
+  int keep_policies = 10;          // published policies kept in the run DB (besides the best)
   float demo_fraction = -1;        // requested p_d; < 0: the replay's configured / annealed one
   bool prioritized = false;        // PER batches + |TD| priorities back to the replay
   int bc_steps = 0;                // MoDem BC pretraining updates on demo-only batches (0: off)

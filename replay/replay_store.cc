@@ -132,6 +132,12 @@ void ReplayStore::load() {
   while (a.step()) tracker_.restore(static_cast<int32_t>(a.col_int(0)), a.col_int(1), a.col_int(2));
   Stmt m = db.prepare("SELECT value FROM replay_meta WHERE key='online_ingested'");
   if (m.step()) online_ingested_ = m.col_int(0);
+  Stmt per = db.prepare("SELECT key, value FROM replay_meta WHERE key LIKE 'online_steps_actor_%'");
+  while (per.step()) {
+    const std::string key = per.col_text(0);
+    online_by_actor_[static_cast<int32_t>(std::stol(key.substr(std::string("online_steps_actor_").size())))] =
+        per.col_int(1);
+  }
   c_.committed = static_cast<uint64_t>(index_.records());
   if (index_.online_set().size() > static_cast<size_t>(o_.capacity)) {
     Transaction tx(db);
@@ -230,7 +236,13 @@ void ReplayStore::commit() {
     ++c_.committed;
     created.clear();
     index_record(id, meta_of(r), &created);
-    for (int64_t t : created) new_online += !index_.tuple(t)->demo;
+    int64_t online = 0;
+    for (int64_t t : created) online += !index_.tuple(t)->demo;
+    if (online > 0) {
+      new_online += online;
+      online_by_actor_[r.actor_id] += online;
+      dirty_actor_counts_.insert(r.actor_id);
+    }
   }
   for (const Mark& m : marks_) tracker_.mark(m.actor, m.epoch, m.seq);
   online_ingested_ += new_online;
@@ -239,6 +251,9 @@ void ReplayStore::commit() {
   for (const SeqTracker::Ack& a : tracker_.take_changed())
     put_ack_->bind(1, a.actor_id).bind(2, a.actor_epoch).bind(3, a.acked_seq).run();
   put_meta_->bind(1, std::string("online_ingested")).bind(2, online_ingested_).run();
+  for (int32_t a : dirty_actor_counts_)
+    put_meta_->bind(1, "online_steps_actor_" + std::to_string(a)).bind(2, online_by_actor_[a]).run();
+  dirty_actor_counts_.clear();
   tx.commit();
   ++c_.commits;
   queue_.clear();

@@ -7,6 +7,8 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
+#include <set>
 #include <memory>
 #include <random>
 #include <string>
@@ -78,6 +80,13 @@ class ReplayStore {
   const TupleIndex& index() const { return index_; }
   const RecordShape& shape() const { return shape_; }
   int64_t online_ingested() const { return online_ingested_; }
+  // Online transitions stitched from one actor id's records, over the whole run (every epoch;
+  // durable in replay_meta as online_steps_actor_<id>): where a restarted actor resumes its
+  // share of the run's step budget.
+  int64_t online_ingested(int32_t actor_id) const {
+    auto it = online_by_actor_.find(actor_id);
+    return it == online_by_actor_.end() ? 0 : it->second;
+  }
   RecordDb& records() { return rdb_; }
   const ReplayOptions& options() const { return o_; }
 
@@ -112,6 +121,8 @@ class ReplayStore {
   std::unordered_set<int64_t> dirty_prio_;   // tuple ids
   double dirty_since_s_ = -1;
   int64_t online_ingested_ = 0;
+  std::map<int32_t, int64_t> online_by_actor_;
+  std::set<int32_t> dirty_actor_counts_;
 
   std::unique_ptr<Stmt> obs_, del_record_, del_bonus_, del_prio_, put_bonus_, put_prio_, put_ack_, put_meta_;
 };

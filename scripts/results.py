@@ -2,11 +2,17 @@
 """Writes one task's section of docs/RESULTS.md from the run databases of `lane bench-learning`:
 a table (first success step, step at which eval success >= 80%, final success, training-episode
 success, wall time; per seed and mean per variant) and the mean learning curves per variant as a PNG.
-Usage: results.py --task T --demos N --steps S --out docs [--command TEXT] runs/bench-T-<variant>-s<seed> ...
+Every run's summary and evaluation curve is also kept in docs/results/<task>_runs.jsonl (one JSON
+object per run, replaced when the run is given again), and the section is written from that
+record: variants and seeds of earlier benches stay in the table when their run directories are
+gone (runs/ is not in git) or were not rerun. Rows carried over from tables written before the
+record existed have no curve and no rounds_to_80pct (null).
+Usage: results.py --task T --demos N --steps S --out docs [--command TEXT] [runs/bench-T-<variant>-s<seed> ...]
 --command: how the runs were made (default: the `lane bench-learning` command of these arguments)."""
 import argparse
 import datetime
 import itertools
+import json
 import os
 import re
 import sqlite3
@@ -73,7 +79,11 @@ def comparison(by_variant):
             parts = []
             for k, name, better in [("train_success", "train success", higher),
                                     ("rounds_to_80pct", "eval >= 80% in rounds", fewer_steps)]:
-                u, n, p = rank_test(values(ref, k), values(v, k), better)
+                a, b = values(ref, k), values(v, k)
+                if None in a or None in b:
+                    parts.append(f"{name}: not recorded for every run")
+                    continue
+                u, n, p = rank_test(a, b, better)
                 parts.append(f"{name}: U = {u:g} of {n}, p = {p:.3f}")
             lines.append(f"- {ref} vs {v}: " + "; ".join(parts))
     return lines
@@ -86,19 +96,34 @@ def main():
     ap.add_argument("--steps", type=int, required=True)
     ap.add_argument("--out", required=True)
     ap.add_argument("--command", help="how the runs were made (markdown)")
-    ap.add_argument("runs", nargs="+")
+    ap.add_argument("runs", nargs="*")
     a = ap.parse_args()
-    by_variant = {}
+    os.makedirs(os.path.join(a.out, "results"), exist_ok=True)
+    record = os.path.join(a.out, "results", f"{a.task}_runs.jsonl")
+    entries = {}
+    if os.path.exists(record):
+        for line in open(record):
+            if line.strip():
+                e = json.loads(line)
+                entries[e["run"]] = e
     for r in a.runs:
         m = re.search(r"bench-[^-]+-(.+)-s(\d+)$", r.rstrip("/"))
         db = os.path.join(r, "lane.db")
         if not m or not os.path.exists(db):
             continue
-        by_variant.setdefault(m.group(1), []).append((int(m.group(2)), db, summary(db)))
+        name = os.path.basename(r.rstrip("/"))
+        entries[name] = {"run": name, "variant": m.group(1), "seed": int(m.group(2)), "demos": a.demos,
+                         "steps": a.steps, "summary": summary(db), "curve": eval_curve(db)}
+    with open(record, "w") as f:
+        for e in sorted(entries.values(), key=lambda e: (e["variant"], e["seed"], e["steps"], e["demos"])):
+            f.write(json.dumps(e, sort_keys=True) + "\n")
+    by_variant = {}
+    for e in entries.values():
+        if e["demos"] == a.demos and e["steps"] == a.steps:
+            by_variant.setdefault(e["variant"], []).append((e["seed"], e["curve"], e["summary"]))
     # LaNE first, then LaNE with changes, then ablations and baselines.
     order = lambda v: (0 if v == "lane" else 1 if v.startswith("lane_") else 2, v)
     by_variant = {v: by_variant[v] for v in sorted(by_variant, key=order)}
-    os.makedirs(os.path.join(a.out, "results"), exist_ok=True)
     png = f"results/{a.task}_curves.png"
     fig, ax = plt.subplots(figsize=(7, 4))
     lines = [f"## {a.task}: {a.demos} demo(s), {a.steps} env steps",
@@ -113,7 +138,7 @@ def main():
              "| --- | --- | --- | --- | --- | --- | --- |"]
     for v, rs in by_variant.items():
         rs.sort()
-        for seed, db, s in rs:
+        for seed, _, s in rs:
             lines.append(f"| {v} | {seed} | {s['first_success_step']} | {s['steps_to_80pct']} | "
                          f"{s['final_success']:.2f} | {s['train_success']:.2f} | {s['wall_s']:.0f} |")
         n = len(rs)
@@ -124,7 +149,9 @@ def main():
                      f"**{mean('final_success'):.2f}** | {mean('train_success'):.2f} | {mean('wall_s'):.0f} |")
         # Mean curve on a common grid of env steps, ending at the final evaluation (taken a few
         # steps past the budget, when the actors stop).
-        curves = [eval_curve(db) for _, db, _ in rs]
+        curves = [c for _, c, _ in rs if c is not None]
+        if not curves:
+            continue
         grid = list(range(0, a.steps + 1, max(1, a.steps // 40)))
         last_x = max((xs[-1] for xs, _ in curves if xs), default=0)
         if last_x > grid[-1]:
@@ -139,11 +166,12 @@ def main():
                         last = y
                 vals.append(last)
             mean_curve.append(sum(vals) / len(vals))
-        ax.plot(grid, mean_curve, label=f"{v} ({n} seeds)")
+        ax.plot(grid, mean_curve, label=f"{v} ({len(curves)} seeds)")
     ax.set(xlabel="env steps", ylabel="eval success (mean over seeds)", ylim=(-0.05, 1.05),
            title=f"{a.task}, {a.demos} demo(s)")
     ax.grid(alpha=0.3)
-    ax.legend()
+    if ax.lines:
+        ax.legend()
     fig.tight_layout()
     fig.savefig(os.path.join(a.out, png), dpi=100)
     lines += comparison(by_variant)

@@ -7,7 +7,11 @@ actor's first round: two runs reaching 80% in the same round tie, whatever steps
 -1 if never), final_success (success of the last 10 evaluation episodes),
 train_success (fraction of the training episodes, exploring policy, that reached the goal: a
 learning-speed measure over the whole budget with one-episode resolution; -1 if none),
-env_steps, wall_s.   Usage: run_summary.py lane.db [window]"""
+env_steps (online env steps stored by the replay over the whole run, resumes included),
+wall_s (running time: the sum over the run's segments, each from its start or resume to its last
+sign of life, the monitor's alive mark or the end; the gaps between a stop and a resume are not
+counted), best_policy_version and best_policy_success (the best-evaluated stored policy; -1 if
+none).   Usage: run_summary.py lane.db [window]"""
 import json
 import sqlite3
 import sys
@@ -38,16 +42,33 @@ def summary(db_path, window=10):
     train = [ok for _, ok, ev, *_ in eps if not ev]
     train_success = sum(train) / len(train) if train else -1.0
     steps = max([s for s, *_ in eps], default=0)
-    if has("records"):
+    stored = db.execute("SELECT value FROM replay_meta WHERE key='online_ingested'").fetchone() \
+        if has("replay_meta") else None
+    if stored:  # the replay's count: evicted transitions included
+        steps = max(steps, stored[0])
+    elif has("records"):
         online = db.execute("SELECT COUNT(*) FROM records WHERE is_demo=0 AND step>0").fetchone()[0]
         steps = max(steps, online)
-    wall = 0.0
-    if has("run_events"):
-        ev = db.execute("SELECT MIN(CASE WHEN event='start' THEN utime END), MAX(CASE WHEN event='end' THEN utime END) FROM run_events").fetchone()
-        if ev[0] and ev[1]:
-            wall = (ev[1] - ev[0]) / 1e6
+    wall = wall_seconds(db) if has("run_events") else 0.0
+    best = db.execute("SELECT policy_version, success FROM best_policy WHERE id=1").fetchone() \
+        if has("best_policy") else None
     return {"first_success_step": first, "steps_to_80pct": to80, "rounds_to_80pct": rounds80, "final_success": final,
-            "train_success": train_success, "env_steps": steps, "wall_s": wall}
+            "train_success": train_success, "env_steps": steps, "wall_s": wall,
+            "best_policy_version": best[0] if best else -1, "best_policy_success": best[1] if best else -1.0}
+
+
+def wall_seconds(db):
+    """Running time: each segment runs from a 'start' / 'resume' event to the last 'alive' or 'end'
+    event before the next segment starts."""
+    events = db.execute("SELECT utime, event FROM run_events ORDER BY utime").fetchall()
+    starts = [t for t, e in events if e in ("start", "resume")]
+    total = 0.0
+    for i, t0 in enumerate(starts):
+        t1 = starts[i + 1] if i + 1 < len(starts) else float("inf")
+        ends = [t for t, e in events if e in ("alive", "end") and t0 <= t < t1]
+        if ends:
+            total += (max(ends) - t0) / 1e6
+    return total
 
 
 if __name__ == "__main__":
@@ -55,6 +76,7 @@ if __name__ == "__main__":
     units = {"first_success_step": "steps", "steps_to_80pct": "steps", "rounds_to_80pct": "rounds",
              "final_success": "fraction",
              "train_success": "fraction",
-             "env_steps": "steps", "wall_s": "s"}
+             "env_steps": "steps", "wall_s": "s", "best_policy_version": "version",
+             "best_policy_success": "fraction"}
     for k, v in s.items():
         print(json.dumps({"bench": "run", "name": k, "value": v, "unit": units[k]}))

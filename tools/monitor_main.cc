@@ -1,7 +1,8 @@
 // lane-monitor: `status` prints the heartbeats of a running system; `watch` records episodes and
-// embedder status into the run DB, shows the live progress line, and with --budget ends the run:
-// once the actors reported that many env steps it asks them for a final evaluation, waits for
-// the evaluation episodes and exits 0 (scripts/lane then stops everything).
+// embedder status into the run DB, shows the live progress line, marks the best policy, and with
+// --budget ends the run: once the replay stored that many online env steps (over the whole run,
+// resumes included) it asks the actors for a final evaluation, waits for the evaluation episodes
+// and exits 0 (scripts/lane then stops everything).
 #include <unistd.h>
 
 #include <cstdio>
@@ -31,28 +32,41 @@ int status(Node& node, double wait_s) {
 }
 
 int watch(Node& node, const std::string& db, int64_t budget, int final_eval, double eval_timeout_s,
-          const std::string& key_file) {
+          const std::string& key_file, int best_min_episodes) {
   auto key = MacKey::load(key_file);
-  RunMonitor m(node, db, final_eval > 0 ? final_eval : 10);
+  RunMonitor m(node, db, final_eval > 0 ? final_eval : 10, best_min_episodes);
   bool tty = isatty(STDERR_FILENO);
-  double last_print = 0;
-  double eval_sent = -1;
-  int eval_before = 0;
+  double last_print = 0, last_poll = 0;
+  double eval_sent = -1, eval_asked = -1;
+  int eval_before = 0, eval_seen = 0;
   while (!stop_requested()) {
     node.spin_once(200);
     double now = mono_s();
+    if (now - last_poll >= 0.5) {
+      last_poll = now;
+      m.poll_db();
+    }
     if (now - last_print >= (tty ? 1.0 : 10.0)) {
       last_print = now;
       std::fprintf(stderr, tty ? "\r%s\033[K" : "%s\n", m.progress_line(budget).c_str());
     }
-    if (budget > 0 && eval_sent < 0 && m.env_steps() >= budget) {
+    if (budget > 0 && eval_sent < 0 && m.budget_spent(budget)) {
       if (final_eval <= 0) break;
-      eval_before = m.eval_episodes();
+      eval_before = eval_seen = m.eval_episodes();
       publish_control(node, "evaluate", "actor", key);
-      eval_sent = now;
+      eval_sent = eval_asked = now;
     }
     if (eval_sent >= 0) {
       if (m.eval_episodes() - eval_before >= final_eval) break;
+      if (m.eval_episodes() != eval_seen) {
+        eval_seen = m.eval_episodes();
+        eval_asked = now;
+      } else if ((m.actors_holding() && now - eval_asked > 3) || now - eval_asked > 60) {
+        // Another round from actors done with the budget (a round may hold fewer episodes than
+        // the final evaluation), or the request was lost: ask again.
+        publish_control(node, "evaluate", "actor", key);
+        eval_asked = now;
+      }
       if (now - eval_sent > eval_timeout_s) {
         std::fprintf(stderr, "\nlane-monitor: final evaluation incomplete after %.0f s\n", eval_timeout_s);
         return 1;
@@ -87,12 +101,15 @@ int main(int argc, char** argv) {
   w->add_option("--final-eval", final_eval, "evaluation episodes to wait for at the end")->check(CLI::Range(0, 1000));
   w->add_option("--eval-timeout", eval_timeout, "seconds to wait for them")->check(CLI::PositiveNumber);
   w->add_option("--key-file", key_file, "MAC key for control messages (default $LANE_KEY_FILE)");
+  int best_min = 5;
+  w->add_option("--best-min-episodes", best_min, "evaluation episodes a policy version needs to be the best")
+      ->check(CLI::Range(1, 100000));
   return lane::run_cli(app, argc, argv, [&] {
     lane::init_logging("lane-monitor", common.log_level);
     lane::install_stop_handlers();
     auto t = lane::make_lcm_transport(lane::lcm_url(common));
     lane::Node node(*t, "monitor");
     if (*st) return lane::status(node, wait_s);
-    return lane::watch(node, db, budget, final_eval, eval_timeout, key_file);
+    return lane::watch(node, db, budget, final_eval, eval_timeout, key_file, best_min);
   });
 }

@@ -9,8 +9,8 @@
 
 namespace lane {
 
-RunMonitor::RunMonitor(Node& node, const std::string& db_path, int eval_window)
-    : node_(node), eval_window_(eval_window) {
+RunMonitor::RunMonitor(Node& node, const std::string& db_path, int eval_window, int best_min_episodes)
+    : node_(node), eval_window_(eval_window), best_min_episodes_(best_min_episodes) {
   if (!db_path.empty()) {
     db_ = std::make_unique<Db>(db_path);
     db_->exec(
@@ -25,7 +25,15 @@ RunMonitor::RunMonitor(Node& node, const std::string& db_path, int eval_window)
     db_->exec(
         "CREATE TABLE IF NOT EXISTS heartbeats(sender TEXT PRIMARY KEY, role TEXT NOT NULL, first_utime INTEGER NOT NULL,"
         " last_utime INTEGER NOT NULL, count INTEGER NOT NULL, last_state TEXT NOT NULL, last_detail TEXT NOT NULL)");
+    db_->exec("CREATE TABLE IF NOT EXISTS run_events(utime INTEGER, event TEXT, detail TEXT)");
     check_schema_version(*db_, "monitor", 1);
+    load_history();
+    best_ = load_best_policy(*db_);
+    Stmt a = db_->prepare("INSERT INTO run_events(utime, event, detail) VALUES(?, 'alive', 'lane-monitor')");
+    a.bind(1, now_us()).run();
+    alive_rowid_ = db_->last_insert_id();
+    alive_s_ = mono_s();
+    poll_db();
   }
   node_.subscribe<episode_t>(channel::kEpisode, [this](const episode_t& e) { on_episode(e); }, channel::kSmallQueue);
   node_.subscribe<stats_t>(channel::kStats, [this](const stats_t& s) { on_stats(s); }, channel::kSmallQueue);
@@ -33,6 +41,50 @@ RunMonitor::RunMonitor(Node& node, const std::string& db_path, int eval_window)
                                channel::kSmallQueue);
   node_.subscribe<embedder_status_t>(channel::kEmbedder, [this](const embedder_status_t& e) { on_embedder(e); },
                                      channel::kSmallQueue);
+}
+
+void RunMonitor::load_history() {
+  Stmt n = db_->prepare("SELECT COUNT(*), COALESCE(MAX(policy_version), -1) FROM episodes WHERE eval=1");
+  if (n.step()) {
+    eval_count_ = static_cast<int>(n.col_int(0));
+    policy_version_ = n.col_int(1);
+  }
+  Stmt w = db_->prepare("SELECT success FROM (SELECT success, utime FROM episodes WHERE eval=1"
+                        " ORDER BY utime DESC LIMIT ?) ORDER BY utime");
+  w.bind(1, int64_t(eval_window_));
+  while (w.step()) eval_recent_.push_back(w.col_int(0) != 0);
+}
+
+void RunMonitor::poll_db() {
+  if (!db_) return;
+  const double now = mono_s();
+  if (db_->has_table("replay_meta")) {
+    Stmt q = db_->prepare("SELECT value FROM replay_meta WHERE key='online_ingested'");
+    int64_t v = q.step() ? q.col_int(0) : 0;
+    if (v != stored_steps_) stored_changed_s_ = now;
+    stored_steps_ = v;
+  }
+  for (auto& [ch, n] : node_.decode_error_counts()) record_rejects("monitor", "rejected_" + ch, double(n), now_us());
+  if (now - alive_s_ >= 5.0) {
+    Stmt a = db_->prepare("UPDATE run_events SET utime=? WHERE rowid=?");
+    a.bind(1, now_us()).bind(2, alive_rowid_).run();
+    alive_s_ = now;
+  }
+}
+
+// The best policy: highest mean evaluation success over a version's evaluation episodes (at
+// least best_min_episodes of them), ties to the newer version, among the stored versions.
+void RunMonitor::update_best() {
+  if (!db_->has_table("policies")) return;
+  Stmt q = db_->prepare(
+      "SELECT policy_version, AVG(success), COUNT(*) FROM episodes WHERE eval=1 AND policy_version >= 0"
+      " AND policy_version IN (SELECT policy_version FROM policies)"
+      " GROUP BY policy_version HAVING COUNT(*) >= ? ORDER BY AVG(success) DESC, policy_version DESC LIMIT 1");
+  q.bind(1, int64_t(best_min_episodes_));
+  if (!q.step()) return;
+  BestPolicy b{q.col_int(0), q.col_double(1), q.col_int(2)};
+  if (best_ && best_->policy_version == b.policy_version && best_->episodes == b.episodes) return;
+  if (mark_best_policy(*db_, b)) best_ = b;
 }
 
 void RunMonitor::on_episode(const episode_t& e) {
@@ -52,12 +104,23 @@ void RunMonitor::on_episode(const episode_t& e) {
   s.bind(5, e.length).bind(6, int(e.success)).bind(7, int(e.eval)).bind(8, e.policy_version);
   s.bind(9, e.env_steps).bind(10, env_steps()).bind(11, e.header.utime);
   s.run();
+  if (e.eval) update_best();
+}
+
+void RunMonitor::record_rejects(const std::string& sender, const std::string& name, double v, int64_t utime) {
+  double& last = rejects_[sender + "/" + name];
+  if (v == last || !db_) return;
+  last = v;
+  Stmt s = db_->prepare("INSERT INTO metrics(utime, source, name, value) VALUES(?,?,?,?)");
+  s.bind(1, utime).bind(2, sender).bind(3, name).bind(4, v);
+  s.run();
 }
 
 void RunMonitor::on_stats(const stats_t& s) {
-  for (int i = 0; i < s.n; ++i) {
+  for (int i = 0; i < s.n && i < int(s.names.size()) && i < int(s.values.size()); ++i) {
     const std::string& k = s.names[i];
     double v = s.values[i];
+    if (k.rfind("rejected_", 0) == 0) record_rejects(s.header.sender, k, v, s.header.utime);
     if (s.role == "actor" && k == "env_steps") {
       int64_t& steps = actor_steps_[s.header.sender];
       steps = std::max(steps, static_cast<int64_t>(v));
@@ -97,10 +160,18 @@ void RunMonitor::on_embedder(const embedder_status_t& e) {
   }
 }
 
-int64_t RunMonitor::env_steps() const {
+int64_t RunMonitor::actor_reported_steps() const {
   int64_t n = 0;
   for (auto& [k, v] : actor_steps_) n += v;
   return n;
+}
+
+int64_t RunMonitor::env_steps() const { return stored_steps_ >= 0 ? stored_steps_ : actor_reported_steps(); }
+
+bool RunMonitor::budget_spent(int64_t budget, double stall_s) const {
+  if (budget <= 0) return false;
+  if (env_steps() >= budget) return true;
+  return stored_steps_ >= 0 && actor_reported_steps() >= budget && mono_s() - stored_changed_s_ >= stall_s;
 }
 double RunMonitor::updates_per_s() const { return updates_per_s_; }
 int64_t RunMonitor::learner_updates() const { return updates_; }
@@ -118,6 +189,17 @@ int RunMonitor::live_roles(const std::string& role, double within_s) const {
   for (auto& [k, b] : beats_)
     if (b.hb.role == role && now - b.seen_s <= within_s) ++n;
   return n;
+}
+
+bool RunMonitor::actors_holding() const {
+  int n = 0;
+  double now = mono_s();
+  for (auto& [k, b] : beats_) {
+    if (b.hb.role != "actor" || now - b.seen_s > 3.0) continue;
+    if (b.hb.state != "done") return false;
+    ++n;
+  }
+  return n > 0;
 }
 
 std::string RunMonitor::progress_line(int64_t budget) const {

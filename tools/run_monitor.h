@@ -1,16 +1,21 @@
 // The run's observer (used by scripts/lane): listens to heartbeats, episodes, stats and embedder
-// status; records episodes and embedder status into the run database (`episodes`, `metrics`);
-// renders the one-line progress and the status table; decides when the env-step budget is spent.
+// status; records episodes and embedder status into the run database (`episodes`, `metrics`,
+// `heartbeats`), marks the best-evaluated policy (core/policy_store.h) and keeps the run's
+// `alive` mark in `run_events` fresh (running time, over stops and resumes); renders the one-line
+// progress and the status table; decides when the env-step budget is spent, counted as the
+// replay's stored online steps (replay_meta), so a resumed run counts the whole run.
 // Owns its tables; borrows the Node. Not thread-safe.
 #pragma once
 
 #include <cstdint>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "core/node.h"
+#include "core/policy_store.h"
 #include "core/sqlite.h"
 #include "lane/embedder_status_t.hpp"
 #include "lane/episode_t.hpp"
@@ -22,9 +27,21 @@ namespace lane {
 class RunMonitor {
  public:
   // db_path empty: observe only.
-  RunMonitor(Node& node, const std::string& db_path, int eval_window = 10);
+  // With a database, the evaluation history (window, count, policy version) is read back from
+  // it: a restarted monitor carries on. best_min_episodes: evaluation episodes a policy version
+  // needs before it can be the best.
+  RunMonitor(Node& node, const std::string& db_path, int eval_window = 10, int best_min_episodes = 5);
 
-  int64_t env_steps() const;            // sum over actors of their latest reported env steps
+  // Online env steps of the run: the replay's stored count when there is a database (refreshed
+  // by poll_db), else the sum over actors of their latest reported env steps.
+  int64_t env_steps() const;
+  int64_t actor_reported_steps() const;
+  // True once `budget` online steps are stored, or (a record lost for good) the actors reported
+  // the budget and the stored count has not moved for stall_s.
+  bool budget_spent(int64_t budget, double stall_s = 30) const;
+  // Reads the stored step count and refreshes the alive mark; call about once a second.
+  void poll_db();
+  std::optional<BestPolicy> best_policy() const { return best_; }
   double updates_per_s() const;         // the learner's latest figure
   int64_t learner_updates() const;
   // Mean success of the latest eval_window evaluation episodes; -1 when none yet.
@@ -33,6 +50,9 @@ class RunMonitor {
   int64_t policy_version() const { return policy_version_; }
   double epsilon() const { return epsilon_; }
   int live_roles(const std::string& role, double within_s) const;
+  // True when every actor heard within 3 s is in state "done" (took its share of the budget, not
+  // evaluating), and there is at least one.
+  bool actors_holding() const;
 
   std::string progress_line(int64_t budget) const;
   std::string status_table() const;
@@ -47,9 +67,21 @@ class RunMonitor {
     heartbeat_t hb;
     double seen_s;
   };
+  void load_history();
+  // Records a process's count of undecodable messages on a channel into `metrics` when it changed.
+  void record_rejects(const std::string& sender, const std::string& name, double v, int64_t utime);
+  void update_best();
+
   Node& node_;
   std::unique_ptr<Db> db_;
   int eval_window_;
+  int best_min_episodes_;
+  int64_t stored_steps_ = -1;       // replay_meta online_ingested; -1 before it is read
+  double stored_changed_s_ = 0;
+  int64_t alive_rowid_ = -1;
+  double alive_s_ = -1e9;
+  std::optional<BestPolicy> best_;
+  std::map<std::string, double> rejects_;  // sender/name -> last recorded count
   std::map<std::string, Beat> beats_;
   std::map<std::string, int64_t> actor_steps_;
   std::vector<bool> eval_recent_;

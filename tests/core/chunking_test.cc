@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <cstdint>
 #include <numeric>
 #include <random>
 
@@ -67,6 +68,15 @@ TEST(Chunking, RejectsInconsistentChunks) {
   EXPECT_EQ(r.add(2, 0, 1, 4, d, 8, 0), Reassembler::Result::kRejected);    // chunk larger than total
   Reassembler small(100);
   EXPECT_EQ(small.add(3, 0, 2, 1000, d, 8, 0), Reassembler::Result::kRejected);  // over the size cap
+  // A hostile chunk count is refused before a chunk table is made: over max_chunks (default
+  // 65536), or more chunks than the total has bytes.
+  EXPECT_EQ(r.add(5, 0, INT32_MAX, 1 << 29, d, 8, 0), Reassembler::Result::kRejected);
+  EXPECT_EQ(r.add(6, 0, 65537, 1 << 20, d, 8, 0), Reassembler::Result::kRejected);
+  EXPECT_EQ(r.add(7, 0, 9, 8, d, 1, 0), Reassembler::Result::kRejected);
+  EXPECT_EQ(r.add(8, 0, 8, 8, d, 1, 0), Reassembler::Result::kIncomplete);  // 8 chunks of 1 byte: fine
+  Reassembler few(1 << 20, 64, 4);
+  EXPECT_EQ(few.add(9, 0, 5, 100, d, 8, 0), Reassembler::Result::kRejected);
+  EXPECT_EQ(few.add(9, 0, 4, 100, d, 8, 0), Reassembler::Result::kIncomplete);
   // Sizes that do not add up to the total are rejected when the last chunk arrives.
   Reassembler s;
   EXPECT_EQ(s.add(4, 0, 2, 12, d, 4, 0), Reassembler::Result::kIncomplete);

@@ -81,6 +81,33 @@ TEST(PolicyStore, SaveLoadReplaceAndPrune) {
   EXPECT_TRUE(load_policy(db, 4).has_value());
 }
 
+// The best-evaluated version survives pruning; only a stored version can be marked.
+TEST(PolicyStore, BestPolicyIsKeptFromPruning) {
+  const std::string path = ::testing::TempDir() + "/policy_best_test.db";
+  std::remove(path.c_str());
+  Db db(path);
+  EXPECT_FALSE(load_best_policy(db).has_value());
+  EXPECT_EQ(newest_policy_version(db), -1);
+  for (int64_t v : {1, 2}) save_policy(db, {v, v, v, v, {uint8_t(v)}}, 2);
+  EXPECT_FALSE(mark_best_policy(db, {7, 1.0, 10}));  // not stored: nothing marked
+  EXPECT_FALSE(load_best_policy(db).has_value());
+  EXPECT_TRUE(mark_best_policy(db, {1, 0.9, 10}));
+  for (int64_t v : {3, 4, 5}) save_policy(db, {v, v, v, v, {uint8_t(v)}}, 2);
+  EXPECT_EQ(newest_policy_version(db), 5);
+  EXPECT_TRUE(load_policy(db, 1).has_value());   // the best, kept
+  EXPECT_FALSE(load_policy(db, 2).has_value());  // pruned
+  EXPECT_FALSE(load_policy(db, 3).has_value());
+  auto best = load_best_policy(db);
+  ASSERT_TRUE(best.has_value());
+  EXPECT_EQ(best->policy_version, 1);
+  EXPECT_DOUBLE_EQ(best->success, 0.9);
+  EXPECT_EQ(best->episodes, 10);
+  EXPECT_TRUE(mark_best_policy(db, {5, 1.0, 10}));  // a newer best: the old one is pruned next time
+  save_policy(db, {6, 6, 6, 6, {6}}, 2);
+  EXPECT_FALSE(load_policy(db, 1).has_value());
+  EXPECT_TRUE(load_policy(db, 5).has_value());
+}
+
 TEST(PolicyTransfer, SignedChunksReassembleAndWrongKeysAreRefused) {
   auto bus = std::make_shared<MemoryBus>();
   MemoryTransport ta(bus), tb(bus), tc(bus);

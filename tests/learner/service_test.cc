@@ -80,6 +80,7 @@ TEST(LearnerService, UtdGateBadBatchesPolicyAndResume) {
   SacConfig c = testing::pixel_config();
   LearnerOptions o;
   o.publish_every = 2;
+  o.keep_policies = 3;
   o.checkpoint_every = 0;
   Bus w(c.spec);
   auto& [bus, tl, tr, ta, ln, rn, an, replay, receiver] = w;
@@ -136,13 +137,17 @@ TEST(LearnerService, UtdGateBadBatchesPolicyAndResume) {
     Db check(path);
     RunDb rdb(check);
     EXPECT_EQ(rdb.checkpoint_count(), 1);
-    // The checkpoint stored the exact payload the actors got as v5 (lane-env --policy learned).
-    auto stored = load_policy(check);
+    // Every published version is stored: v5 is the exact payload the actors got (lane-env
+    // --policy learned); the resumed learner went on with v6 (versions never repeat), the
+    // newest keep_policies are kept.
+    auto stored = load_policy(check, 5);
     ASSERT_TRUE(stored.has_value());
-    EXPECT_EQ(stored->policy_version, 5);
     EXPECT_EQ(stored->updates, 10);
     EXPECT_EQ(stored->payload, last_published);
-    EXPECT_FALSE(load_policy(check, 4).has_value());
+    EXPECT_EQ(load_policy(check)->policy_version, 6);
+    EXPECT_EQ(newest_policy_version(check), 6);
+    EXPECT_TRUE(load_policy(check, 6 - o.keep_policies + 1).has_value());
+    EXPECT_FALSE(load_policy(check, 6 - o.keep_policies).has_value());
   }
 }
 

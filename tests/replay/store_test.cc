@@ -277,6 +277,28 @@ TEST(ReplayStore, BonusAddsToRewardAndKeepsNewestModel) {
   EXPECT_EQ(b.bonus_version, 2);
 }
 
+TEST(ReplayStore, CountsOnlineStepsPerActorOverEvictionAndRestart) {
+  std::string path = fresh_db();
+  {
+    ReplayOptions o = small_options(path);
+    o.capacity = 3;
+    ReplayStore s(o);
+    for (int k = 0; k < 4; ++k) s.submit(rec(9, 0, k, 4, true));  // demos: not online steps
+    for (int k = 0; k < 5; ++k) s.submit(rec(1, 0, k, 5));        // actor 1: 4 transitions
+    for (int k = 0; k < 3; ++k) s.submit(rec(2, 0, k, 3));        // actor 2: 2 transitions
+    s.commit();
+    EXPECT_EQ(s.online_ingested(1), 4);
+    EXPECT_EQ(s.online_ingested(2), 2);
+    EXPECT_EQ(s.online_ingested(9), 0);
+    EXPECT_EQ(s.online_ingested(), 6);
+    EXPECT_EQ(s.index().online_set().size(), 3u);  // evicted tuples still count as steps taken
+  }
+  ReplayStore s(small_options(path));  // the counts are durable
+  EXPECT_EQ(s.online_ingested(1), 4);
+  EXPECT_EQ(s.online_ingested(2), 2);
+  EXPECT_EQ(s.online_ingested(), 6);
+}
+
 TEST(ReplayStore, RestartCarriesOnWithTheSameContents) {
   std::string path = fresh_db();
   int64_t prio_tuple = -1;

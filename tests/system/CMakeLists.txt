@@ -22,3 +22,14 @@ foreach(role replay learner embedder actor)
 endforeach()
 add_test(NAME system_run_summary COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_run_summary.py)
 set_tests_properties(system_run_summary PROPERTIES TIMEOUT 60 LABELS integration)
+add_test(NAME system_setup_outside_netns COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/setup_outside_netns.sh)
+set_tests_properties(system_setup_outside_netns PROPERTIES TIMEOUT 300 LABELS integration RUN_SERIAL TRUE)
+# A run killed with SIGKILL (orchestrator and children) and resumed, with a hung learner
+# restarted by heartbeat supervision (issue 23).
+add_test(NAME system_resume_run COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/resume_run.sh WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(system_resume_run PROPERTIES TIMEOUT 600 LABELS "integration;smoke" RUN_SERIAL TRUE
+  ENVIRONMENT "LANE_BIN=${CMAKE_BINARY_DIR}/bin")
+# Mutated copies of real messages on every channel of both buses during a run (issue 24).
+add_test(NAME system_fuzz_bus COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_bus.sh WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(system_fuzz_bus PROPERTIES TIMEOUT 600 LABELS "integration;smoke" RUN_SERIAL TRUE
+  ENVIRONMENT "LANE_BIN=${CMAKE_BINARY_DIR}/bin")

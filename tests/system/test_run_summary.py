@@ -65,10 +65,29 @@ with tempfile.TemporaryDirectory() as tmp:
     check(summary(os.path.join(tmp, "c.db")), {"steps_to_80pct": 1208, "rounds_to_80pct": 2})
     make_db(os.path.join(tmp, "b.db"), 7)  # never 8 of the last 10; final 7/10
     check(summary(os.path.join(tmp, "b.db")), {"steps_to_80pct": -1, "rounds_to_80pct": -1, "final_success": 0.7})
+    # A stopped and resumed run: running time is the two segments (start 1 s .. alive 31 s,
+    # resume 100 s .. end 130 s) = 60 s, not the 129 s from start to end; the replay's stored
+    # count (evicted steps included) is the run's env steps; the best policy is named.
+    seg = os.path.join(tmp, "seg.db")
+    make_db(seg, 10)
+    d = sqlite3.connect(seg)
+    d.execute("DELETE FROM run_events")
+    d.executemany("INSERT INTO run_events VALUES(?,?,?)", [(1_000_000, "start", "r"), (31_000_000, "alive", ""),
+                  (100_000_000, "resume", "r"), (120_000_000, "alive", ""), (130_000_000, "end", "r")])
+    d.execute("CREATE TABLE replay_meta(key TEXT PRIMARY KEY, value INTEGER)")
+    d.execute("INSERT INTO replay_meta VALUES('online_ingested', 1500)")
+    d.execute("CREATE TABLE best_policy(id INTEGER PRIMARY KEY, policy_version INTEGER, success REAL, episodes INTEGER)")
+    d.execute("INSERT INTO best_policy VALUES(1, 17, 0.9, 10)")
+    d.commit()
+    check(summary(seg), {"wall_s": 60.0, "env_steps": 1500, "best_policy_version": 17, "best_policy_success": 0.9})
+    # Killed (no end event): the segment ends at its last alive mark.
+    d.execute("DELETE FROM run_events WHERE event='end'")
+    d.commit()
+    check(summary(seg), {"wall_s": 50.0})
     empty = os.path.join(tmp, "empty.db")
     sqlite3.connect(empty).close()
     check(summary(empty), {"first_success_step": -1, "steps_to_80pct": -1, "rounds_to_80pct": -1, "final_success": -1,
-          "train_success": -1, "env_steps": 0, "wall_s": 0})
+          "train_success": -1, "env_steps": 0, "wall_s": 0, "best_policy_version": -1})
 
     # results.py: two seeds of each of two variants -> per-seed rows, the mean rows, the rank test.
     runs = []
@@ -94,4 +113,23 @@ with tempfile.TemporaryDirectory() as tmp:
     assert "- lane vs lane_x: train success: U = 1 of 2" in text, text
     assert "- lane_x vs other: " in text and "- lane_x vs lane:" not in text, text
     assert os.path.exists(os.path.join(out, "results", "toy_curves.png"))
+    # The runs are recorded (docs/results/toy_runs.jsonl): a later bench that reruns only lane,
+    # with the other variants' run directories gone, keeps their rows, and rows of another budget
+    # stay in the record but out of this table.
+    record = os.path.join(out, "results", "toy_runs.jsonl")
+    assert len(open(record).read().splitlines()) == 5
+    for d in runs:
+        if "-other-" in d:
+            subprocess.run(["rm", "-rf", d], check=True)
+    subprocess.run([sys.executable, os.path.join(root, "scripts", "results.py"), "--task", "toy", "--demos", "1",
+                    "--steps", "1000", "--out", out] + [d for d in runs if "-lane-" in d], check=True,
+                   stdout=subprocess.DEVNULL)
+    again = open(os.path.join(out, "RESULTS.md")).read()
+    for line in ["| other | 0 | 200 | -1 | 0.70 | 0.50 | 60 |", "| **lane_x mean** | 1 seeds",
+                 "- lane vs other: train success: U = 2 of 4, p = 1.000; eval >= 80% in rounds: U = 3 of 4, p = 0.500"]:
+        assert line in again, f"lost on a partial rerun: {line}\n{again}"
+    subprocess.run([sys.executable, os.path.join(root, "scripts", "results.py"), "--task", "toy", "--demos", "1",
+                    "--steps", "2000", "--out", out], check=True, stdout=subprocess.DEVNULL)
+    assert len(open(record).read().splitlines()) == 5
+    assert "| other |" not in open(os.path.join(out, "RESULTS.md")).read().split("## toy: 1 demo(s), 2000")[1]
 print("run summary and results table: ok")

@@ -1,0 +1,57 @@
+#!/usr/bin/env bash
+# No packet crashes a service (issue 24): during a whole-system run (configs/smoke.yaml), a
+# hostile peer (lane-bus-fuzz) publishes mutated copies of real messages recorded from both buses
+# of this very run, on every channel they came from, for 60 s at 300 per second. Checks: no
+# process exits or is restarted, the run finishes its exact budget, every acked record is stored,
+# and the rejects are counted per channel in LANE_STATS (recorded by the monitor in `metrics`).
+set -euo pipefail
+root=$(cd "$(dirname "$0")/../.." && pwd)
+if [ "${LANE_IN_NETNS:-}" != 1 ]; then exec "$root/scripts/netns" "$0" "$@"; fi
+bin=${LANE_BIN:-$root/build/bin}
+steps=2400
+name=fuzz-$$
+run=$root/runs/$name
+db=$run/lane.db
+fail() { echo "FUZZ FAIL: $*" >&2; tail -n 5 "$run"/logs/*.log >&2 2>/dev/null || true; exit 1; }
+q() { sqlite3 -readonly "$db" "$1" 2>/dev/null || true; }
+mkdir -p "$root/runs"
+"$root/scripts/lane" train --task reach --demos 1 --actors 2 --steps $steps --config "$root/configs/smoke.yaml" \
+  --name $name --log >"$root/runs/$name.out" 2>&1 &
+pid=$!
+bulk_url=${LCM_DEFAULT_URL/:7667/:7668}
+for _ in $(seq 1 240); do [ -f "$run/lcm.log" ] && break; sleep 0.5; done
+lcm-logger -f "$run/bulk.log" --lcm-url="$bulk_url" >/dev/null 2>&1 &
+bulk_logger=$!
+# Record real traffic until the learner trains and the embedder published bonuses.
+for _ in $(seq 1 240); do
+  sleep 0.5
+  [ "$(q "SELECT value FROM replay_meta WHERE key='online_ingested'")" -ge 400 ] 2>/dev/null || continue
+  [ "$(q "SELECT COUNT(*) FROM replay_bonuses")" -ge 1 ] 2>/dev/null && break
+done
+kill -TERM $bulk_logger; wait $bulk_logger 2>/dev/null || true
+cp "$run/lcm.log" "$run/real-main.log"
+"$bin/lane-bus-fuzz" --log "$run/real-main.log" --log "$run/bulk.log" --rate 300 --seconds 60 --seed $$ \
+  >"$run/fuzz.jsonl" 2>"$run/logs/fuzz.log" || fail "lane-bus-fuzz: $(tail -1 "$run/logs/fuzz.log")"
+echo "fuzz: $(cat "$run/fuzz.jsonl")"
+grep -o "[0-9]* real messages of [0-9]* channels: .*" "$run/logs/fuzz.log" || true
+rc=0
+wait $pid || rc=$?
+[ $rc = 0 ] || fail "lane train exited with $rc"
+
+if grep -E "exited with code|restart #|hung" "$run/logs/orchestrator.log"; then fail "a process exited under fuzzing"; fi
+online=$(q "SELECT value FROM replay_meta WHERE key='online_ingested'")
+[ "$online" = $steps ] || fail "$online online steps stored, want $steps"
+gaps=$(q "SELECT COUNT(*) FROM replay_acks a WHERE a.acked_seq + 1 !=
+          (SELECT COUNT(*) FROM records r WHERE r.is_demo=0 AND r.actor_id=a.actor_id AND r.actor_epoch=a.actor_epoch
+           AND r.record_seq <= a.acked_seq)")
+[ "$gaps" = 0 ] || fail "$gaps actor epochs with acked records missing"
+# Rejects per channel, per process: every fuzzed channel a process listens to shows up.
+q "SELECT source, name, MAX(value) FROM metrics WHERE name LIKE 'rejected_%' GROUP BY source, name" >"$run/rejects.txt"
+sed 's/^/  /' "$run/rejects.txt"
+for want in "replay|rejected_LANE_TRANSITION" "embedder|rejected_LANE_TRANSITION" "actor-0|rejected_LANE_ACK" \
+            "actor-1|rejected_LANE_POLICY" "learner|rejected_LANE_BATCH" "replay|rejected_LANE_BATCH_REQ" \
+            "monitor|rejected_LANE_HEARTBEAT" "monitor|rejected_LANE_EPISODE"; do
+  grep -q "^$want|" "$run/rejects.txt" || fail "no $want count in LANE_STATS"
+done
+echo "fuzz ok ($name): $online/$steps steps, no process exited, $(wc -l <"$run/rejects.txt") reject counters"
+rm -rf "$run" "$root/runs/$name.out"
