@@ -114,10 +114,7 @@ void ActorService::on_control(const control_t& c) {
 void ActorService::on_learner_stats(const stats_t& s) {
   if (s.role != "learner") return;
   for (int i = 0; i < s.n; ++i)
-    if (s.names[i] == "updates") {
-      learner_updates_ = static_cast<int64_t>(s.values[i]);
-      learner_seen_ = true;
-    }
+    if (s.names[i] == "updates" && stat_count(s.values[i], &learner_updates_)) learner_seen_ = true;
 }
 
 void ActorService::send_due() {
@@ -139,6 +136,7 @@ void ActorService::publish_stats() {
                  {"policies_refused", double(n_.policies_refused)},
                  {"outbox_pending", double(outbox_.pending())},
                  {"resends", double(outbox_.resends())},
+                 {"bad_acks", double(outbox_.bad_acks())},
                  {"clamped_actions", double(env_->stats().clamped_actions)},
                  {"throttled_s", n_.throttled_s_x1000 / 1000.0}});
   heartbeat_.set_detail("steps " + std::to_string(n_.env_steps) + " policy v" + std::to_string(policy_version_) +

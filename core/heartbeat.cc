@@ -2,6 +2,8 @@
 
 #include <unistd.h>
 
+#include <cmath>
+
 #include "core/channels.h"
 #include "core/clock.h"
 #include "lane/heartbeat_t.hpp"
@@ -30,6 +32,12 @@ bool Heartbeat::tick(bool force) {
     for (auto& [ch, n] : rejected) v.emplace_back("rejected_" + ch, double(n));
     publish_stats(node_, role_, v);
   }
+  return true;
+}
+
+bool stat_count(double v, int64_t* out) {
+  if (!std::isfinite(v) || v < 0 || v > 4.611686018427388e18) return false;
+  *out = static_cast<int64_t>(v);
   return true;
 }
 

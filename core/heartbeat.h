@@ -33,4 +33,8 @@ class Heartbeat {
 void publish_stats(Node& node, const std::string& role,
                    const std::vector<std::pair<std::string, double>>& values);
 
+// A LANE_STATS value read as a count: false (and *out untouched) unless it is finite and in
+// [0, 2^62]. Received values may be hostile; a cast of NaN or 1e300 to an integer is undefined.
+bool stat_count(double v, int64_t* out);
+
 }  // namespace lane

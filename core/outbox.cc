@@ -32,6 +32,10 @@ void Outbox::on_ack(const ack_t& ack) {
     if (ack.actor_id[i] != o_.actor_id || ack.actor_epoch[i] != o_.actor_epoch) continue;
     int64_t s = ack.acked_seq[i];
     if (s <= acked_) continue;
+    if (s >= next_seq_) {  // acks a record never published: forged or corrupt, not trusted
+      ++bad_acks_;
+      continue;
+    }
     acked_ = s;
     while (!q_.empty() && q_.front().rec.record_seq <= acked_) {
       if (q_.front().sends > 0) --n_sent_;

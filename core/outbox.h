@@ -34,7 +34,8 @@ class Outbox {
   // Records to publish now, oldest first, at most `max`: resends (last sent >= resend_timeout_s
   // ago) and first sends while fewer than max_in_flight are un-acked; each is marked sent at now_s. Pointers stay valid until the next add/on_ack.
   std::vector<const transition_t*> due(double now_s, size_t max = std::numeric_limits<size_t>::max());
-  // Drops the records the ack covers (seq <= acked_seq for this actor and epoch).
+  // Drops the records the ack covers (seq <= acked_seq for this actor and epoch); an ack of a
+  // seq not yet published is ignored and counted (bad_acks).
   void on_ack(const ack_t& ack);
 
   bool full() const { return q_.size() >= o_.capacity; }
@@ -45,6 +46,7 @@ class Outbox {
   int64_t acked_seq() const { return acked_; }  // -1 until the first ack
   uint64_t sends() const { return sends_; }
   uint64_t resends() const { return resends_; }
+  uint64_t bad_acks() const { return bad_acks_; }  // acks beyond the last published seq, ignored
   const OutboxOptions& options() const { return o_; }
 
  private:
@@ -58,7 +60,7 @@ class Outbox {
   int64_t next_seq_ = 0;
   int64_t acked_ = -1;
   size_t n_sent_ = 0;  // entries of q_ sent at least once (a prefix of q_)
-  uint64_t sends_ = 0, resends_ = 0;
+  uint64_t sends_ = 0, resends_ = 0, bad_acks_ = 0;
 };
 
 }  // namespace lane

@@ -48,14 +48,14 @@ LearnerService::LearnerService(Node& node, Db& db, const SacConfig& sac, const L
 
 void LearnerService::on_stats(const stats_t& s) {
   if (s.role != "replay") return;
-  double online = -1, evicted = 0;
+  int64_t online = -1, evicted = 0;
   for (int i = 0; i < s.n && i < int(s.names.size()) && i < int(s.values.size()); ++i) {
-    if (s.names[size_t(i)] == "online_tuples") online = s.values[size_t(i)];
-    if (s.names[size_t(i)] == "evicted_tuples") evicted = s.values[size_t(i)];
+    if (s.names[size_t(i)] == "online_tuples" && !stat_count(s.values[size_t(i)], &online)) return;
+    if (s.names[size_t(i)] == "evicted_tuples" && !stat_count(s.values[size_t(i)], &evicted)) return;
   }
   // Online steps stitched so far = held + evicted; never goes back (a restarted replay forgets
   // its eviction count).
-  if (online >= 0) env_steps_ = std::max(env_steps_, int64_t(online + evicted));
+  if (online >= 0) env_steps_ = std::max(env_steps_, online + evicted);
 }
 
 void LearnerService::on_control(const control_t& c) {

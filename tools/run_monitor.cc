@@ -1,10 +1,12 @@
 #include "tools/run_monitor.h"
 
+#include <cmath>
 #include <cstdio>
 #include <sstream>
 
 #include "core/channels.h"
 #include "core/clock.h"
+#include "core/heartbeat.h"
 #include "core/record_db.h"
 
 namespace lane {
@@ -65,6 +67,7 @@ void RunMonitor::poll_db() {
     stored_steps_ = v;
   }
   for (auto& [ch, n] : node_.decode_error_counts()) record_rejects("monitor", "rejected_" + ch, double(n), now_us());
+  for (auto& [ch, n] : invalid_) record_rejects("monitor", "invalid_" + ch, double(n), now_us());
   if (now - alive_s_ >= 5.0) {
     Stmt a = db_->prepare("UPDATE run_events SET utime=? WHERE rowid=?");
     a.bind(1, now_us()).bind(2, alive_rowid_).run();
@@ -88,6 +91,10 @@ void RunMonitor::update_best() {
 }
 
 void RunMonitor::on_episode(const episode_t& e) {
+  if (!std::isfinite(e.episode_return) || e.env_steps < 0 || e.length < 0) {
+    ++invalid_[channel::kEpisode];  // not recordable (SQLite stores NaN as NULL)
+    return;
+  }
   int64_t& steps = actor_steps_[e.header.sender];
   steps = std::max(steps, e.env_steps);
   if (e.policy_version > policy_version_) policy_version_ = e.policy_version;
@@ -108,6 +115,7 @@ void RunMonitor::on_episode(const episode_t& e) {
 }
 
 void RunMonitor::record_rejects(const std::string& sender, const std::string& name, double v, int64_t utime) {
+  if (!std::isfinite(v)) return;
   double& last = rejects_[sender + "/" + name];
   if (v == last || !db_) return;
   last = v;
@@ -121,15 +129,17 @@ void RunMonitor::on_stats(const stats_t& s) {
     const std::string& k = s.names[i];
     double v = s.values[i];
     if (k.rfind("rejected_", 0) == 0) record_rejects(s.header.sender, k, v, s.header.utime);
+    int64_t count = 0;
+    if (k.rfind("rejected_", 0) != 0 && !stat_count(v, &count)) continue;  // NaN, negative, huge
     if (s.role == "actor" && k == "env_steps") {
       int64_t& steps = actor_steps_[s.header.sender];
-      steps = std::max(steps, static_cast<int64_t>(v));
+      steps = std::max(steps, count);
     } else if (s.role == "actor" && k == "policy_version") {
-      policy_version_ = std::max(policy_version_, static_cast<int64_t>(v));
+      policy_version_ = std::max(policy_version_, count);
     } else if (s.role == "learner" && k == "updates_per_s") {
       updates_per_s_ = v;
     } else if (s.role == "learner" && k == "updates") {
-      updates_ = static_cast<int64_t>(v);
+      updates_ = count;
     }
   }
 }
@@ -146,6 +156,11 @@ void RunMonitor::on_heartbeat(const heartbeat_t& h) {
 }
 
 void RunMonitor::on_embedder(const embedder_status_t& e) {
+  for (double v : {double(e.epsilon), double(e.recon_loss), double(e.near_fraction), double(e.latent_spread)})
+    if (!std::isfinite(v)) {
+      ++invalid_[channel::kEmbedder];
+      return;
+    }
   epsilon_ = e.epsilon;
   if (!db_) return;
   Stmt s = db_->prepare("INSERT INTO metrics(utime, source, name, value) VALUES(?,?,?,?)");

@@ -82,6 +82,7 @@ class RunMonitor {
   double alive_s_ = -1e9;
   std::optional<BestPolicy> best_;
   std::map<std::string, double> rejects_;  // sender/name -> last recorded count
+  std::map<std::string, uint64_t> invalid_;  // channel -> decoded messages with unusable values
   std::map<std::string, Beat> beats_;
   std::map<std::string, int64_t> actor_steps_;
   std::vector<bool> eval_recent_;

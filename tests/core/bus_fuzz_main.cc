@@ -3,9 +3,12 @@
 // at --rate messages per second for --seconds. Every copy keeps the type fingerprint (the first
 // 8 bytes), so it reaches the type's decoder, and is broken after it: truncated at a random
 // length, or overwritten from a random offset on with a hostile length / NaN word followed by
-// random bytes, or with random bytes alone. These are structurally hostile (no mutation makes a
-// decodable message out of a real one in practice: that forging is for MACs to stop). Prints one
-// JSON line: messages read and sent, per mutation kind.
+// random bytes, or with random bytes alone. Most copies no longer decode (a length field meets
+// random bytes); where the broken part is a fixed run of numbers (an episode's tail, embedder
+// status, stats values) the copy decodes to random values: forged content that receivers must
+// survive, and that only MACs can stop. No mutation forges an id of a variable-length message in
+// practice (its lengths would have to fit exactly). Prints one JSON line: messages sent, per
+// mutation kind.
 #include <lcm/eventlog.h>
 #include <spdlog/spdlog.h>
 

@@ -114,6 +114,10 @@ TEST(Outbox, NumbersWindowsResendsAndForgets) {
   a.n = 1;
   a.actor_id = {3};
   a.actor_epoch = {77};
+  a.acked_seq = {5};  // seq 5 was never published: a forged ack, ignored and counted
+  box.on_ack(a);
+  EXPECT_EQ(box.pending(), 4u);
+  EXPECT_EQ(box.bad_acks(), 1u);
   a.acked_seq = {4};
   box.on_ack(a);
   EXPECT_TRUE(box.empty());

@@ -7,6 +7,7 @@
 set -euo pipefail
 root=$(cd "$(dirname "$0")/../.." && pwd)
 if [ "${LANE_IN_NETNS:-}" != 1 ]; then exec "$root/scripts/netns" "$0" "$@"; fi
+. "$root/tests/system/run_checks.sh"
 bin=${LANE_BIN:-$root/build/bin}
 steps=2400
 name=fuzz-$$
@@ -25,7 +26,7 @@ bulk_logger=$!
 # Record real traffic until the learner trains and the embedder published bonuses.
 for _ in $(seq 1 240); do
   sleep 0.5
-  [ "$(q "SELECT value FROM replay_meta WHERE key='online_ingested'")" -ge 400 ] 2>/dev/null || continue
+  [ "$(stored_steps "$db")" -ge 400 ] 2>/dev/null || continue
   [ "$(q "SELECT COUNT(*) FROM replay_bonuses")" -ge 1 ] 2>/dev/null && break
 done
 kill -TERM $bulk_logger; wait $bulk_logger 2>/dev/null || true
@@ -39,11 +40,9 @@ wait $pid || rc=$?
 [ $rc = 0 ] || fail "lane train exited with $rc"
 
 if grep -E "exited with code|restart #|hung" "$run/logs/orchestrator.log"; then fail "a process exited under fuzzing"; fi
-online=$(q "SELECT value FROM replay_meta WHERE key='online_ingested'")
+online=$(stored_steps "$db")
 [ "$online" = $steps ] || fail "$online online steps stored, want $steps"
-gaps=$(q "SELECT COUNT(*) FROM replay_acks a WHERE a.acked_seq + 1 !=
-          (SELECT COUNT(*) FROM records r WHERE r.is_demo=0 AND r.actor_id=a.actor_id AND r.actor_epoch=a.actor_epoch
-           AND r.record_seq <= a.acked_seq)")
+gaps=$(acked_missing "$db")
 [ "$gaps" = 0 ] || fail "$gaps actor epochs with acked records missing"
 # Rejects per channel, per process: every fuzzed channel a process listens to shows up.
 q "SELECT source, name, MAX(value) FROM metrics WHERE name LIKE 'rejected_%' GROUP BY source, name" >"$run/rejects.txt"

@@ -13,6 +13,7 @@
 set -euo pipefail
 root=$(cd "$(dirname "$0")/../.." && pwd)
 if [ "${LANE_IN_NETNS:-}" != 1 ]; then exec "$root/scripts/netns" "$0" "$@"; fi
+. "$root/tests/system/run_checks.sh"
 steps=1200
 name=resume-$$
 run=$root/runs/$name
@@ -31,7 +32,7 @@ lane_run --task reach --demos 1 --actors 2 --steps $steps --config "$root/config
 ready=0
 for _ in $(seq 1 600); do
   sleep 0.5
-  n=$(q "SELECT value FROM replay_meta WHERE key='online_ingested'")
+  n=$(stored_steps "$db")
   [ "${n:-0}" -ge $((steps / 3)) ] || continue
   [ "$(q "SELECT COUNT(*) FROM learner_checkpoints")" -ge 1 ] || continue
   [ "$(q "SELECT COUNT(*) FROM embedder_checkpoints")" -ge 1 ] || continue
@@ -42,7 +43,7 @@ done
 kill -KILL -- -"$pid"
 for _ in $(seq 1 40); do pgrep -f "runs/$name/" >/dev/null || break; sleep 0.25; done
 pgrep -f "runs/$name/" >/dev/null && fail "processes left after the group kill: $(pgrep -af "runs/$name/")"
-part1=$(q "SELECT value FROM replay_meta WHERE key='online_ingested'")
+part1=$(stored_steps "$db")
 updates1=$(q "SELECT MAX(updates) FROM learner_checkpoints")
 model1=$(q "SELECT MAX(model_version) FROM embedder_checkpoints")
 q "SELECT actor_id, actor_epoch, acked_seq FROM replay_acks" >"$run/acks-before-kill.txt"
@@ -77,28 +78,26 @@ grep -q "learner exited with code 137; restart #1" "$run/logs/orchestrator.log" 
 # orphans), and a second resume finishes the run.
 for _ in $(seq 1 600); do
   sleep 0.5
-  n=$(q "SELECT value FROM replay_meta WHERE key='online_ingested'")
+  n=$(stored_steps "$db")
   [ "${n:-0}" -ge $((2 * steps / 3)) ] && break
 done
 kill -KILL "$pid"
 for _ in $(seq 1 80); do pgrep -f "runs/$name/" >/dev/null || break; sleep 0.25; done
 pgrep -f "runs/$name/" >/dev/null && fail "orphans 20 s after kill -9 of the orchestrator: $(pgrep -af "runs/$name/")"
-echo "resume test: kill -9 of the orchestrator at $(q "SELECT value FROM replay_meta WHERE key='online_ingested'") steps left no process"
+echo "resume test: kill -9 of the orchestrator at $(stored_steps "$db") steps left no process"
 lane_run --resume "$run"
 rc=0
 wait "$pid" || rc=$?
 t2=$(date +%s)
 [ $rc = 0 ] || fail "the resumed run exited with $rc"
-online=$(q "SELECT value FROM replay_meta WHERE key='online_ingested'")
+online=$(stored_steps "$db")
 [ "$online" = $steps ] || fail "$online online steps stored, want exactly $steps (part 1: $part1)"
 [ "$(q "SELECT COUNT(*) FROM records WHERE is_demo=0 AND step > 0")" = $steps ] || fail "the records table holds another count"
 while IFS='|' read -r a e s; do
   have=$(q "SELECT COUNT(*) FROM records WHERE is_demo=0 AND actor_id=$a AND actor_epoch=$e AND record_seq <= $s")
   [ "$have" = $((s + 1)) ] || fail "actor $a epoch $e: $have of $((s + 1)) acked records stored"
 done <"$run/acks-before-kill.txt"
-gaps=$(q "SELECT COUNT(*) FROM replay_acks a WHERE a.acked_seq + 1 !=
-          (SELECT COUNT(*) FROM records r WHERE r.is_demo=0 AND r.actor_id=a.actor_id AND r.actor_epoch=a.actor_epoch
-           AND r.record_seq <= a.acked_seq)")
+gaps=$(acked_missing "$db")
 [ "$gaps" = 0 ] || fail "$gaps actor epochs with acked records missing"
 first_resume=$(grep -m1 -o "resumed from checkpoint [0-9]* (updates [0-9]*" "$run/logs/learner.log" | grep -o "[0-9]*$")
 [ "$first_resume" = "$updates1" ] || fail "the learner resumed at $first_resume updates, the checkpoint had $updates1"
