@@ -18,5 +18,5 @@ target_include_directories(lane-env PRIVATE ${OpenCV_INCLUDE_DIRS})
 lane_add_executable(lane-bench-env SOURCES bench_env_main.cc DEPS lane_env)
 
 # lane-actor: the actor service (env + cameras + policy inference + outbox over LCM).
-lane_add_library(lane_actor SOURCES actor_service.cc learned_policy.cc DEPS lane_env lane_policy lane_core)
+lane_add_library(lane_actor SOURCES actor_service.cc actor_claim.cc learned_policy.cc DEPS lane_env lane_policy lane_core)
 lane_add_executable(lane-actor SOURCES actor_main.cc DEPS lane_actor)

@@ -1,5 +1,7 @@
 #include "actor/actor_service.h"
 
+#include "actor/actor_claim.h"
+
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
@@ -32,7 +34,6 @@ void register_actor_config(Config& cfg, ActorConfig* c) {
   cfg.add("run.steps", &c->run_steps, 0, int64_t(1) << 40, "env-step budget of the run (0 = none)");
   cfg.add("learner.utd", &c->utd, 0.0, 1000.0, "learner updates per env step (0: unlimited, no pacing)");
   cfg.add("learner.learning_starts", &c->warmup_steps, 0, int64_t(1) << 40, "env steps before the first update");
-  cfg.add("security.key_file", &c->key_file, "MAC key file for policies and control (empty: $LANE_KEY_FILE or none)");
   cfg.set_borrowing(false);
 }
 
@@ -45,66 +46,63 @@ ActorService::ActorService(Node& node, std::unique_ptr<Env> env, const ActorConf
     : node_(node),
       env_(std::move(env)),
       cfg_(cfg),
-      key_(MacKey::load(cfg.key_file)),
-      outbox_(OutboxOptions{cfg.id, now_us(), static_cast<size_t>(cfg.outbox_capacity), cfg.resend_timeout_s}),
+      outbox_(OutboxOptions{cfg.id, cfg.epoch, static_cast<size_t>(cfg.outbox_capacity), cfg.resend_timeout_s}),
       heartbeat_(node, "actor"),
+      policies_(node),
       share_(actor_step_share(cfg.run_steps, cfg.count, cfg.id)),
       next_eval_at_(cfg.eval_every > 0 ? (cfg.start_steps / cfg.eval_every + 1) * cfg.eval_every : -1),
       episode_counter_(cfg.start_steps),  // episode seeds of a restarted actor differ from its first ones
-      epoch_(outbox_.options().actor_epoch),
+      epoch_(cfg.epoch),
+      start_s_(mono_s()),
       rng_(static_cast<uint32_t>(cfg.seed * 1000003 + cfg.id * 7919 + 17)) {
-  node_.subscribe<policy_chunk_t>(channel::kPolicy, [this](const policy_chunk_t& c) { on_policy_chunk(c); },
-                                  channel::kChunkQueue);
-  node_.subscribe<ack_t>(channel::kAck, [this](const ack_t& a) { outbox_.on_ack(a); }, channel::kSmallQueue);
+  if (cfg.epoch < 1 || cfg.epoch >= (int64_t(1) << 31)) throw std::invalid_argument("actor epoch must be in [1, 2^31)");
+  node_.subscribe<ack_t>(channel::kAck, [this](const ack_t& a) { on_ack(a); }, channel::kSmallQueue);
+  node_.subscribe<heartbeat_t>(channel::kHeartbeat, [this](const heartbeat_t& h) { on_heartbeat(h); },
+                               channel::kSmallQueue);
   node_.subscribe<control_t>(channel::kControl, [this](const control_t& c) { on_control(c); }, channel::kSmallQueue);
   node_.subscribe<stats_t>(channel::kStats, [this](const stats_t& s) { on_learner_stats(s); }, channel::kSmallQueue);
   n_.env_steps = cfg.start_steps;
   heartbeat_.set_state("running");
 }
 
-void ActorService::on_policy_chunk(const policy_chunk_t& c) {
-  if (c.version <= policy_version_) return;  // stale or repeated version
-  if (c.mac_size > 0) policy_macs_[c.payload_id] = c.mac;
-  auto r = policy_parts_.add(c.payload_id, c.index, c.count, c.total_size, c.data.data(), c.data.size(), mono_s());
-  if (r == Reassembler::Result::kRejected) {
-    ++n_.policies_refused;
-    policy_parts_.drop(c.payload_id);
-    return;
-  }
-  if (r != Reassembler::Result::kComplete) return;
-  std::vector<uint8_t> bytes = policy_parts_.take(c.payload_id);
-  std::vector<uint8_t> mac = std::move(policy_macs_[c.payload_id]);
-  policy_macs_.erase(c.payload_id);
-  if (key_ && !key_->verify(bytes.data(), bytes.size(), mac.data(), mac.size())) {
-    ++n_.policies_refused;
-    spdlog::warn("refused policy v{}: MAC does not verify; keeping v{}", c.version, policy_version_);
-    return;
-  }
+void ActorService::install_policy(int64_t version, const std::vector<uint8_t>& bytes) {
   try {
     Policy p = Policy::from_bytes(bytes);
     const std::string why = policy_fits_env(p.spec(), *env_);
     if (!why.empty()) {
       ++n_.policies_refused;
-      spdlog::warn("refused policy v{}: {}; keeping v{}", c.version, why, policy_version_);
+      spdlog::warn("refused policy v{}: {}; keeping v{}", version, why, policy_version_);
       return;
     }
     policy_.emplace(std::move(p));
-    policy_version_ = c.version;
+    policy_version_ = version;
     ++n_.policies_accepted;
-    spdlog::info("policy v{} accepted ({} bytes)", c.version, bytes.size());
+    spdlog::info("policy v{} accepted ({} bytes)", version, bytes.size());
   } catch (const std::exception& ex) {
     ++n_.policies_refused;
-    spdlog::warn("refused policy v{}: {}; keeping v{}", c.version, ex.what(), policy_version_);
+    spdlog::warn("refused policy v{}: {}; keeping v{}", version, ex.what(), policy_version_);
   }
+}
+
+void ActorService::on_ack(const ack_t& a) {
+  const int64_t newest = newest_epoch_in_ack(a, cfg_.id);
+  if (newest > epoch_)  // another process claimed this id while this one was not heard (stopped, cut off)
+    throw std::runtime_error("actor id " + std::to_string(cfg_.id) + " was taken over by a newer process (epoch " +
+                             std::to_string(newest) + " > " + std::to_string(epoch_) +
+                             "); the replay no longer takes this one's records: stopping");
+  outbox_.on_ack(a);
+}
+
+void ActorService::on_heartbeat(const heartbeat_t& h) {
+  if (h.header.sender != node_.sender() || node_.handled_epoch() == node_.epoch()) return;
+  if (should_yield_id(h, mono_s() - start_s_))
+    throw ActorIdInUse("actor id " + std::to_string(cfg_.id) + " is in use: another " + node_.sender() + " (pid " +
+                       std::to_string(h.pid) + ", up " + std::to_string(int(h.uptime_s)) +
+                       " s) sends heartbeats; this newer one stops");
 }
 
 void ActorService::on_control(const control_t& c) {
   if (!control_targets(c, "actor", node_.sender())) return;
-  if (!control_authentic(c, key_)) {
-    ++n_.controls_refused;
-    spdlog::warn("refused control '{}' from {}: MAC does not verify", c.command, c.header.sender);
-    return;
-  }
   if (c.command == "evaluate") eval_requested_ = true;
   else if (c.command == "pause") paused_ = true;
   else if (c.command == "resume") paused_ = false;
@@ -145,6 +143,7 @@ void ActorService::publish_stats() {
 
 void ActorService::pump(int timeout_ms) {
   node_.spin_once(timeout_ms);
+  if (auto p = policies_.take()) install_policy(p->first, p->second);
   send_due();
   heartbeat_.tick();
   publish_stats();
@@ -201,7 +200,7 @@ void ActorService::run_episode(bool eval) {
   // Training and evaluation seeds never overlap; the same run seed gives the same episodes.
   uint64_t seed = static_cast<uint64_t>(cfg_.seed) * 1000003u + static_cast<uint64_t>(cfg_.id) * 100003u +
                   static_cast<uint64_t>(k) + (eval ? (uint64_t(1) << 40) : 0);
-  episode_id_ = (epoch_ / 1000) * 1000000 + k;  // unique per process: epoch in ms, then the episode count
+  episode_id_ = (epoch_ << 32) + k;  // unique per actor id: the epoch, then the episode count
   Observation obs = env_->reset(seed);
   if (!eval) {
     wait_for_learner();

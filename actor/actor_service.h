@@ -12,16 +12,15 @@
 #include <string>
 
 #include "actor/env.h"
-#include "core/chunking.h"
 #include "core/config.h"
 #include "core/heartbeat.h"
-#include "core/mac.h"
 #include "core/node.h"
 #include "core/outbox.h"
 #include "core/policy.h"
+#include "core/policy_transfer.h"
 #include "lane/ack_t.hpp"
 #include "lane/control_t.hpp"
-#include "lane/policy_chunk_t.hpp"
+#include "lane/heartbeat_t.hpp"
 #include "lane/stats_t.hpp"
 
 namespace lane {
@@ -46,10 +45,10 @@ struct ActorConfig {
   int64_t max_lead_steps = 200;  // steps this actor may run ahead of the learner's pace
   int64_t seed_steps = 0;        // MoDem seeding: first steps act deterministic policy + noise
   double seed_noise = 0.3;       // std of that Gaussian noise (actions clamped to [-1, 1])
-  std::string key_file;          // security.key_file: MAC key for policies and control
+  int64_t epoch = 1;             // record epoch of this process (claim_actor_id), >= 1
 };
 
-// Registers actor.* (and the shared run.seed, run.steps, security.key_file, learner.utd) keys.
+// Registers actor.* (and the shared run.seed, run.steps, learner.utd) keys.
 void register_actor_config(Config& cfg, ActorConfig* c);
 
 // Actor `id`'s share of a run budget of `run_steps` env steps split over `count` actors: the
@@ -61,8 +60,7 @@ struct ActorCounters {
   int64_t episodes = 0;
   int64_t eval_episodes = 0;
   int64_t policies_accepted = 0;
-  int64_t policies_refused = 0;  // bad MAC, bad bytes or wrong shapes
-  int64_t controls_refused = 0;
+  int64_t policies_refused = 0;  // bad bytes or wrong shapes
   int64_t throttled_s_x1000 = 0; // time spent waiting for the learner, ms
 };
 
@@ -79,18 +77,22 @@ class ActorService {
   // Returns true when the outbox is empty.
   bool drain(double timeout_s);
 
+  // Handles messages (installing a newly received policy), sends due records, heartbeat, stats.
+  void pump(int timeout_ms);
+
   const ActorCounters& counters() const { return n_; }
   int64_t policy_version() const { return policy_version_; }
   const Outbox& outbox() const { return outbox_; }
 
  private:
   bool at_share() const { return share_ > 0 && n_.env_steps >= share_; }
-  void pump(int timeout_ms);            // handle messages, send due records, heartbeat, stats
   void wait_for_learner();
   void send_due();
   void publish_record(int32_t step, const Observation& obs, const Action* a, const StepResult* r);
   Action choose_action(const Observation& obs, bool eval);
-  void on_policy_chunk(const policy_chunk_t& c);
+  void install_policy(int64_t version, const std::vector<uint8_t>& bytes);
+  void on_ack(const ack_t& a);
+  void on_heartbeat(const heartbeat_t& h);
   void on_control(const control_t& c);
   void on_learner_stats(const stats_t& s);
   void publish_stats();
@@ -98,11 +100,9 @@ class ActorService {
   Node& node_;
   std::unique_ptr<Env> env_;
   ActorConfig cfg_;
-  std::optional<MacKey> key_;
   Outbox outbox_;
   Heartbeat heartbeat_;
-  Reassembler policy_parts_;
-  std::map<int64_t, std::vector<uint8_t>> policy_macs_;  // payload id -> MAC carried by its chunks
+  PolicyReceiver policies_;
   std::optional<Policy> policy_;
   int64_t policy_version_ = -1;
   int64_t learner_updates_ = 0;
@@ -115,6 +115,7 @@ class ActorService {
   int64_t episode_counter_ = 0;
   int64_t episode_id_ = 0;
   int64_t epoch_;
+  double start_s_;
   std::mt19937 rng_;
   ActorCounters n_;
   double last_stats_s_ = 0;

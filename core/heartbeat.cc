@@ -25,11 +25,13 @@ bool Heartbeat::tick(bool force) {
   hb.uptime_s = now - start_s_;
   hb.detail = detail_;
   node_.publish(channel::kHeartbeat, hb);
-  // Received messages this process could not decode, per channel, once any were.
-  const auto& rejected = node_.decode_error_counts();
+  // Received messages this process refused, per channel and per reason, once any were.
+  const auto& rejected = node_.rejected_by_channel();
   if (!rejected.empty()) {
     std::vector<std::pair<std::string, double>> v;
     for (auto& [ch, n] : rejected) v.emplace_back("rejected_" + ch, double(n));
+    for (Reject r : {Reject::kUndecodable, Reject::kUnsigned, Reject::kBadMac, Reject::kReplayed, Reject::kStale})
+      v.emplace_back(std::string("rejected_") + reject_name(r), double(node_.rejected(r)));
     publish_stats(node_, role_, v);
   }
   return true;

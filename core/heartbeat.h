@@ -1,6 +1,7 @@
 // Periodic LANE_HEARTBEAT and LANE_STATS publisher for a service. tick() is cheap; call it in
-// every loop iteration. With every heartbeat, once the Node rejected any received message, it
-// also publishes LANE_STATS `rejected_<channel>` (messages that did not decode, per channel).
+// every loop iteration. With every heartbeat, once the Node refused any received message, it
+// also publishes LANE_STATS `rejected_<channel>` per channel and `rejected_<reason>` per reason
+// (undecodable, unsigned, bad_mac, replayed, stale: core/node.h).
 // Not thread-safe (uses the service's Node).
 #pragma once
 

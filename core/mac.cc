@@ -1,6 +1,7 @@
 #include "core/mac.h"
 
 #include <sodium.h>
+#include <sys/stat.h>
 
 #include <cctype>
 #include <cstdlib>
@@ -16,6 +17,10 @@ void ensure_sodium() {
 }  // namespace
 
 MacKey MacKey::from_file(const std::string& path) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) throw MacKeyError("key file '" + path + "' cannot be read");
+  if (st.st_mode & 077)
+    throw MacKeyError("key file '" + path + "' is readable or writable by others (chmod 600 '" + path + "')");
   std::ifstream f(path, std::ios::binary);
   if (!f) throw MacKeyError("key file '" + path + "' cannot be read");
   std::string s((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
@@ -45,7 +50,7 @@ std::optional<MacKey> MacKey::load(const std::string& path) {
 MacKey MacKey::generate() {
   ensure_sodium();
   std::array<uint8_t, 32> k{};
-  crypto_auth_keygen(k.data());
+  randombytes_buf(k.data(), k.size());
   return MacKey(k);
 }
 
@@ -59,18 +64,20 @@ std::string MacKey::hex() const {
   return s;
 }
 
-std::vector<uint8_t> MacKey::sign(const uint8_t* data, size_t size) const {
+Mac MacKey::tag(std::initializer_list<ByteSpan> parts) const {
   ensure_sodium();
-  static_assert(crypto_auth_BYTES == kMacBytes && crypto_auth_KEYBYTES == 32);
-  std::vector<uint8_t> mac(kMacBytes);
-  crypto_auth(mac.data(), data, size, key_.data());
+  static_assert(crypto_generichash_KEYBYTES == 32 && kMacBytes >= crypto_generichash_BYTES_MIN);
+  crypto_generichash_state st;
+  crypto_generichash_init(&st, key_.data(), key_.size(), kMacBytes);
+  for (const ByteSpan& p : parts) crypto_generichash_update(&st, static_cast<const uint8_t*>(p.data), p.size);
+  Mac mac{};
+  crypto_generichash_final(&st, mac.data(), mac.size());
   return mac;
 }
 
-bool MacKey::verify(const uint8_t* data, size_t size, const uint8_t* mac, size_t mac_size) const {
-  ensure_sodium();
-  if (mac_size != kMacBytes) return false;
-  return crypto_auth_verify(mac, data, size, key_.data()) == 0;
+bool MacKey::check(std::initializer_list<ByteSpan> parts, const uint8_t* mac) const {
+  Mac want = tag(parts);
+  return sodium_memcmp(want.data(), mac, kMacBytes) == 0;
 }
 
 }  // namespace lane

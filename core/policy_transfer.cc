@@ -1,17 +1,13 @@
 #include "core/policy_transfer.h"
 
-#include <cstring>
-
 #include "core/channels.h"
 #include "core/clock.h"
 
 namespace lane {
 
 int PolicyPublisher::publish(int64_t version, const std::vector<uint8_t>& payload) {
-  std::vector<uint8_t> mac;
-  if (key_) mac = key_->sign(payload.data(), payload.size());
-  // Payload ids differ between publisher restarts (wall clock) so receivers never mix them.
-  if (next_payload_id_ == 0) next_payload_id_ = now_us();
+  // Payload ids of different publisher processes differ (random start) so receivers never mix them.
+  if (next_payload_id_ == 0) next_payload_id_ = static_cast<int64_t>(random_epoch() >> 2) + 1;
   const int64_t id = next_payload_id_++;
   auto ranges = chunk_ranges(payload.size(), chunk_size_);
   policy_chunk_t c;
@@ -19,8 +15,6 @@ int PolicyPublisher::publish(int64_t version, const std::vector<uint8_t>& payloa
   c.payload_id = id;
   c.count = int32_t(ranges.size());
   c.total_size = int64_t(payload.size());
-  c.mac_size = int16_t(mac.size());
-  c.mac = mac;
   for (size_t i = 0; i < ranges.size(); ++i) {
     c.index = int32_t(i);
     c.data.assign(payload.begin() + ranges[i].first, payload.begin() + ranges[i].second);
@@ -30,15 +24,14 @@ int PolicyPublisher::publish(int64_t version, const std::vector<uint8_t>& payloa
   return int(ranges.size());
 }
 
-PolicyReceiver::PolicyReceiver(Node& node, std::optional<MacKey> key)
-    : key_(std::move(key)), reasm_(size_t(1) << 30, 4) {
+PolicyReceiver::PolicyReceiver(Node& node) : reasm_(size_t(1) << 30, 4) {
   node.subscribe<policy_chunk_t>(
       channel::kPolicy, [this](const policy_chunk_t& c) { on_chunk(c); }, channel::kChunkQueue);
 }
 
 void PolicyReceiver::on_chunk(const policy_chunk_t& c) {
   ++stats_.chunks;
-  if (c.size != int32_t(c.data.size()) || c.mac_size != int16_t(c.mac.size())) {
+  if (c.size != int32_t(c.data.size())) {
     ++stats_.rejected;
     return;
   }
@@ -46,30 +39,27 @@ void PolicyReceiver::on_chunk(const policy_chunk_t& c) {
     if (c.index == 0) ++stats_.stale;
     return;
   }
+  auto known = versions_.find(c.payload_id);
+  if (known != versions_.end() && known->second != c.version) {  // one payload, one version
+    ++stats_.rejected;
+    return;
+  }
   auto r = reasm_.add(c.payload_id, c.index, c.count, c.total_size, c.data.data(), c.data.size(), mono_s());
   if (r == Reassembler::Result::kRejected) {
     ++stats_.rejected;
     return;
   }
-  auto& vm = macs_[c.payload_id];
-  vm = {c.version, c.mac};
+  versions_[c.payload_id] = c.version;
   if (r != Reassembler::Result::kComplete) return;
   std::vector<uint8_t> bytes = reasm_.take(c.payload_id);
-  auto [version, mac] = macs_[c.payload_id];
-  macs_.erase(c.payload_id);
+  versions_.erase(c.payload_id);
   ++stats_.completed;
-  if (key_) {
-    if (mac.empty() || !key_->verify(bytes.data(), bytes.size(), mac.data(), mac.size())) {
-      ++stats_.bad_mac;
-      return;
-    }
-  }
-  accepted_version_ = version;
+  accepted_version_ = c.version;
   ++stats_.accepted;
-  latest_ = std::make_pair(version, std::move(bytes));
-  // Forget older partial payloads' MACs (their chunks age out of the reassembler).
-  for (auto it = macs_.begin(); it != macs_.end();)
-    it = it->second.first <= version ? (reasm_.drop(it->first), macs_.erase(it)) : std::next(it);
+  latest_ = std::make_pair(c.version, std::move(bytes));
+  // Older partial payloads can no longer be accepted.
+  for (auto it = versions_.begin(); it != versions_.end();)
+    it = it->second <= c.version ? (reasm_.drop(it->first), versions_.erase(it)) : std::next(it);
 }
 
 std::optional<std::pair<int64_t, std::vector<uint8_t>>> PolicyReceiver::take() {

@@ -22,6 +22,7 @@ void check_schema_version(Db& db, const std::string& component, int version) {
 }
 
 RecordDb::RecordDb(const std::string& path) : db_(std::make_unique<Db>(path)) {
+  db_->check_integrity();
   db_->exec(
       "CREATE TABLE IF NOT EXISTS records("
       " id INTEGER PRIMARY KEY AUTOINCREMENT,"

@@ -4,9 +4,17 @@
 
 namespace lane {
 
+bool StorageError::unavailable() const {
+  switch (code & 0xff) {
+    case SQLITE_FULL: case SQLITE_READONLY: case SQLITE_IOERR: case SQLITE_CANTOPEN: return true;
+    default: return false;
+  }
+}
+
 static void check(sqlite3* db, int rc, const std::string& what) {
   if (rc != SQLITE_OK && rc != SQLITE_DONE && rc != SQLITE_ROW)
-    throw StorageError(what + ": " + (db ? sqlite3_errmsg(db) : sqlite3_errstr(rc)));
+    throw StorageError(what + ": " + (db ? sqlite3_errmsg(db) : sqlite3_errstr(rc)),
+                       db ? sqlite3_extended_errcode(db) : rc);
 }
 
 Stmt::Stmt(sqlite3* db, const std::string& sql) : db_(db), st_(nullptr), sql_(sql) {
@@ -42,8 +50,9 @@ bool Stmt::step() {
   if (rc == SQLITE_ROW) return true;
   if (rc == SQLITE_DONE) return false;
   std::string msg = sqlite3_errmsg(db_);
+  const int code = sqlite3_extended_errcode(db_);
   sqlite3_reset(st_);
-  throw StorageError("step '" + sql_ + "': " + msg);
+  throw StorageError("step '" + sql_ + "': " + msg, code);
 }
 void Stmt::reset() {
   sqlite3_reset(st_);
@@ -78,10 +87,19 @@ Db::Db(const std::string& path) : path_(path) {
     std::string msg = db_ ? sqlite3_errmsg(db_) : sqlite3_errstr(rc);
     if (db_) sqlite3_close(db_);
     db_ = nullptr;
-    throw StorageError("cannot open database '" + path + "': " + msg);
+    throw StorageError("cannot open database '" + path + "': " + msg, rc);
   }
   sqlite3_busy_timeout(db_, 10000);
-  exec("PRAGMA journal_mode=WAL");
+  try {
+    exec("PRAGMA journal_mode=WAL");
+  } catch (const StorageError& e) {  // e.g. "file is not a database", or a read-only directory
+    sqlite3_close(db_);
+    db_ = nullptr;
+    if (e.unavailable()) throw StorageError("database '" + path + "': " + e.what(), e.code);
+    throw StorageError("database '" + path + "' is not a usable SQLite file (" + e.what() +
+                           "); restore it from a copy, or move it away to start afresh",
+                       e.code);
+  }
   exec("PRAGMA synchronous=NORMAL");
   exec("PRAGMA foreign_keys=ON");
 }
@@ -94,7 +112,7 @@ void Db::exec(const std::string& sql) {
   if (rc != SQLITE_OK) {
     std::string msg = err ? err : sqlite3_errstr(rc);
     sqlite3_free(err);
-    throw StorageError("'" + sql.substr(0, 80) + "': " + msg);
+    throw StorageError("'" + sql.substr(0, 80) + "': " + msg, sqlite3_extended_errcode(db_));
   }
 }
 int64_t Db::last_insert_id() const { return sqlite3_last_insert_rowid(db_); }
@@ -109,6 +127,24 @@ bool Db::has_table(const std::string& name) {
   Stmt s(db_, "SELECT 1 FROM sqlite_master WHERE type='table' AND name=?");
   s.bind(1, name);
   return s.step();
+}
+
+void Db::check_integrity() {
+  std::string first;
+  try {
+    Stmt s(db_, "PRAGMA quick_check(1)");
+    if (s.step()) first = s.col_text(0);
+  } catch (const StorageError& e) {
+    first = e.what();
+  }
+  if (first == "ok") return;
+  const std::string prefix = "*** in database main ***";
+  if (first.rfind(prefix, 0) == 0) first = first.substr(prefix.size());
+  for (char& c : first)
+    if (c == '\n' || c == '\r') c = ' ';
+  while (!first.empty() && first.front() == ' ') first.erase(first.begin());
+  throw StorageError("database '" + path_ + "' is corrupted (" + first.substr(0, 160) +
+                     "); restore it from a copy, or move it away to start afresh");
 }
 
 Transaction::Transaction(Db& db) : db_(db) { db_.exec("BEGIN IMMEDIATE"); }

@@ -14,7 +14,12 @@ struct sqlite3_stmt;
 namespace lane {
 
 struct StorageError : std::runtime_error {
-  using std::runtime_error::runtime_error;
+  explicit StorageError(const std::string& what, int sqlite_code = 0)
+      : std::runtime_error(what), code(sqlite_code) {}
+  int code;  // SQLite's (extended) result code, 0 when not from SQLite
+  // The storage cannot take writes now (disk full, read-only file or directory, I/O error):
+  // a condition that may pass, unlike a corrupted file or a bad statement.
+  bool unavailable() const;
 };
 
 class Stmt {
@@ -68,6 +73,9 @@ class Db {
   int user_version();
   void set_user_version(int v);
   bool has_table(const std::string& name);
+  // PRAGMA quick_check (reads every page): throws StorageError with one line naming the file and
+  // SQLite's first complaint when the file is truncated or corrupted. For a service's start.
+  void check_integrity();
   const std::string& path() const { return path_; }
   sqlite3* raw() { return db_; }
 

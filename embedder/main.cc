@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <sstream>
 
+#include "core/bus_security.h"
 #include "core/cli.h"
 #include "core/log.h"
 #include "core/nn/optim.h"
@@ -149,6 +150,8 @@ int main(int argc, char** argv) {
     Config cfg;
     EmbedderConfig ec;
     register_config(cfg, ec);
+    BusSecurity security;
+    register_bus_security(cfg, &security, /*owner=*/false);
     apply_config(cfg, common);
     if (!db_flag.empty()) ec.db = db_flag;
     init_logging("embedder", common.log_level);
@@ -164,8 +167,9 @@ int main(int argc, char** argv) {
     }
     if (config_check_only(common, "lane-embedder")) return 0;
     install_stop_handlers();
+    auto key = bus_key(security, "lane-embedder");
     auto transport = make_lcm_transport(lcm_url(common));
-    Node node(*transport, "embedder");
+    Node node(*transport, "embedder", key, security.max_clock_skew_s);
     std::unique_ptr<EmbedderService> svc;
     try {
       svc = std::make_unique<EmbedderService>(node, ec);

@@ -1,6 +1,7 @@
 // lane-learner: SAC from pixels for LaNE (docs/LEARNER.md).
 #include <spdlog/spdlog.h>
 
+#include "core/bus_security.h"
 #include "core/cli.h"
 #include "core/log.h"
 #include "core/nn/optim.h"
@@ -11,7 +12,7 @@
 
 namespace {
 
-void register_options(lane::Config& cfg, lane::learner::LearnerOptions& o, std::string* db, std::string* key,
+void register_options(lane::Config& cfg, lane::learner::LearnerOptions& o, std::string* db, lane::BusSecurity* security,
                       int* threads, int64_t* run_steps) {
   cfg.add("learner.db", db, "run database (checkpoints, metrics); --db overrides");
   cfg.add("learner.utd", &o.utd, 0.0, 1000.0, "max updates per online env step (paper 1; 0: unlimited)");
@@ -30,7 +31,7 @@ void register_options(lane::Config& cfg, lane::learner::LearnerOptions& o, std::
   cfg.add("learner.threads", threads, 1, 64, "threads of the numeric kernels");
   // The learner owns security.* and run.* (run.seed: sac_config.cc): every service reads them, one checks them.
   cfg.add("run.steps", run_steps, 0, INT64_MAX, "env-step budget of the run (0 = none; the actors take shares)");
-  cfg.add("security.key_file", key, "MAC key file for LANE_POLICY / LANE_CONTROL (else $LANE_KEY_FILE)");
+  lane::register_bus_security(cfg, security, /*owner=*/true);
 }
 
 }  // namespace
@@ -47,12 +48,13 @@ int main(int argc, char** argv) {
     lane::learner::SacConfig sac;
     lane::learner::LearnerOptions o;
     int64_t seed = 1;
-    std::string db = "lane.db", key_file;
+    std::string db = "lane.db";
+    lane::BusSecurity security;
     int threads = 2;
     int64_t run_steps = 0;
     bool render = true;
     lane::learner::register_sac_config(cfg, sac, &seed, &render);
-    register_options(cfg, o, &db, &key_file, &threads, &run_steps);
+    register_options(cfg, o, &db, &security, &threads, &run_steps);
     lane::apply_config(cfg, common);
     lane::learner::finish_sac_config(sac, render);
     sac.seed = uint64_t(seed);
@@ -60,15 +62,15 @@ int main(int argc, char** argv) {
     lane::init_logging("learner", common.log_level);
     lane::install_stop_handlers();
     lane::nn::set_num_threads(threads);
-    auto key = lane::MacKey::load(key_file);
+    auto key = lane::bus_key(security, "lane-learner");
     if (lane::config_check_only(common, "lane-learner")) return 0;
     lane::Db database(db);
     auto transport = lane::make_lcm_transport(lane::lcm_url(common));
-    lane::Node node(*transport, "learner");
-    lane::learner::LearnerService service(node, database, sac, o, key);
+    lane::Node node(*transport, "learner", key, security.max_clock_skew_s);
+    lane::learner::LearnerService service(node, database, sac, o);
     spdlog::info("learner: {} cameras {}x{}, proprio {}, hidden {}, batch {}, utd {}, policy {}", sac.spec.n_cameras,
                  sac.spec.height, sac.spec.width, sac.spec.proprio_dim, sac.spec.hidden, sac.batch_size, o.utd,
-                 key ? "signed" : "unsigned");
+                 node.signing() ? "signed" : "unsigned");
     return service.run();
   });
 }

@@ -12,15 +12,13 @@
 
 namespace lane::learner {
 
-LearnerService::LearnerService(Node& node, Db& db, const SacConfig& sac, const LearnerOptions& o,
-                               std::optional<MacKey> key)
+LearnerService::LearnerService(Node& node, Db& db, const SacConfig& sac, const LearnerOptions& o)
     : node_(node),
       db_(db),
       sac_(sac),
       o_(o),
-      key_(key),
       agent_(std::make_unique<SacAgent>(sac)),
-      publisher_(node, key),
+      publisher_(node),
       heartbeat_(node, "learner") {
   gate_.utd = o.utd;
   gate_.learning_starts = o.learning_starts;
@@ -59,7 +57,7 @@ void LearnerService::on_stats(const stats_t& s) {
 }
 
 void LearnerService::on_control(const control_t& c) {
-  if (!control_targets(c, "learner", node_.sender()) || !control_authentic(c, key_)) return;
+  if (!control_targets(c, "learner", node_.sender())) return;
   if (c.command == "pause") paused_ = true;
   if (c.command == "resume") paused_ = false;
   if (c.command == "checkpoint") checkpoint_req_ = true;

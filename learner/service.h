@@ -40,9 +40,8 @@ struct LearnerOptions {
 
 class LearnerService {
  public:
-  // Resumes from the newest checkpoint in db when there is one. key: MAC for LANE_POLICY and
-  // LANE_CONTROL (nullopt: unsigned).
-  LearnerService(Node& node, Db& db, const SacConfig& sac, const LearnerOptions& o, std::optional<MacKey> key);
+  // Resumes from the newest checkpoint in db when there is one.
+  LearnerService(Node& node, Db& db, const SacConfig& sac, const LearnerOptions& o);
 
   // Runs until stop_requested(), a shutdown command or divergence. Returns the exit code:
   // 0 after a final checkpoint, 1 when updates diverged (last good checkpoint kept).
@@ -73,7 +72,6 @@ class LearnerService {
   RunDb db_;
   SacConfig sac_;
   LearnerOptions o_;
-  std::optional<MacKey> key_;
   std::unique_ptr<SacAgent> agent_;
   std::unique_ptr<BatchClient> client_;
   PolicyPublisher publisher_;

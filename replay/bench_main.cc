@@ -97,7 +97,7 @@ int main(int argc, char** argv) {
     std::atomic<bool> stop{false};
     std::thread replay_thread([&] {
       auto t = lane::make_lcm_transport(url);
-      lane::Node node(*t, "replay");
+      lane::Node node(*t, "replay", lane::MacKey::load(""));
       lane::replay::ReplayService service(node, *store);
       service.run([&] { return stop.load(); });
     });
@@ -109,7 +109,7 @@ int main(int argc, char** argv) {
     const int64_t epoch = lane::now_us();
     {
       auto t = lane::make_lcm_transport(url);
-      lane::Node node(*t, "bench-actor");
+      lane::Node node(*t, "bench-actor", lane::MacKey::load(""));
       lane::OutboxOptions oo;
       oo.actor_id = 2;
       oo.actor_epoch = epoch;
@@ -141,7 +141,7 @@ int main(int argc, char** argv) {
     int got = 0;
     {
       auto t = lane::make_lcm_transport(url);
-      lane::Node node(*t, "bench-learner");
+      lane::Node node(*t, "bench-learner", lane::MacKey::load(""));
       lane::BatchClientOptions bo;
       bo.client = "bench";
       bo.batch_size = batch_size;

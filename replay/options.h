@@ -26,6 +26,8 @@ struct ReplayOptions {
   int max_batch = 4096;
   double ack_period_ms = 50;      // re-publish LANE_ACK at least this often (acks can be lost)
   double stats_period_s = 1;
+  int64_t min_free_mb = 64;      // storage resumes after an outage once this much is free
+  double retry_s = 5;            // storage retried this often during an outage
   int max_pending_bonus = 1 << 20;  // bonuses for records not stored yet
   int wal_autocheckpoint_pages = 1000;  // SQLite default 1000 pages (4 MB)
   int sqlite_cache_mb = 64;

@@ -31,7 +31,7 @@ int main(int argc, char** argv) {
   return lane::run_cli(app, argc, argv, [&] {
     lane::init_logging("probe", common.log_level);
     auto t = lane::make_lcm_transport(lane::lcm_url(common));
-    lane::Node node(*t, "probe");
+    lane::Node node(*t, "probe", lane::MacKey::load(""));
     lane::BatchClientOptions bo;
     bo.client = "probe";
     bo.batch_size = size;

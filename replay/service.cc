@@ -15,23 +15,28 @@ namespace lane::replay {
 
 ReplayService::ReplayService(Node& node, ReplayStore& store)
     : node_(node), store_(store), hb_(node, "replay"), start_s_(mono_s()) {
-  node_.subscribe<transition_t>(
-      channel::kTransition, [this](const transition_t& r) { store_.submit(r); }, channel::kStreamQueue);
-  node_.subscribe<batch_request_t>(
-      channel::kBatchRequest, [this](const batch_request_t& q) { requests_.push_back(q); }, channel::kChunkQueue);
-  node_.subscribe<bonus_t>(
-      channel::kBonus, [this](const bonus_t& m) { store_.apply_bonus(m); }, channel::kStreamQueue);
-  node_.subscribe<priority_update_t>(
-      channel::kPriority, [this](const priority_update_t& m) { store_.apply_priorities(m); },
-      channel::kChunkQueue);
+  subscriptions_ = {
+      node_.subscribe<transition_t>(
+          channel::kTransition, [this](const transition_t& r) { store_.submit(r); }, channel::kStreamQueue),
+      node_.subscribe<batch_request_t>(
+          channel::kBatchRequest, [this](const batch_request_t& q) { requests_.push_back(q); },
+          channel::kChunkQueue),
+      node_.subscribe<bonus_t>(
+          channel::kBonus, [this](const bonus_t& m) { store_.apply_bonus(m); }, channel::kStreamQueue),
+      node_.subscribe<priority_update_t>(
+          channel::kPriority, [this](const priority_update_t& m) { store_.apply_priorities(m); },
+          channel::kChunkQueue)};
   hb_.set_state("running");
+}
+
+ReplayService::~ReplayService() {
+  for (int id : subscriptions_) node_.unsubscribe(id);
 }
 
 void ReplayService::publish_acks() {
   auto acks = store_.acks();
   last_ack_s_ = mono_s();
-  if (acks.empty()) return;
-  ack_t m;
+  ack_t m;  // sent when empty too: a starting actor learns its epoch from it (actor_claim.h)
   m.n = static_cast<int32_t>(acks.size());
   for (auto& a : acks) {
     m.actor_id.push_back(a.actor_id);
@@ -151,14 +156,13 @@ std::vector<std::pair<std::string, double>> ReplayService::stats() const {
       {"duplicates", double(c.duplicates)},
       {"gaps_missing", double(store_.tracker().missing())},
       {"gap_seqs_total", double(store_.tracker().gap_seqs())},
-      {"rejected", double(c.rejected() + node_.decode_errors(channel::kTransition))},
+      {"rejected", double(c.rejected() + node_.rejected(channel::kTransition))},
       {"rejected_image", double(c.rejected_image)},
       {"rejected_non_finite", double(c.rejected_non_finite)},
       {"rejected_action", double(c.rejected_action)},
       {"rejected_proprio", double(c.rejected_proprio)},
       {"rejected_key", double(c.rejected_key)},
       {"rejected_stale_epoch", double(c.rejected_stale_epoch)},
-      {"rejected_undecodable", double(node_.decode_errors(channel::kTransition))},
       {"commits", double(c.commits)},
       {"evicted_tuples", double(c.evicted_tuples)},
       {"bonuses_applied", double(c.bonuses_applied)},

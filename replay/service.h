@@ -27,6 +27,7 @@ struct ServiceCounters {
 class ReplayService {
  public:
   ReplayService(Node& node, ReplayStore& store);
+  ~ReplayService();  // unsubscribes: the Node outlives a service closed by a storage outage
 
   // One loop iteration: waits up to timeout_ms for messages, drains the queue, commits when due
   // (then acks), serves at most one batch request, publishes periodic acks/stats/heartbeat.
@@ -43,6 +44,7 @@ class ReplayService {
                    const std::vector<int>& which);
   Node& node_;
   ReplayStore& store_;
+  std::vector<int> subscriptions_;
   Heartbeat hb_;
   std::deque<batch_request_t> requests_;
   std::map<std::string, SentPayloads> sent_;  // per client

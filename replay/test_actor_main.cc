@@ -52,7 +52,7 @@ int main(int argc, char** argv) {
     lane::init_logging("testactor", common.log_level);
     lane::install_stop_handlers();
     auto t = lane::make_lcm_transport(lane::lcm_url(common));
-    lane::Node node(*t, "testactor-" + std::to_string(actor_id));
+    lane::Node node(*t, "testactor-" + std::to_string(actor_id), lane::MacKey::load(""));
     lane::OutboxOptions oo;
     oo.actor_id = actor_id;
     oo.actor_epoch = epoch >= 0 ? epoch : lane::now_us();

@@ -32,8 +32,7 @@ int status(Node& node, double wait_s) {
 }
 
 int watch(Node& node, const std::string& db, int64_t budget, int final_eval, double eval_timeout_s,
-          const std::string& key_file, int best_min_episodes) {
-  auto key = MacKey::load(key_file);
+          int best_min_episodes) {
   RunMonitor m(node, db, final_eval > 0 ? final_eval : 10, best_min_episodes);
   bool tty = isatty(STDERR_FILENO);
   double last_print = 0, last_poll = 0;
@@ -53,7 +52,7 @@ int watch(Node& node, const std::string& db, int64_t budget, int final_eval, dou
     if (budget > 0 && eval_sent < 0 && m.budget_spent(budget)) {
       if (final_eval <= 0) break;
       eval_before = eval_seen = m.eval_episodes();
-      publish_control(node, "evaluate", "actor", key);
+      publish_control(node, "evaluate", "actor");
       eval_sent = eval_asked = now;
     }
     if (eval_sent >= 0) {
@@ -64,7 +63,7 @@ int watch(Node& node, const std::string& db, int64_t budget, int final_eval, dou
       } else if ((m.actors_holding() && now - eval_asked > 3) || now - eval_asked > 60) {
         // Another round from actors done with the budget (a round may hold fewer episodes than
         // the final evaluation), or the request was lost: ask again.
-        publish_control(node, "evaluate", "actor", key);
+        publish_control(node, "evaluate", "actor");
         eval_asked = now;
       }
       if (now - eval_sent > eval_timeout_s) {
@@ -88,10 +87,12 @@ int main(int argc, char** argv) {
   lane::CommonOptions common;
   lane::add_transport_options(app, common);
   app.require_subcommand(1);
+  std::string key_file;
+  app.add_option("--key-file", key_file, "the run's bus key (default $LANE_KEY_FILE; none: unsigned)");
   double wait_s = 2.5;
   auto* st = app.add_subcommand("status", "print the heartbeats of a running system");
   st->add_option("--wait", wait_s, "seconds to listen")->check(CLI::Range(0.1, 60.0));
-  std::string db, key_file;
+  std::string db;
   int64_t budget = 0;
   int final_eval = 10;
   double eval_timeout = 600;
@@ -100,7 +101,6 @@ int main(int argc, char** argv) {
   w->add_option("--budget", budget, "env steps; then a final evaluation and exit")->check(CLI::NonNegativeNumber);
   w->add_option("--final-eval", final_eval, "evaluation episodes to wait for at the end")->check(CLI::Range(0, 1000));
   w->add_option("--eval-timeout", eval_timeout, "seconds to wait for them")->check(CLI::PositiveNumber);
-  w->add_option("--key-file", key_file, "MAC key for control messages (default $LANE_KEY_FILE)");
   int best_min = 5;
   w->add_option("--best-min-episodes", best_min, "evaluation episodes a policy version needs to be the best")
       ->check(CLI::Range(1, 100000));
@@ -108,8 +108,8 @@ int main(int argc, char** argv) {
     lane::init_logging("lane-monitor", common.log_level);
     lane::install_stop_handlers();
     auto t = lane::make_lcm_transport(lane::lcm_url(common));
-    lane::Node node(*t, "monitor");
+    lane::Node node(*t, "monitor", lane::MacKey::load(key_file));
     if (*st) return lane::status(node, wait_s);
-    return lane::watch(node, db, budget, final_eval, eval_timeout, key_file, best_min);
+    return lane::watch(node, db, budget, final_eval, eval_timeout, best_min);
   });
 }

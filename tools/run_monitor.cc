@@ -66,7 +66,7 @@ void RunMonitor::poll_db() {
     if (v != stored_steps_) stored_changed_s_ = now;
     stored_steps_ = v;
   }
-  for (auto& [ch, n] : node_.decode_error_counts()) record_rejects("monitor", "rejected_" + ch, double(n), now_us());
+  for (auto& [ch, n] : node_.rejected_by_channel()) record_rejects("monitor", "rejected_" + ch, double(n), now_us());
   for (auto& [ch, n] : invalid_) record_rejects("monitor", "invalid_" + ch, double(n), now_us());
   if (now - alive_s_ >= 5.0) {
     Stmt a = db_->prepare("UPDATE run_events SET utime=? WHERE rowid=?");

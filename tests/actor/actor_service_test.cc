@@ -1,7 +1,8 @@
 // lane-actor's loop in one process over the in-memory bus, with the real reach task (state only,
 // no rendering): every step goes out with contiguous record_seq and is resent until acked;
-// policies with a bad MAC, bad bytes or wrong shapes are refused and the last good one kept;
-// "evaluate" runs deterministic episodes that publish no transitions.
+// policies signed with another key, bad bytes or wrong shapes are refused and the last good one
+// kept; "evaluate" runs deterministic episodes that publish no transitions; a second actor-<id>
+// process (heartbeats) or a newer epoch of the id (acks) stops this one.
 #include <gtest/gtest.h>
 
 #include <unistd.h>
@@ -10,10 +11,11 @@
 #include <fstream>
 #include <map>
 
+#include "actor/actor_claim.h"
 #include "actor/actor_service.h"
 #include "actor/learned_policy.h"
 #include "core/channels.h"
-#include "core/chunking.h"
+#include "core/policy_transfer.h"
 #include "core/control.h"
 #include "core/policy_store.h"
 #include "core/signals.h"
@@ -45,7 +47,9 @@ ActorConfig quick_actor() {
 struct Peer {
   std::shared_ptr<MemoryBus> bus = std::make_shared<MemoryBus>();
   MemoryTransport t{bus};
-  Node node{t, "peer"};
+  MacKey key = MacKey::generate();
+  Node node{t, "peer", key};
+  PolicyPublisher policies{node, 1000};
   std::map<int64_t, int> sends_of_seq;
   std::vector<transition_t> records;
   std::vector<episode_t> episodes;
@@ -56,22 +60,7 @@ struct Peer {
     }, 100000);
     node.subscribe<episode_t>(channel::kEpisode, [this](const episode_t& e) { episodes.push_back(e); }, 1000);
   }
-  void publish_policy(int64_t version, const std::vector<uint8_t>& bytes, const std::vector<uint8_t>& mac) {
-    auto ranges = chunk_ranges(bytes.size(), 1000);
-    for (size_t i = 0; i < ranges.size(); ++i) {
-      policy_chunk_t c;
-      c.version = version;
-      c.payload_id = version;
-      c.index = static_cast<int32_t>(i);
-      c.count = static_cast<int32_t>(ranges.size());
-      c.total_size = static_cast<int64_t>(bytes.size());
-      c.data.assign(bytes.begin() + ranges[i].first, bytes.begin() + ranges[i].second);
-      c.size = static_cast<int32_t>(c.data.size());
-      c.mac = mac;
-      c.mac_size = static_cast<int16_t>(mac.size());
-      node.publish(channel::kPolicy, c);
-    }
-  }
+  void publish_policy(int64_t version, const std::vector<uint8_t>& bytes) { policies.publish(version, bytes); }
 };
 
 std::vector<uint8_t> state_policy_bytes(int proprio_dim, int action_dim = 7) {
@@ -89,7 +78,7 @@ std::vector<uint8_t> state_policy_bytes(int proprio_dim, int action_dim = 7) {
 TEST(ActorService, PublishesEveryStepContiguouslyAndResendsUntilAcked) {
   Peer peer;
   MemoryTransport t(peer.bus);
-  Node node(t, "actor-1");
+  Node node(t, "actor-1", peer.key);
   // Drop 30% of transition publishes at random: they must come back as resends.
   std::mt19937 loss(7);
   peer.bus->drop = [&](const std::string& ch) {
@@ -138,39 +127,37 @@ TEST(ActorService, PublishesEveryStepContiguouslyAndResendsUntilAcked) {
 TEST(ActorService, RefusesBadPoliciesKeepsTheLastGoodOne) {
   Peer peer;
   MemoryTransport t(peer.bus);
-  Node node(t, "actor-1");
-  std::string key_path = ::testing::TempDir() + "actor.key";
-  MacKey key = MacKey::generate();
-  { std::ofstream(key_path) << key.hex(); }
+  Node node(t, "actor-1", peer.key);
   ActorConfig cfg = quick_actor();
-  cfg.key_file = key_path;
   auto env = make_env(state_env());
   const int proprio = env->proprio_dim();
   ActorService actor(node, std::move(env), cfg);
 
   auto good = state_policy_bytes(proprio);
-  peer.publish_policy(1, good, key.sign(good.data(), good.size()));
-  node.spin_once(0);
+  peer.publish_policy(1, good);
+  actor.pump(0);
   EXPECT_EQ(actor.policy_version(), 1);
 
   auto good2 = state_policy_bytes(proprio);
-  peer.publish_policy(2, good2, MacKey::generate().sign(good2.data(), good2.size()));  // wrong key
-  node.spin_once(0);
+  Node mallory(peer.t, "learner", MacKey::generate());  // another key: its chunks never verify
+  PolicyPublisher(mallory, 1000).publish(1000, good2);
+  actor.pump(0);
   EXPECT_EQ(actor.policy_version(), 1);
+  EXPECT_GT(node.rejected(Reject::kBadMac), 0u);
 
   auto wrong_shape = state_policy_bytes(proprio + 3);
-  peer.publish_policy(3, wrong_shape, key.sign(wrong_shape.data(), wrong_shape.size()));
-  node.spin_once(0);
+  peer.publish_policy(3, wrong_shape);
+  actor.pump(0);
   EXPECT_EQ(actor.policy_version(), 1);
 
   std::vector<uint8_t> junk(300, 7);
-  peer.publish_policy(4, junk, key.sign(junk.data(), junk.size()));
-  node.spin_once(0);
+  peer.publish_policy(4, junk);
+  actor.pump(0);
   EXPECT_EQ(actor.policy_version(), 1);
-  EXPECT_EQ(actor.counters().policies_refused, 3);
+  EXPECT_EQ(actor.counters().policies_refused, 2);
 
-  peer.publish_policy(5, good2, key.sign(good2.data(), good2.size()));
-  node.spin_once(0);
+  peer.publish_policy(5, good2);
+  actor.pump(0);
   EXPECT_EQ(actor.policy_version(), 5);
   EXPECT_EQ(actor.counters().policies_accepted, 2);
 }
@@ -178,7 +165,7 @@ TEST(ActorService, RefusesBadPoliciesKeepsTheLastGoodOne) {
 TEST(ActorService, EvaluateRunsDeterministicEpisodesWithoutTransitions) {
   Peer peer;
   MemoryTransport t(peer.bus);
-  Node node(t, "actor-1");
+  Node node(t, "actor-1", peer.key);
   ActorConfig cfg = quick_actor();
   cfg.eval_episodes = 2;
   cfg.max_steps = 1;  // one training episode's first step, then stop
@@ -186,9 +173,9 @@ TEST(ActorService, EvaluateRunsDeterministicEpisodesWithoutTransitions) {
   const int proprio = env->proprio_dim();
   ActorService actor(node, std::move(env), cfg);
   auto good = state_policy_bytes(proprio);
-  peer.publish_policy(1, good, {});
-  publish_control(peer.node, "evaluate", "actor", std::nullopt);
-  node.spin_once(0);
+  peer.publish_policy(1, good);
+  publish_control(peer.node, "evaluate", "actor");
+  actor.pump(0);
   actor.run();
   peer.node.spin_once(0);
   int evals = 0;
@@ -234,6 +221,115 @@ TEST(LearnedPolicy, RunsAStoredPolicyAndRefusesWhatDoesNotFit) {
     const std::vector<float> want = ref.act(nullptr, obs.proprio.data(), true, rng);
     for (int i = 0; i < 7; ++i) EXPECT_FLOAT_EQ(a[size_t(i)], want[size_t(i)]);
     obs = env->step(a).obs;
+  }
+}
+
+ack_t ack_of(int32_t actor, int64_t epoch, int64_t seq) {
+  ack_t a;
+  a.n = 1;
+  a.actor_id = {actor};
+  a.actor_epoch = {epoch};
+  a.acked_seq = {seq};
+  return a;
+}
+
+TEST(ActorClaim, EpochIsTheReplaysNewestPlusOne) {
+  Peer peer;
+  MemoryTransport t(peer.bus);
+  Node node(t, "actor-1", peer.key);
+  int calls = 0;
+  auto publish_once = [&](auto&& send) {
+    return [&, send] {
+      if (calls++ == 1) send();
+      return false;
+    };
+  };
+  ack_t other = ack_of(0, 9, 10);
+  other.n = 2;
+  other.actor_id.push_back(1);
+  other.actor_epoch.push_back(6);
+  other.acked_seq.push_back(2);
+  EXPECT_EQ(claim_actor_id(node, 1, 0.05, 5, publish_once([&] { peer.node.publish(channel::kAck, other); })), 7);
+  calls = 0;
+  ack_t none;
+  none.n = 0;  // a fresh run: the replay knows no actor yet
+  EXPECT_EQ(claim_actor_id(node, 1, 0.05, 5, publish_once([&] { peer.node.publish(channel::kAck, none); })), 1);
+  // No replay: a clear error after wait_s.
+  try {
+    claim_actor_id(node, 1, 0.05, 0.2, [] { return false; });
+    ADD_FAILURE() << "claimed without a replay";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("no LANE_ACK"), std::string::npos) << e.what();
+  }
+}
+
+TEST(ActorClaim, ALiveActorWithTheIdRefusesTheNewOne) {
+  Peer peer;
+  MemoryTransport t(peer.bus), t_old(peer.bus);
+  Node node(t, "actor-1", peer.key), old(t_old, "actor-1", peer.key);  // the running one: another epoch
+  int calls = 0;
+  auto live = [&] {
+    if (calls++ == 1) {
+      heartbeat_t h;
+      h.role = "actor";
+      h.pid = 4242;
+      h.state = "running";
+      h.uptime_s = 100;
+      old.publish(channel::kHeartbeat, h);
+      {
+        ack_t a = ack_of(1, 3, 10);
+        peer.node.publish(channel::kAck, a);
+      }
+    }
+    return false;
+  };
+  try {
+    claim_actor_id(node, 1, 0.1, 5, live);
+    ADD_FAILURE() << "claimed a live id";
+  } catch (const ActorIdInUse& e) {
+    EXPECT_NE(std::string(e.what()).find("pid 4242"), std::string::npos) << e.what();
+  }
+  // Its own heartbeats (same epoch) do not count.
+  calls = 0;
+  auto own = [&] {
+    if (calls++ == 1) {
+      heartbeat_t h;
+      h.uptime_s = 100;
+      node.publish(channel::kHeartbeat, h);
+      {
+        ack_t a = ack_of(1, 3, 10);
+        peer.node.publish(channel::kAck, a);
+      }
+    }
+    return false;
+  };
+  EXPECT_EQ(claim_actor_id(node, 1, 0.1, 5, own), 4);
+}
+
+TEST(ActorService, StopsWhenAnOlderTwinOrANewerEpochHasTheId) {
+  Peer peer;
+  MemoryTransport t(peer.bus), t_twin(peer.bus);
+  Node node(t, "actor-1", peer.key), twin(t_twin, "actor-1", peer.key);
+  ActorConfig cfg = quick_actor();
+  cfg.epoch = 5;
+  ActorService actor(node, make_env(state_env()), cfg);
+  heartbeat_t young;
+  young.uptime_s = 0;  // started after this one: it is the one to stop, not this
+  twin.publish(channel::kHeartbeat, young);
+  EXPECT_NO_THROW(actor.pump(0));
+  heartbeat_t h;
+  h.uptime_s = 1000;
+  twin.publish(channel::kHeartbeat, h);
+  EXPECT_THROW(actor.pump(0), ActorIdInUse);
+  ack_t own_epoch = ack_of(1, 5, -1), newer = ack_of(1, 6, -1);
+  peer.node.publish(channel::kAck, own_epoch);  // its own epoch: fine
+  EXPECT_NO_THROW(actor.pump(0));
+  peer.node.publish(channel::kAck, newer);  // a newer process of id 1 took over
+  try {
+    actor.pump(0);
+    ADD_FAILURE() << "kept running after a newer epoch took the id";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("taken over"), std::string::npos) << e.what();
   }
 }
 

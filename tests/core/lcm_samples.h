@@ -103,8 +103,6 @@ inline std::map<std::string, std::vector<uint8_t>> all_samples() {
   p.total_size = 3;
   p.data = {9, 8, 7};
   p.size = 3;
-  p.mac = std::vector<uint8_t>(32, 0xab);
-  p.mac_size = 32;
   s["policy_chunk_t"] = encode(p);
   bonus_t b;
   b.header = sample_header(6);
@@ -162,7 +160,6 @@ inline std::map<std::string, std::vector<uint8_t>> all_samples() {
   ct.header = sample_header(11);
   ct.command = "checkpoint";
   ct.target = "*";
-  ct.mac_size = 0;
   s["control_t"] = encode(ct);
   priority_update_t pu;
   pu.header = sample_header(13);

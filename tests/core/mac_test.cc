@@ -1,4 +1,7 @@
+// MacKey: keyed BLAKE2b-256 over byte ranges, key files (hex or raw, refused when others may
+// read them), $LANE_KEY_FILE.
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 
 #include <cstdlib>
 #include <fstream>
@@ -8,44 +11,45 @@
 namespace lane {
 namespace {
 
-std::string write_file(const std::string& name, const std::string& content) {
+std::string write_file(const std::string& name, const std::string& content, mode_t mode = 0600) {
   std::string p = ::testing::TempDir() + name;
   std::ofstream(p, std::ios::binary) << content;
+  ::chmod(p.c_str(), mode);
   return p;
+}
+
+std::string hex(const Mac& m) {
+  static const char* d = "0123456789abcdef";
+  std::string s;
+  for (uint8_t b : m) {
+    s.push_back(d[b >> 4]);
+    s.push_back(d[b & 15]);
+  }
+  return s;
 }
 
 TEST(Mac, AcceptsGenuineRejectsTamperedAndWrongKey) {
   MacKey k = MacKey::generate();
   std::vector<uint8_t> msg = {1, 2, 3, 4, 5};
-  auto mac = k.sign(msg.data(), msg.size());
-  ASSERT_EQ(mac.size(), kMacBytes);
-  EXPECT_TRUE(k.verify(msg.data(), msg.size(), mac.data(), mac.size()));
+  Mac mac = k.tag({{msg.data(), msg.size()}});
+  EXPECT_TRUE(k.check({{msg.data(), msg.size()}}, mac.data()));
   msg[2] ^= 1;
-  EXPECT_FALSE(k.verify(msg.data(), msg.size(), mac.data(), mac.size()));
+  EXPECT_FALSE(k.check({{msg.data(), msg.size()}}, mac.data()));
   msg[2] ^= 1;
-  auto bad = mac;
-  bad[0] ^= 1;
-  EXPECT_FALSE(k.verify(msg.data(), msg.size(), bad.data(), bad.size()));
-  EXPECT_FALSE(k.verify(msg.data(), msg.size(), mac.data(), 16));  // truncated MAC
-  MacKey other = MacKey::generate();
-  EXPECT_FALSE(other.verify(msg.data(), msg.size(), mac.data(), mac.size()));
+  Mac bad = mac;
+  bad[31] ^= 1;
+  EXPECT_FALSE(k.check({{msg.data(), msg.size()}}, bad.data()));
+  EXPECT_FALSE(MacKey::generate().check({{msg.data(), msg.size()}}, mac.data()));
 }
 
-TEST(Mac, KnownVector) {
-  // HMAC-SHA-512-256 with key 0x00..0x1f over "lane": the first 32 bytes of HMAC-SHA-512,
-  // checked with: python3 -c "import hmac,hashlib;print(hmac.new(bytes(range(32)),b'lane',hashlib.sha512).hexdigest()[:64])"
+TEST(Mac, KnownVectorAndPartsConcatenate) {
+  // Keyed BLAKE2b-256, key 0x00..0x1f, over "lane"; checked with:
+  // python3 -c "import hashlib;print(hashlib.blake2b(b'lane',key=bytes(range(32)),digest_size=32).hexdigest())"
   std::array<uint8_t, 32> kb{};
   for (int i = 0; i < 32; ++i) kb[i] = static_cast<uint8_t>(i);
   MacKey k(kb);
-  const std::string m = "lane";
-  auto mac = k.sign(reinterpret_cast<const uint8_t*>(m.data()), m.size());
-  static const char* d = "0123456789abcdef";
-  std::string hex;
-  for (uint8_t b : mac) {
-    hex.push_back(d[b >> 4]);
-    hex.push_back(d[b & 15]);
-  }
-  EXPECT_EQ(hex, "21405c0c098394e1338e85589795456fcc49664895b1d8cd6eb26b34e9708750");
+  EXPECT_EQ(hex(k.tag({{"lane", 4}})), "3fc132b5d6acf03bdbd71f5009eab8f4a7a78924ea68edfdb32b31bbf44d0c26");
+  EXPECT_EQ(hex(k.tag({{"la", 2}, {"", 0}, {"ne", 2}})), hex(k.tag({{"lane", 4}})));
 }
 
 TEST(Mac, KeyFiles) {
@@ -53,8 +57,7 @@ TEST(Mac, KeyFiles) {
   auto hex_path = write_file("k.hex", k.hex() + "\n");
   MacKey from_hex = MacKey::from_file(hex_path);
   std::vector<uint8_t> msg = {9, 9};
-  auto mac = k.sign(msg.data(), msg.size());
-  EXPECT_TRUE(from_hex.verify(msg.data(), msg.size(), mac.data(), mac.size()));
+  EXPECT_TRUE(from_hex.check({{msg.data(), msg.size()}}, k.tag({{msg.data(), msg.size()}}).data()));
   EXPECT_THROW(MacKey::from_file(write_file("short.hex", "abcd")), MacKeyError);
   EXPECT_THROW(MacKey::from_file("/nonexistent/key"), MacKeyError);
   ::unsetenv("LANE_KEY_FILE");
@@ -62,6 +65,20 @@ TEST(Mac, KeyFiles) {
   ::setenv("LANE_KEY_FILE", hex_path.c_str(), 1);
   EXPECT_TRUE(MacKey::load("").has_value());
   ::unsetenv("LANE_KEY_FILE");
+}
+
+TEST(Mac, KeyFilesOthersCanReadAreRefused) {
+  const std::string key = MacKey::generate().hex();
+  for (mode_t m : {0640, 0604, 0620, 0644, 0666}) {
+    auto p = write_file("open.hex", key, m);
+    try {
+      MacKey::from_file(p);
+      ADD_FAILURE() << "mode " << std::oct << m << " accepted";
+    } catch (const MacKeyError& e) {
+      EXPECT_NE(std::string(e.what()).find("chmod 600"), std::string::npos) << e.what();
+    }
+  }
+  EXPECT_NO_THROW(MacKey::from_file(write_file("owner.hex", key, 0400)));
 }
 
 }  // namespace

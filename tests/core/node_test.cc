@@ -1,15 +1,18 @@
 // Typed node over the in-memory transport: header filled, decode errors counted, handler
 // exceptions surface from spin_once (not through the transport callback), queue bound honoured,
-// unsubscribe. The LcmBus cases use real LCM and run inside scripts/netns (ctest
+// unsubscribe; the envelope (MAC over channel, encoding and epoch; replay and staleness checks). The LcmBus cases use real LCM and run inside scripts/netns (ctest
 // core_lcm_bulk_bus); outside a namespace they skip.
 #include <gtest/gtest.h>
 
 #include <lcm/lcm-cpp.hpp>
 
+#include <chrono>
 #include <cstdlib>
+#include <thread>
 
 #include "core/channels.h"
 #include "core/node.h"
+#include "lane/control_t.hpp"
 #include "lane/heartbeat_t.hpp"
 #include "lane/stats_t.hpp"
 
@@ -50,8 +53,9 @@ TEST(Node, UndecodableBytesAreCountedNotDelivered) {
   a.publish("S", wrong_type);  // fingerprint mismatch
   b.spin_once(0);
   EXPECT_EQ(n, 0);
-  EXPECT_EQ(b.decode_errors("S"), 2u);
-  EXPECT_EQ(b.decode_errors(), 2u);
+  EXPECT_EQ(b.rejected("S"), 2u);
+  EXPECT_EQ(b.rejected(), 2u);
+  EXPECT_EQ(b.rejected(Reject::kUndecodable), 2u);
 }
 
 TEST(Node, HandlerExceptionSurfacesFromSpin) {
@@ -109,6 +113,150 @@ TEST(Node, UnsubscribedHandlerIsNeverCalledAgain) {
   EXPECT_EQ(kept, 2);
   b.unsubscribe(id);    // twice: ignored
   b.unsubscribe(999);   // unknown: ignored
+}
+
+// The bytes a node puts on the bus for one message, captured off an in-memory bus.
+struct Capture {
+  std::vector<std::pair<std::string, std::vector<uint8_t>>> msgs;
+  void attach(MemoryTransport& t, const std::string& channel) {
+    t.subscribe(channel, [this](const std::string& ch, const uint8_t* d, size_t n) {
+      msgs.emplace_back(ch, std::vector<uint8_t>(d, d + n));
+    }, 1000);
+  }
+};
+
+TEST(Envelope, TrailerLayoutAndMacCoverage) {
+  std::array<uint8_t, 32> kb{};
+  for (int i = 0; i < 32; ++i) kb[i] = static_cast<uint8_t>(i);
+  MacKey key(kb);
+  std::vector<uint8_t> buf = {'a', 'b'};
+  seal_envelope("CH", buf, 0x0102030405060708ull, &key);
+  ASSERT_EQ(buf.size(), 2 + kTrailerBytes);
+  EXPECT_EQ(buf[2], 0x08);  // epoch little-endian
+  EXPECT_EQ(buf[9], 0x01);
+  EXPECT_EQ(std::string(buf.end() - 4, buf.end()), "LNS1");
+  // The MAC is keyed BLAKE2b-256 of "CH" 0x00 "ab" epoch; checked with: python3 -c "import hashlib;
+  // print(hashlib.blake2b(b'CH\x00ab'+bytes([8,7,6,5,4,3,2,1]),key=bytes(range(32)),digest_size=32).hexdigest())"
+  Mac want = key.tag({{"CH", 2}, {"\0", 1}, {"ab", 2}, {buf.data() + 2, 8}});
+  EXPECT_TRUE(std::equal(want.begin(), want.end(), buf.begin() + 10));
+  auto ok = open_envelope("CH", buf.data(), buf.size(), &key);
+  EXPECT_EQ(ok.verdict, EnvelopeVerdict::kOk);
+  EXPECT_EQ(ok.body_size, 2u);
+  EXPECT_EQ(ok.epoch, 0x0102030405060708ull);
+  EXPECT_EQ(open_envelope("CH2", buf.data(), buf.size(), &key).verdict, EnvelopeVerdict::kBadMac);  // other channel
+  for (size_t i = 0; i + 4 < buf.size(); ++i) {  // any flipped bit before the magic: refused
+    auto b = buf;
+    b[i] ^= 0x10;
+    EXPECT_EQ(open_envelope("CH", b.data(), b.size(), &key).verdict, EnvelopeVerdict::kBadMac) << i;
+  }
+  EXPECT_EQ(open_envelope("CH", buf.data(), kTrailerBytes - 1, &key).verdict, EnvelopeVerdict::kMalformed);
+  std::vector<uint8_t> plain = {'a', 'b'};
+  seal_envelope("CH", plain, 7, nullptr);
+  EXPECT_EQ(std::string(plain.end() - 4, plain.end()), "LNU1");
+  EXPECT_EQ(open_envelope("CH", plain.data(), plain.size(), &key).verdict, EnvelopeVerdict::kUnsigned);
+  EXPECT_EQ(open_envelope("CH", plain.data(), plain.size(), nullptr).verdict, EnvelopeVerdict::kOk);
+  EXPECT_EQ(open_envelope("CH", buf.data(), buf.size(), nullptr).verdict, EnvelopeVerdict::kOk);  // keyless: no check
+}
+
+TEST(ReplayGuard, HighestSeqPerStreamAndStaleStarts) {
+  ReplayGuard g(/*start_us=*/100'000'000, /*max_skew_us=*/10'000'000, /*capacity=*/4);
+  using V = ReplayGuard::Verdict;
+  EXPECT_EQ(g.check(0, "a", 1, 5, 100'000'000), V::kFresh);
+  EXPECT_EQ(g.check(0, "a", 1, 5, 100'000'000), V::kReplayed);  // repeated
+  EXPECT_EQ(g.check(0, "a", 1, 4, 100'000'000), V::kReplayed);  // older
+  EXPECT_EQ(g.check(0, "a", 1, 9, 100'000'000), V::kFresh);     // gaps are fine (loss, other channels)
+  EXPECT_EQ(g.check(0, "a", 2, 0, 100'000'000), V::kFresh);     // a restarted sender: a new epoch
+  EXPECT_EQ(g.check(1, "a", 1, 3, 100'000'000), V::kFresh);     // another subscription keeps its own
+  EXPECT_EQ(g.check(0, "b", 1, 0, 90'000'000), V::kFresh);      // stamped 10 s before start: within skew
+  EXPECT_EQ(g.check(0, "c", 1, 0, 89'999'999), V::kStale);      // a capture from before this process
+  EXPECT_EQ(g.streams(), 4u);
+  EXPECT_EQ(g.check(0, "d", 1, 0, 100'000'000), V::kFresh);     // over capacity: the least recent forgotten
+  EXPECT_LE(g.streams(), 4u);
+  EXPECT_EQ(g.check(0, "b", 1, 0, 100'000'000), V::kReplayed);  // the recent ones are kept
+  EXPECT_EQ(g.check(0, "a", 1, 9, 100'000'000), V::kFresh);     // the forgotten one starts over (SECURITY.md)
+}
+
+TEST(Node, SignedBusRefusesForgedTamperedReplayedAndStale) {
+  auto bus = std::make_shared<MemoryBus>();
+  MemoryTransport ta(bus), tb(bus), tspy(bus);
+  MacKey key = MacKey::generate();
+  Node a(ta, "a", key), b(tb, "b", key);
+  Capture cap;
+  cap.attach(tspy, "CTL");
+  std::vector<control_t> got;
+  b.subscribe<control_t>("CTL", [&](const control_t& m) { got.push_back(m); }, 100);
+  control_t c;
+  c.command = "shutdown";
+  a.publish("CTL", c);
+  b.spin_once(0);
+  tspy.handle(0);
+  ASSERT_EQ(got.size(), 1u);
+  ASSERT_EQ(cap.msgs.size(), 1u);
+  const auto genuine = cap.msgs[0].second;
+  // Replayed as captured: refused.
+  ta.publish("CTL", genuine.data(), genuine.size());
+  // Tampered (the command's last byte): refused.
+  auto t = genuine;
+  t[t.size() - kTrailerBytes - 6] ^= 1;
+  ta.publish("CTL", t.data(), t.size());
+  // Forged by a node with another key, and by one without a key: refused.
+  Node mallory(ta, "a", MacKey::generate()), plain(ta, "a");
+  mallory.publish("CTL", c);
+  plain.publish("CTL", c);
+  // The raw LCM encoding without an envelope: refused.
+  ta.publish("CTL", genuine.data(), genuine.size() - kTrailerBytes);
+  b.spin_once(0);
+  EXPECT_EQ(got.size(), 1u);
+  EXPECT_EQ(b.rejected(Reject::kReplayed), 1u);
+  EXPECT_EQ(b.rejected(Reject::kBadMac), 2u);
+  EXPECT_EQ(b.rejected(Reject::kUnsigned), 1u);
+  EXPECT_EQ(b.rejected(Reject::kUndecodable), 1u);
+  EXPECT_EQ(b.rejected("CTL"), 5u);
+  // The genuine sender goes on; a receiver started after the capture refuses it as stale.
+  a.publish("CTL", c);
+  b.spin_once(0);
+  EXPECT_EQ(got.size(), 2u);
+  Node late(tb, "late", key, /*max_skew_s=*/0.0);
+  int late_got = 0;
+  late.subscribe<control_t>("CTL", [&](const control_t&) { ++late_got; }, 100);
+  std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  ta.publish("CTL", genuine.data(), genuine.size());
+  late.spin_once(0);
+  EXPECT_EQ(late_got, 0);
+  EXPECT_EQ(late.rejected(Reject::kStale), 1u);
+  a.publish("CTL", c);  // a fresh message of the same (unseen) stream is taken
+  late.spin_once(0);
+  EXPECT_EQ(late_got, 1);
+}
+
+TEST(Node, EpochsAreRandomPerNodeAndSeenByHandlers) {
+  auto bus = std::make_shared<MemoryBus>();
+  MemoryTransport ta(bus), tb(bus);
+  Node a1(ta, "a"), a2(ta, "a"), b(tb, "b");
+  EXPECT_NE(a1.epoch(), a2.epoch());
+  EXPECT_NE(a1.epoch(), 0u);
+  std::vector<uint64_t> epochs;
+  b.subscribe<heartbeat_t>("HB", [&](const heartbeat_t&) { epochs.push_back(b.handled_epoch()); }, 10);
+  heartbeat_t m;
+  a1.publish("HB", m);
+  a2.publish("HB", m);  // same sender, same seq 0, another process: its own stream
+  b.spin_once(0);
+  ASSERT_EQ(epochs.size(), 2u);
+  EXPECT_EQ(epochs[0], a1.epoch());
+  EXPECT_EQ(epochs[1], a2.epoch());
+}
+
+TEST(Node, KeylessReceiverTakesSignedAndUnsigned) {
+  auto bus = std::make_shared<MemoryBus>();
+  MemoryTransport ta(bus), tb(bus);
+  Node s(ta, "s", MacKey::generate()), u(ta, "u"), r(tb, "r");
+  int n = 0;
+  r.subscribe<heartbeat_t>("HB", [&](const heartbeat_t&) { ++n; }, 10);
+  heartbeat_t m;
+  s.publish("HB", m);
+  u.publish("HB", m);
+  r.spin_once(0);
+  EXPECT_EQ(n, 2);
 }
 
 TEST(Transport, BulkUrlIsTheNextUdpmPort) {

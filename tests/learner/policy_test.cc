@@ -2,6 +2,7 @@
 
 #include <cstdio>
 
+#include "core/channels.h"
 #include "core/node.h"
 #include "core/policy.h"
 #include "core/policy_store.h"
@@ -108,33 +109,61 @@ TEST(PolicyStore, BestPolicyIsKeptFromPruning) {
   EXPECT_TRUE(load_policy(db, 5).has_value());
 }
 
-TEST(PolicyTransfer, SignedChunksReassembleAndWrongKeysAreRefused) {
+TEST(PolicyTransfer, SignedChunksReassembleAndForgedOrReplayedOnesAreRefused) {
   auto bus = std::make_shared<MemoryBus>();
-  MemoryTransport ta(bus), tb(bus), tc(bus);
-  Node learner(ta, "learner"), actor(tb, "actor-0"), other(tc, "actor-1");
+  MemoryTransport ta(bus), tb(bus), tc(bus), tspy(bus);
   MacKey key = MacKey::generate();
-  PolicyPublisher pub(learner, key, 1000);  // small chunks: several per payload
-  PolicyReceiver good(actor, key);
-  PolicyReceiver wrong(other, MacKey::generate());
+  Node learner(ta, "learner", key), actor(tb, "actor-0", key), other(tc, "actor-1", MacKey::generate());
+  std::vector<std::vector<uint8_t>> captured;  // what a peer on the bus records
+  tspy.subscribe(channel::kPolicy, [&](const std::string&, const uint8_t* d, size_t n) {
+    captured.emplace_back(d, d + n);
+  }, 1000);
+  PolicyPublisher pub(learner, 1000);  // small chunks: several per payload
+  PolicyReceiver good(actor);
+  PolicyReceiver wrong(other);
   std::vector<uint8_t> payload(3500);
   for (size_t i = 0; i < payload.size(); ++i) payload[i] = uint8_t(i * 7);
   EXPECT_EQ(pub.publish(5, payload), 4);
   actor.spin_once(0);
   other.spin_once(0);
+  tspy.handle(0);
   auto got = good.take();
   ASSERT_TRUE(got.has_value());
   EXPECT_EQ(got->first, 5);
   EXPECT_EQ(got->second, payload);
-  EXPECT_FALSE(wrong.take().has_value());
-  EXPECT_EQ(wrong.stats().bad_mac, 1u);
-  // An older version is ignored; unsigned payloads are refused by a keyed receiver.
+  EXPECT_FALSE(wrong.take().has_value());  // another key: every chunk refused by its Node
+  EXPECT_EQ(other.rejected(Reject::kBadMac), 4u);
+  EXPECT_EQ(wrong.stats().chunks, 0u);
+  // The captured v5 chunks with the version raised to INT64_MAX (bytes 8 + header on): the MAC
+  // covers the version, so none verifies; re-sent as they were: replays, refused.
+  ASSERT_EQ(captured.size(), 4u);
+  policy_chunk_t c;
+  for (auto bytes : captured) {
+    ASSERT_GT(c.decode(bytes.data(), 0, int(bytes.size() - kTrailerBytes)), 0);
+    c.version = INT64_MAX;
+    std::vector<uint8_t> forged(size_t(c.getEncodedSize()));
+    c.encode(forged.data(), 0, int(forged.size()));
+    forged.insert(forged.end(), bytes.end() - kTrailerBytes, bytes.end());  // the genuine trailer
+    ta.publish(channel::kPolicy, forged.data(), forged.size());
+    ta.publish(channel::kPolicy, bytes.data(), bytes.size());
+  }
+  // A forged chunk ahead of a genuine payload does not get the genuine one refused.
+  Node mallory(tc, "learner", MacKey::generate());
+  PolicyPublisher(mallory, 1000).publish(6, std::vector<uint8_t>(3500, 1));
+  pub.publish(6, payload);
+  actor.spin_once(0);
+  EXPECT_EQ(actor.rejected(Reject::kBadMac), 4u + 4u);
+  EXPECT_EQ(actor.rejected(Reject::kReplayed), 4u);
+  got = good.take();
+  ASSERT_TRUE(got.has_value());
+  EXPECT_EQ(got->first, 6);
+  EXPECT_EQ(got->second, payload);
+  // An older version is ignored.
   pub.publish(4, payload);
-  PolicyPublisher unsigned_pub(learner, std::nullopt, 1000);
-  unsigned_pub.publish(9, payload);
   actor.spin_once(0);
   EXPECT_FALSE(good.take().has_value());
-  EXPECT_EQ(good.version(), 5);
-  EXPECT_EQ(good.stats().bad_mac, 1u);
+  EXPECT_EQ(good.version(), 6);
+  EXPECT_EQ(good.stats().stale, 1u);
 }
 
 }  // namespace

@@ -59,7 +59,7 @@ struct FakeReplay {
 // A learner's world on one in-memory bus: the fake replay and an actor's policy receiver.
 struct Bus {
   explicit Bus(const PolicySpec& spec) : tl(bus), tr(bus), ta(bus), ln(tl, "learner"), rn(tr, "replay"),
-                                         an(ta, "actor-0"), replay(rn, spec), receiver(an, std::nullopt) {}
+                                         an(ta, "actor-0"), replay(rn, spec), receiver(an) {}
   // n loop iterations of the learner, each followed by the replay answering.
   void spin(LearnerService& s, int n) {
     for (int i = 0; i < n; ++i) {
@@ -88,7 +88,7 @@ TEST(LearnerService, UtdGateBadBatchesPolicyAndResume) {
   std::vector<uint8_t> last_published;
   {
     Db db(path);
-    LearnerService s(ln, db, c, o, std::nullopt);
+    LearnerService s(ln, db, c, o);
     EXPECT_FALSE(s.resumed());
     an.spin_once(0);
     auto first = receiver.take();  // published on start
@@ -124,7 +124,7 @@ TEST(LearnerService, UtdGateBadBatchesPolicyAndResume) {
     replay.short_demos = true;
     MemoryTransport tl2(bus);  // a restarted process: new transport, new subscriptions
     Node ln2(tl2, "learner");
-    LearnerService s(ln2, db, c, o, std::nullopt);
+    LearnerService s(ln2, db, c, o);
     EXPECT_TRUE(s.resumed());
     EXPECT_EQ(s.agent().updates(), 10);
     EXPECT_EQ(s.env_steps(), 10);
@@ -168,7 +168,7 @@ TEST(LearnerService, BcPretrainingThenPrioritizedSacSendsPriorities) {
   std::vector<priority_update_t> prios;
   rn.subscribe<priority_update_t>(channel::kPriority, [&](const priority_update_t& m) { prios.push_back(m); }, 64);
   Db db(path);
-  LearnerService s(ln, db, c, o, std::nullopt);
+  LearnerService s(ln, db, c, o);
   auto spin = [&](int n) { w.spin(s, n); };
   spin(40);  // BC needs no env steps
   EXPECT_EQ(s.agent().bc_updates(), 3);

@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
+#include <iterator>
 #include <limits>
 #include <set>
 
@@ -366,6 +368,52 @@ TEST(ReplayStore, MalformedRecordsAreRejectedCountedAndAcked) {
   EXPECT_EQ(s.records().count(), 1);
   EXPECT_EQ(s.tracker().acked(1, 1), 5);  // rejected for good: acked so the actor stops resending
   EXPECT_EQ(s.tracker().acked(1, 2), -1); // seq 6 stored but 0..5 of epoch 2 never came
+}
+
+// A store file cut short or with a page overwritten is refused at start with one line.
+TEST(ReplayStore, CorruptedOrTruncatedFileIsRefusedAtStart) {
+  const std::string path = fresh_db();
+  {
+    ReplayStore s(small_options(path));
+    for (int ep = 0; ep < 40; ++ep)
+      for (int k = 0; k < 10; ++k) s.submit(rec(1, ep, k));
+    s.commit();
+  }
+  {
+    Db db(path);
+    db.exec("PRAGMA wal_checkpoint(TRUNCATE)");
+  }
+  auto bytes = [&] {
+    std::ifstream f(path, std::ios::binary);
+    return std::vector<char>((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  }();
+  ASSERT_GT(bytes.size(), 16384u);
+  auto expect_refused = [&](const std::vector<char>& content, const std::string& what) {
+    const std::string p = fresh_db();
+    std::ofstream(p, std::ios::binary).write(content.data(), std::streamsize(content.size()));
+    try {
+      ReplayStore s(small_options(p));
+      ADD_FAILURE() << what << ": opened";
+    } catch (const StorageError& e) {
+      const std::string m = e.what();
+      EXPECT_NE(m.find(p), std::string::npos) << m;
+      EXPECT_NE(m.find("move it away"), std::string::npos) << m;
+      EXPECT_EQ(m.find('\n'), std::string::npos) << m;
+    }
+  };
+  expect_refused(std::vector<char>(bytes.begin(), bytes.begin() + std::ptrdiff_t(bytes.size() / 2)), "truncated");
+  // A page's b-tree header overwritten (SQLite keeps no checksums: garbage inside a blob's
+  // bytes is not found by quick_check, a broken page structure is).
+  const size_t page = (size_t(uint8_t(bytes[16])) << 8 | uint8_t(bytes[17])) == 1
+                          ? 65536 : (size_t(uint8_t(bytes[16])) << 8 | uint8_t(bytes[17]));
+  ASSERT_GT(bytes.size() / page, 3u);
+  auto garbled = bytes;
+  const size_t at = (bytes.size() / page / 2) * page;
+  for (size_t i = at; i < at + 64; ++i) garbled[i] = char(0xff);
+  expect_refused(garbled, "a page header overwritten");
+  expect_refused(std::vector<char>(4096, 'x'), "not a database");
+  ReplayStore intact(small_options(path));  // the original still opens
+  EXPECT_GT(intact.index().records(), 0u);
 }
 
 }  // namespace

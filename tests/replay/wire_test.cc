@@ -172,7 +172,7 @@ TEST(ReplayService, LossyBusStillDeliversEverythingOnce) {
   EXPECT_EQ(store.index().tuples(), size_t(episodes * (steps - 1)));
   EXPECT_GT(store.counters().duplicates, 0u);
   EXPECT_GT(box.resends(), 0u);
-  EXPECT_EQ(replay_node.decode_errors(channel::kTransition), 1u);
+  EXPECT_EQ(replay_node.rejected(channel::kTransition), 1u);
 
   BatchClientOptions bo;
   bo.client = "learner";

@@ -29,7 +29,8 @@ set_tests_properties(system_setup_outside_netns PROPERTIES TIMEOUT 300 LABELS in
 add_test(NAME system_resume_run COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/resume_run.sh WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(system_resume_run PROPERTIES TIMEOUT 600 LABELS "integration;smoke" RUN_SERIAL TRUE
   ENVIRONMENT "LANE_BIN=${CMAKE_BINARY_DIR}/bin")
-# tests/system/fuzz_bus.sh (mutated copies of real messages on every channel during a run,
-# issue 24) is not in the suite yet: without MACs on every message, a copy whose broken tail
-# falls in a fixed run of numbers decodes as a forged LANE_ACK and the run loses records and
-# stalls (docs/SECURITY.md). Run it by hand; it joins the suite with the MACs.
+# Broken, forged and replayed copies of real messages on every channel of both buses during an
+# authenticated run (issue 24).
+add_test(NAME system_fuzz_bus COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_bus.sh WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(system_fuzz_bus PROPERTIES TIMEOUT 600 LABELS "integration;smoke" RUN_SERIAL TRUE
+  ENVIRONMENT "LANE_BIN=${CMAKE_BINARY_DIR}/bin")

@@ -1,9 +1,14 @@
 #!/usr/bin/env bash
-# No packet crashes a service (issue 24): during a whole-system run (configs/smoke.yaml), a
-# hostile peer (lane-bus-fuzz) publishes mutated copies of real messages recorded from both buses
-# of this very run, on every channel they came from, for 60 s at 300 per second. Checks: no
-# process exits or is restarted, the run finishes its exact budget, every acked record is stored,
-# and the rejects are counted per channel in LANE_STATS (recorded by the monitor in `metrics`).
+# No packet crashes a service, no peer forges what matters (issue 24): during a whole-system run
+# (configs/smoke.yaml, authenticated: lane train makes the run's key), a hostile peer
+# (lane-bus-fuzz) publishes altered copies of real messages recorded from both buses of this
+# very run, on every channel they came from, for 40 s at 300 per second: broken ones (sealed
+# with the run's key when they do not decode, so that they reach every decoder), forged ones
+# (acks far ahead, transitions of a newer epoch marked as demos, policies of version INT64_MAX,
+# newer bonuses, stats) and replayed ones. Checks: no process exits or is restarted, the run
+# finishes its exact budget, every acked record is stored, no demo was added, no policy version
+# was forged, and the rejects are counted per channel and per reason in LANE_STATS (recorded by
+# the monitor in `metrics`).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/../.." && pwd)
 if [ "${LANE_IN_NETNS:-}" != 1 ]; then exec "$root/scripts/netns" "$0" "$@"; fi
@@ -31,7 +36,10 @@ for _ in $(seq 1 240); do
 done
 kill -TERM $bulk_logger; wait $bulk_logger 2>/dev/null || true
 cp "$run/lcm.log" "$run/real-main.log"
-"$bin/lane-bus-fuzz" --log "$run/real-main.log" --log "$run/bulk.log" --rate 300 --seconds 60 --seed $$ \
+[ -f "$run/lane.key" ] || fail "lane train made no bus key"
+demo_records=$(q "SELECT COUNT(*) FROM records WHERE is_demo=1")
+"$bin/lane-bus-fuzz" --log "$run/real-main.log" --log "$run/bulk.log" --rate 300 --seconds 40 --seed $$ \
+  --key-file "$run/lane.key" \
   >"$run/fuzz.jsonl" 2>"$run/logs/fuzz.log" || fail "lane-bus-fuzz: $(tail -1 "$run/logs/fuzz.log")"
 echo "fuzz: $(cat "$run/fuzz.jsonl")"
 grep -o "[0-9]* real messages of [0-9]* channels: .*" "$run/logs/fuzz.log" || true
@@ -44,6 +52,8 @@ online=$(stored_steps "$db")
 [ "$online" = $steps ] || fail "$online online steps stored, want $steps"
 gaps=$(acked_missing "$db")
 [ "$gaps" = 0 ] || fail "$gaps actor epochs with acked records missing"
+[ "$(q "SELECT COUNT(*) FROM records WHERE is_demo=1")" = "$demo_records" ] || fail "forged demo records were stored"
+[ "$(q "SELECT COUNT(*) FROM episodes WHERE policy_version > 1000000")" = 0 ] || fail "an actor took a forged policy version"
 # Rejects per channel, per process: every fuzzed channel a process listens to shows up.
 q "SELECT source, name, MAX(value) FROM metrics WHERE name LIKE 'rejected_%' GROUP BY source, name" >"$run/rejects.txt"
 sed 's/^/  /' "$run/rejects.txt"
@@ -51,6 +61,10 @@ for want in "replay|rejected_LANE_TRANSITION" "embedder|rejected_LANE_TRANSITION
             "actor-1|rejected_LANE_POLICY" "learner|rejected_LANE_BATCH" "replay|rejected_LANE_BATCH_REQ" \
             "monitor|rejected_LANE_HEARTBEAT" "monitor|rejected_LANE_EPISODE"; do
   grep -q "^$want|" "$run/rejects.txt" || fail "no $want count in LANE_STATS"
+done
+for want in "replay|rejected_bad_mac" "replay|rejected_replayed" "replay|rejected_undecodable" \
+            "actor-0|rejected_bad_mac" "learner|rejected_undecodable"; do
+  grep -Eq "^$want\|[1-9]" "$run/rejects.txt" || fail "no $want count in LANE_STATS"
 done
 echo "fuzz ok ($name): $online/$steps steps, no process exited, $(wc -l <"$run/rejects.txt") reject counters"
 rm -rf "$run" "$root/runs/$name.out"

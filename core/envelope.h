@@ -1,0 +1,58 @@
+// The bytes every Node puts on the bus: the LCM encoding of a message followed by a 44-byte
+// trailer, [epoch: u64 little-endian][mac: 32 bytes][magic: "LNS1" signed | "LNU1" unsigned].
+// The MAC (mac.h) covers the channel name, a zero byte, the whole LCM encoding (header: sender,
+// seq, utime; and every field) and the epoch. The epoch is random per Node (per process start),
+// so a restarted sender starts a stream that no one without the key can extend.
+//
+// ReplayGuard keeps the highest seq of every (subscription, sender, epoch) and refuses a
+// message whose seq is not higher (replayed or repeated), and a message of a stream it has not
+// seen that is stamped more than max_skew before this process started (a capture from before
+// it ran). Not thread-safe.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <string>
+#include <tuple>
+#include <vector>
+
+#include "core/mac.h"
+
+namespace lane {
+
+inline constexpr size_t kTrailerBytes = 8 + kMacBytes + 4;
+
+// Appends the trailer to `buf`, which holds the LCM encoding. Unsigned (zero MAC) without key.
+void seal_envelope(const std::string& channel, std::vector<uint8_t>& buf, uint64_t epoch, const MacKey* key);
+
+enum class EnvelopeVerdict { kOk, kMalformed, kUnsigned, kBadMac };
+struct OpenedEnvelope {
+  EnvelopeVerdict verdict;
+  size_t body_size;  // bytes of the LCM encoding
+  uint64_t epoch;
+};
+// With a key, the MAC must verify (unsigned messages are refused); without one, signed and
+// unsigned messages are both accepted (nothing to verify with).
+OpenedEnvelope open_envelope(const std::string& channel, const uint8_t* data, size_t size, const MacKey* key);
+
+class ReplayGuard {
+ public:
+  enum class Verdict { kFresh, kReplayed, kStale };
+  ReplayGuard(int64_t start_us, int64_t max_skew_us, size_t capacity = 4096)
+      : start_us_(start_us), max_skew_us_(max_skew_us), capacity_(capacity) {}
+  // Records seq as the stream's highest when fresh.
+  Verdict check(int subscription, const std::string& sender, uint64_t epoch, int64_t seq, int64_t utime_us);
+  size_t streams() const { return streams_.size(); }
+
+ private:
+  struct Stream {
+    int64_t seq;
+    uint64_t used;
+  };
+  int64_t start_us_, max_skew_us_;
+  size_t capacity_;
+  uint64_t clock_ = 0;
+  std::map<std::tuple<int, std::string, uint64_t>, Stream> streams_;
+};
+
+}  // namespace lane
