@@ -16,3 +16,4 @@ set_tests_properties(core_types_jar PROPERTIES TIMEOUT 120 LABELS integration
   ENVIRONMENT "LANE_BUILD=${CMAKE_BINARY_DIR};LANE_BIN=${CMAKE_BINARY_DIR}/bin")
 lane_add_netns_test(core_spy_starts COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/spy_check.sh TIMEOUT 120)
 lane_add_executable(lane-bus-fuzz SOURCES bus_fuzz_main.cc DEPS lane_core)
+lane_add_executable(lane-bench-bus-auth SOURCES bench_bus_auth.cc DEPS lane_core)

@@ -34,3 +34,7 @@ set_tests_properties(system_resume_run PROPERTIES TIMEOUT 600 LABELS "integratio
 add_test(NAME system_fuzz_bus COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_bus.sh WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(system_fuzz_bus PROPERTIES TIMEOUT 600 LABELS "integration;smoke" RUN_SERIAL TRUE
   ENVIRONMENT "LANE_BIN=${CMAKE_BINARY_DIR}/bin")
+# Three namespaces on a bridge for three hosts, one cut off for 20 s mid-run (issue 24).
+add_test(NAME system_lan COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/lan.sh WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(system_lan PROPERTIES TIMEOUT 600 LABELS "integration;smoke" RUN_SERIAL TRUE
+  ENVIRONMENT "LANE_BIN=${CMAKE_BINARY_DIR}/bin")
