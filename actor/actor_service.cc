@@ -1,12 +1,11 @@
 #include "actor/actor_service.h"
 
-#include "actor/actor_claim.h"
-
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
 #include <cmath>
 
+#include "actor/actor_claim.h"
 #include "actor/demo_recorder.h"
 #include "actor/learned_policy.h"
 #include "core/channels.h"
@@ -55,7 +54,7 @@ ActorService::ActorService(Node& node, std::unique_ptr<Env> env, const ActorConf
       epoch_(cfg.epoch),
       start_s_(mono_s()),
       rng_(static_cast<uint32_t>(cfg.seed * 1000003 + cfg.id * 7919 + 17)) {
-  if (cfg.epoch < 1 || cfg.epoch >= (int64_t(1) << 31)) throw std::invalid_argument("actor epoch must be in [1, 2^31)");
+  if (cfg.epoch < 1) throw std::invalid_argument("actor epoch must be >= 1");
   node_.subscribe<ack_t>(channel::kAck, [this](const ack_t& a) { on_ack(a); }, channel::kSmallQueue);
   node_.subscribe<heartbeat_t>(channel::kHeartbeat, [this](const heartbeat_t& h) { on_heartbeat(h); },
                                channel::kSmallQueue);
@@ -200,7 +199,9 @@ void ActorService::run_episode(bool eval) {
   // Training and evaluation seeds never overlap; the same run seed gives the same episodes.
   uint64_t seed = static_cast<uint64_t>(cfg_.seed) * 1000003u + static_cast<uint64_t>(cfg_.id) * 100003u +
                   static_cast<uint64_t>(k) + (eval ? (uint64_t(1) << 40) : 0);
-  episode_id_ = (epoch_ << 32) + k;  // unique per actor id: the epoch, then the episode count
+  // Unique per actor id: the epoch's low 31 bits (runs before epochs were counters used the wall
+  // clock in us, consecutive too), then the episode count.
+  episode_id_ = ((epoch_ & 0x7fffffff) << 32) + k;
   Observation obs = env_->reset(seed);
   if (!eval) {
     wait_for_learner();

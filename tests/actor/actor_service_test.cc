@@ -254,6 +254,16 @@ TEST(ActorClaim, EpochIsTheReplaysNewestPlusOne) {
   ack_t none;
   none.n = 0;  // a fresh run: the replay knows no actor yet
   EXPECT_EQ(claim_actor_id(node, 1, 0.05, 5, publish_once([&] { peer.node.publish(channel::kAck, none); })), 1);
+  // A run from before epochs were counters holds wall-clock epochs (us): the next one still works.
+  calls = 0;
+  ack_t old = ack_of(1, 1797416731961356, 40);
+  const int64_t e = claim_actor_id(node, 1, 0.05, 5, publish_once([&] { peer.node.publish(channel::kAck, old); }));
+  EXPECT_EQ(e, 1797416731961357);
+  ActorConfig cfg = quick_actor();
+  cfg.epoch = e;
+  ActorService actor(node, make_env(state_env()), cfg);
+  actor.run_episode(false);
+  EXPECT_EQ(actor.outbox().options().actor_epoch, e);
   // No replay: a clear error after wait_s.
   try {
     claim_actor_id(node, 1, 0.05, 0.2, [] { return false; });
