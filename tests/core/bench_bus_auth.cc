@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <vector>
 
+#include "core/cli.h"
 #include "core/envelope.h"
 #include "core/mac.h"
 
@@ -24,9 +25,7 @@ double seconds_per_op(size_t bytes, const lane::MacKey* key, int reps) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / reps;
 }
 
-}  // namespace
-
-int main() {
+int run() {
   const lane::MacKey key = lane::MacKey::generate();
   struct Case {
     const char* name;
@@ -43,3 +42,11 @@ int main() {
   }
   return 0;
 }
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"lane-bench-bus-auth: the cost of sealing and opening bus messages with the key", "lane-bench-bus-auth"};
+  return lane::run_cli(app, argc, argv, run);
+}
+
