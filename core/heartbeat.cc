@@ -30,7 +30,7 @@ bool Heartbeat::tick(bool force) {
   if (!rejected.empty()) {
     std::vector<std::pair<std::string, double>> v;
     for (auto& [ch, n] : rejected) v.emplace_back("rejected_" + ch, double(n));
-    for (Reject r : {Reject::kUndecodable, Reject::kUnsigned, Reject::kBadMac, Reject::kReplayed, Reject::kStale})
+    for (Reject r : kRejectReasons)
       v.emplace_back(std::string("rejected_") + reject_name(r), double(node_.rejected(r)));
     publish_stats(node_, role_, v);
   }

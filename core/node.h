@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <exception>
 #include <functional>
+#include <iterator>
 #include <map>
 #include <memory>
 #include <optional>
@@ -24,6 +25,8 @@ namespace lane {
 
 // Why a received message was refused (totals published as rejected_<reason> in LANE_STATS).
 enum class Reject { kUndecodable, kUnsigned, kBadMac, kReplayed, kStale };
+inline constexpr Reject kRejectReasons[] = {Reject::kUndecodable, Reject::kUnsigned, Reject::kBadMac,
+                                            Reject::kReplayed, Reject::kStale};
 const char* reject_name(Reject r);
 // A random 64-bit epoch (never 0), from the OS's random source.
 uint64_t random_epoch();
@@ -135,7 +138,7 @@ class Node {
   int64_t seq_ = 0;
   std::vector<uint8_t> buf_;
   std::map<std::string, uint64_t> rejected_;
-  uint64_t reasons_[5] = {};
+  uint64_t reasons_[std::size(kRejectReasons)] = {};
   uint64_t publish_errors_ = 0;
   std::exception_ptr pending_error_;
 };
