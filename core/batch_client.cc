@@ -14,7 +14,8 @@ BatchClient::BatchClient(Node& node, BatchClientOptions o, int64_t first_request
 
 BatchClient::~BatchClient() { node_.unsubscribe(subscription_); }
 
-int64_t BatchClient::send_new(bool scan, int64_t scan_after, int size, double now_s) {
+int64_t BatchClient::send_new(int8_t scan_mode, int64_t scan_after, int64_t bonus_below, int size, double now_s) {
+  const bool scan = scan_mode >= 0;
   Pending p;
   p.scan = scan;
   p.sent_s = now_s;
@@ -22,8 +23,9 @@ int64_t BatchClient::send_new(bool scan, int64_t scan_after, int size, double no
   p.req.request_id = next_id_++;
   p.req.size = size;
   p.req.demo_fraction = o_.demo_fraction;
-  p.req.mode = scan ? batch_request_t::MODE_SCAN : o_.mode;
+  p.req.mode = scan ? scan_mode : o_.mode;
   p.req.scan_after_id = scan_after;
+  p.req.bonus_below = bonus_below;
   p.req.n_missing = 0;
   node_.publish(channel::kBatchRequest, p.req);
   ++stats_.requests;
@@ -67,7 +69,7 @@ void BatchClient::poll(double now_s) {
   size_t batch_pending = 0;
   for (auto& [id, p] : pending_) batch_pending += !p.scan;
   while (static_cast<int>(batch_pending + done_.size()) < o_.prefetch) {
-    send_new(false, 0, o_.batch_size, now_s);
+    send_new(-1, 0, 0, o_.batch_size, now_s);
     ++batch_pending;
   }
 }
@@ -124,7 +126,7 @@ std::optional<Batch> BatchClient::take(double timeout_s) {
 }
 
 int64_t BatchClient::request_scan(int64_t after_id, int max_tuples) {
-  return send_new(true, after_id, max_tuples, mono_s());
+  return send_new(batch_request_t::MODE_SCAN, after_id, 0, max_tuples, mono_s());
 }
 
 std::optional<Batch> BatchClient::take_scan(int64_t id) {
@@ -136,8 +138,15 @@ std::optional<Batch> BatchClient::take_scan(int64_t id) {
 }
 
 std::optional<Batch> BatchClient::scan(int64_t after_id, int max_tuples, double timeout_s) {
+  return wait_scan(request_scan(after_id, max_tuples), timeout_s);
+}
+
+std::optional<Batch> BatchClient::scan_stale(int64_t after_id, int max_tuples, int64_t bonus_below, double timeout_s) {
+  return wait_scan(send_new(batch_request_t::MODE_SCAN_STALE, after_id, bonus_below, max_tuples, mono_s()), timeout_s);
+}
+
+std::optional<Batch> BatchClient::wait_scan(int64_t id, double timeout_s) {
   const double deadline = mono_s() + timeout_s;
-  int64_t id = request_scan(after_id, max_tuples);
   for (;;) {
     if (auto b = take_scan(id)) return b;
     if (mono_s() >= deadline || pending_.count(id) == 0) {

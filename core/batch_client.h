@@ -59,6 +59,9 @@ class BatchClient {
   // Scan mode: up to max_tuples tuples with id > after_id, in id order (not prefetched).
   // Page through everything with after_id = last id of the previous page until scan_end.
   std::optional<Batch> scan(int64_t after_id, int max_tuples, double timeout_s);
+  // Keys only (no images): the tuples with id > after_id whose bonus is older than bonus_below
+  // (or missing), in id order, at most max_tuples; page through like scan().
+  std::optional<Batch> scan_stale(int64_t after_id, int max_tuples, int64_t bonus_below, double timeout_s);
   // Non-blocking scan: send the request (re-sent by poll() as needed), later take its page.
   int64_t request_scan(int64_t after_id, int max_tuples);
   std::optional<Batch> take_scan(int64_t request_id);
@@ -81,7 +84,9 @@ class BatchClient {
     double last_chunk_s = -1;  // < 0: nothing received yet
     int retries = 0;
   };
-  int64_t send_new(bool scan, int64_t scan_after, int size, double now_s);
+  // scan_mode < 0: a batch in the configured mode.
+  int64_t send_new(int8_t scan_mode, int64_t scan_after, int64_t bonus_below, int size, double now_s);
+  std::optional<Batch> wait_scan(int64_t request_id, double timeout_s);
   void on_chunk(const batch_chunk_t& c);
 
   Node& node_;

@@ -58,7 +58,7 @@ int64_t Embedder::add_transition(const transition_t& t, bool from_stream) {
                     from_stream);
 }
 
-int Embedder::add_scan(const Batch& b) {
+int Embedder::add_scan(const Batch& b, std::vector<int64_t>* reached) {
   int added = 0;
   const size_t ib = b.image_bytes();
   for (size_t i = 0; i < b.size(); ++i) {
@@ -70,8 +70,10 @@ int Embedder::add_scan(const Batch& b) {
       added += add_record({k.actor_id, k.episode_id, k.step - 1}, o, nullptr, 0, b.is_demo[i], false, false) >= 0;
     }
     ObservationView o2{b.n_cameras, b.height, b.width, b.next_obs.data() + i * ib, np, b.proprio_dim};
-    added += add_record(k, o2, b.actions.data() + i * size_t(b.action_dim), b.action_dim, b.is_demo[i],
-                        b.terminal[i], false) >= 0;
+    const int64_t r = add_record(k, o2, b.actions.data() + i * size_t(b.action_dim), b.action_dim, b.is_demo[i],
+                                 b.terminal[i], false);
+    added += r >= 0;
+    if (reached) reached->push_back(r >= 0 ? r : cache_.find(k));
   }
   return added;
 }

@@ -69,8 +69,9 @@ class Embedder {
   int64_t add_record(const RecordKey& key, const ObservationView& obs, const float* action, int action_dim,
                      bool is_demo, bool terminal, bool from_stream);
   int64_t add_transition(const transition_t& t, bool from_stream = true);
-  // Both observations of every tuple of a replay scan page (o has step - 1). Returns records added.
-  int add_scan(const Batch& b);
+  // Both observations of every tuple of a replay scan page (o has step - 1). Returns records
+  // added; `reached` (when given) gets the cache index of each tuple's o', new or already cached.
+  int add_scan(const Batch& b, std::vector<int64_t>* reached = nullptr);
 
   // Bonuses of the given records under the current model (empty before the first trained
   // model); only records with step > 0.

@@ -55,6 +55,9 @@ void register_config(Config& cfg, EmbedderConfig& c) {
   cfg.add("embedder.db", &c.db, "SQLite file of the embedder's checkpoints");
   cfg.add("embedder.demo_db", &c.demo_db, "optional RecordDb file with demonstrations");
   cfg.add("embedder.scan_on_start", &c.scan_on_start, "fill the cache from the replay's scan mode at start");
+  cfg.add("embedder.rescan_s", &c.rescan_s, 0.0, 86400.0,
+          "seconds between asking the replay for tuples without a current bonus (records or bonuses the bus "
+          "lost), which are fetched and re-bonused; 0: never");
 }
 
 EmbedderOptions to_options(const EmbedderConfig& c) {

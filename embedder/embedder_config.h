@@ -35,6 +35,7 @@ struct EmbedderConfig {
   std::string db = "embedder.db";  // checkpoints
   std::string demo_db;             // optional RecordDb with demonstrations (lane-env demos --out)
   bool scan_on_start = true;       // fill the cache from the replay's scan mode at start
+  double rescan_s = 30;            // re-bonus what the bus lost every this many seconds (0: never)
 };
 
 void register_config(Config& cfg, EmbedderConfig& c);

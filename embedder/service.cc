@@ -90,6 +90,54 @@ void EmbedderService::start(bool scan_replay) {
     publish_bonuses(emb_->relabel());
     publish_status();
   }
+  next_rescan_s_ = mono_s() + cfg_.rescan_s;
+}
+
+int64_t EmbedderService::rescan() {
+  const int64_t version = emb_->status().model_version;
+  BatchClientOptions bo;
+  bo.client = "embedder";
+  BatchClient client(node_, bo);
+  std::vector<int64_t> bonus_records, fetch_ids;
+  int64_t after = 0, stale = 0;
+  constexpr int kKeysPage = 4096;  // keys only, ~40 bytes a tuple; the replay's default max_batch
+  for (;;) {
+    auto page = client.scan_stale(after, kKeysPage, version, 2.0);
+    if (!page) {
+      spdlog::warn("rescan: no answer from the replay after tuple {}; next try in {} s", after, cfg_.rescan_s);
+      return -1;
+    }
+    for (size_t i = 0; i < page->size(); ++i) {
+      const RecordKey k{page->actor_id[i], page->episode_id[i], page->step[i]};
+      const int64_t r = emb_->cache().find(k);
+      if (r >= 0 && emb_->cache().record(r).prev >= 0) bonus_records.push_back(r);
+      else if (fetch_ids.size() < size_t(cfg_.scan_page)) fetch_ids.push_back(page->ids[i]);
+    }
+    stale += int64_t(page->size());
+    if (!page->ids.empty()) after = page->ids.back();
+    if (page->scan_end || page->ids.empty()) break;
+  }
+  int64_t fetched = 0;
+  for (const int64_t id : fetch_ids) {  // tuple id = record id of o': the scan after id - 1 starts there
+    auto page = client.scan(id - 1, 1, 2.0);
+    if (!page) break;  // the rest next time
+    try {
+      emb_->add_scan(*page, &bonus_records);
+      fetched += int64_t(page->size());
+    } catch (const FeatureError& e) {
+      ++stats_.rejected;
+      spdlog::error("rescan: rejected tuple {}: {}", id, e.what());
+    }
+  }
+  ++stats_.rescans;
+  stats_.rescan_stale += uint64_t(stale);
+  stats_.rescan_fetched += uint64_t(fetched);
+  if (stale > 0) {
+    publish_bonuses(emb_->bonus_now(bonus_records));
+    spdlog::info("rescan: {} tuples without a model {} bonus, {} fetched from the replay; re-bonused", stale, version,
+                 fetched);
+  }
+  return stale;
 }
 
 void EmbedderService::ingest_pending() {
@@ -119,6 +167,10 @@ void EmbedderService::step(int timeout_ms) {
                         std::to_string(emb_->status().epsilon));
   heartbeat_.tick();
   ingest_pending();
+  if (cfg_.rescan_s > 0 && emb_->status().model_version > 0 && mono_s() >= next_rescan_s_) {
+    rescan();
+    next_rescan_s_ = mono_s() + cfg_.rescan_s;
+  }
   const double until = mono_s() + cfg_.slice_ms / 1000.0;
   bool ended = false;
   const int64_t rejected = emb_->status().rejected_models;
@@ -135,6 +187,7 @@ void EmbedderService::step(int timeout_ms) {
     publish_bonuses(all);
     publish_status();
     save_checkpoint();
+    next_rescan_s_ = mono_s() + cfg_.rescan_s;  // give the relabelled bonuses time to arrive
     const auto& s = emb_->status();
     spdlog::info("model {}: {} iters, recon mse {:.5f}, epsilon {:.4f}, near {:.3f}, spread {:.3f}, {} transitions, "
                  "{} demos", s.model_version, s.train_iters, s.loss.recon_mse, s.epsilon, s.near_fraction, s.spread,

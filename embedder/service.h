@@ -22,6 +22,7 @@ Checkpoint make_checkpoint(Embedder& e);
 
 struct ServiceStats {
   uint64_t records = 0, rejected = 0, duplicates = 0, bonus_messages = 0, status_messages = 0, rounds = 0;
+  uint64_t rescans = 0, rescan_stale = 0, rescan_fetched = 0;  // rescan(): tuples found stale, tuples fetched
 };
 
 class EmbedderService {
@@ -32,8 +33,13 @@ class EmbedderService {
   // and, with a trained model, relabels everything once.
   void start(bool scan_replay);
   // One iteration: handle messages up to timeout_ms, ingest, bonus new records, train a slice,
-  // relabel + publish + checkpoint when a round ends.
+  // relabel + publish + checkpoint when a round ends, rescan when due.
   void step(int timeout_ms);
+  // Asks the replay (keys only) for every tuple whose bonus is missing or from an older model than
+  // the serving one: a transition this service never received, or a LANE_BONUS the replay never
+  // did. Fetches the tuples it lacks (at most scan_page per call) and publishes their bonuses.
+  // Returns the stale tuples found, -1 when the replay did not answer.
+  int64_t rescan();
   void run();  // until stop_requested()
 
   Embedder& embedder() { return *emb_; }
@@ -51,6 +57,7 @@ class EmbedderService {
   std::unique_ptr<CheckpointStore> store_;
   std::vector<transition_t> pending_;
   ServiceStats stats_;
+  double next_rescan_s_ = 0;
 };
 
 }  // namespace lane::embedder

@@ -383,7 +383,7 @@ bool ReplayStore::build_batch(const batch_request_t& q, Batch* b, std::string* e
     return false;
   }
   if (q.mode != batch_request_t::MODE_UNIFORM && q.mode != batch_request_t::MODE_PRIORITIZED &&
-      q.mode != batch_request_t::MODE_SCAN) {
+      q.mode != batch_request_t::MODE_SCAN && q.mode != batch_request_t::MODE_SCAN_STALE) {
     *err = "unknown mode " + std::to_string(q.mode);
     return false;
   }
@@ -401,11 +401,14 @@ bool ReplayStore::build_batch(const batch_request_t& q, Batch* b, std::string* e
   b->action_dim = std::max(0, shape_.action_dim);
   b->proprio_dim = std::max(0, shape_.proprio_dim);
   b->store_tuples = static_cast<int64_t>(index_.tuples());
+  const bool keys_only = q.mode == batch_request_t::MODE_SCAN_STALE;
+  if (keys_only) b->n_cameras = b->height = b->width = b->action_dim = b->proprio_dim = 0;
   std::vector<int64_t> ids;
   std::vector<float> weights;
-  if (q.mode == batch_request_t::MODE_SCAN) {
+  if (q.mode == batch_request_t::MODE_SCAN || keys_only) {
     bool end = true;
-    ids = index_.scan(q.scan_after_id, static_cast<size_t>(q.size), &end);
+    ids = keys_only ? index_.scan_stale(q.scan_after_id, static_cast<size_t>(q.size), q.bonus_below, &end)
+                    : index_.scan(q.scan_after_id, static_cast<size_t>(q.size), &end);
     weights.assign(ids.size(), 1.0f);
     b->scan_end = end;
     ++c_.scans_built;
@@ -434,8 +437,10 @@ bool ReplayStore::build_batch(const batch_request_t& q, Batch* b, std::string* e
     b->actor_id[i] = m->key.actor_id;
     b->episode_id[i] = m->key.episode_id;
     b->step[i] = m->key.step;
-    load_obs(t->prev_id, &b->obs[i * ib], pd ? &b->proprio[i * pd] : nullptr);
-    load_obs(id, &b->next_obs[i * ib], pd ? &b->next_proprio[i * pd] : nullptr);
+    if (!keys_only) {
+      load_obs(t->prev_id, &b->obs[i * ib], pd ? &b->proprio[i * pd] : nullptr);
+      load_obs(id, &b->next_obs[i * ib], pd ? &b->next_proprio[i * pd] : nullptr);
+    }
     for (size_t j = 0; j < ad; ++j) b->actions[i * ad + j] = j < m->action.size() ? m->action[j] : 0.0f;
     b->reward[i] = m->reward;
     b->bonus[i] = m->bonus;

@@ -127,4 +127,15 @@ std::vector<int64_t> TupleIndex::scan(int64_t after_id, size_t n, bool* end) con
   return out;
 }
 
+std::vector<int64_t> TupleIndex::scan_stale(int64_t after_id, size_t n, int64_t bonus_below, bool* end) const {
+  std::vector<int64_t> out;
+  auto it = tuples_.upper_bound(after_id);
+  for (; it != tuples_.end() && out.size() < n; ++it) {
+    const RecordMeta* m = record(it->first);
+    if (m && m->bonus_version < bonus_below) out.push_back(it->first);
+  }
+  if (end) *end = it == tuples_.end();
+  return out;
+}
+
 }  // namespace lane::replay

@@ -85,6 +85,9 @@ class TupleIndex {
   bool set_priority(int64_t tuple_id, double priority);
   // Tuple ids > after_id in id order, at most n; *end = nothing after the last returned.
   std::vector<int64_t> scan(int64_t after_id, size_t n, bool* end) const;
+  // The same over the tuples whose reached record's bonus is from a model older than
+  // bonus_below (or none: version -1).
+  std::vector<int64_t> scan_stale(int64_t after_id, size_t n, int64_t bonus_below, bool* end) const;
 
   const TupleSet& demo_set() const { return demo_; }
   const TupleSet& online_set() const { return online_; }

@@ -20,6 +20,9 @@
 #include "embedder/tools.h"
 #include "lane/bonus_t.hpp"
 #include "lane/embedder_status_t.hpp"
+#include "replay/replay_store.h"
+#include "replay/service.h"
+#include "replay/synthetic.h"
 
 namespace lane::embedder {
 namespace {
@@ -161,6 +164,87 @@ TEST(EmbedderService, BonusesStatusRejectAndResume) {
   EmbedderService svc5(node5, c5);
   EXPECT_THROW(svc5.start(false), ConfigError);
   std::remove(db.c_str());
+}
+
+// The embedder's node steps the replay service before it handles its own messages, so the
+// embedder's blocking scans get answers on one thread.
+class ReplayPumpingTransport : public MemoryTransport {
+ public:
+  ReplayPumpingTransport(std::shared_ptr<MemoryBus> bus, replay::ReplayService*& replay)
+      : MemoryTransport(std::move(bus)), replay_(replay) {}
+  int handle(int timeout_ms) override {
+    if (replay_) replay_->step(0);
+    return MemoryTransport::handle(timeout_ms);
+  }
+
+ private:
+  replay::ReplayService*& replay_;
+};
+
+// rescan(): a transition the embedder never received (stored by the replay alone) is fetched and
+// bonused; a bonus the replay never received is published again; then nothing is stale.
+TEST(EmbedderService, RescanRecoversWhatTheBusLost) {
+  const std::string dir = ::testing::TempDir() + "lane_embedder_rescan";
+  std::remove((dir + ".db").c_str());
+  EmbedderConfig c = small_state_config();
+  c.rescan_s = 0;  // rescans called by hand
+  c.db.clear();    // no checkpoints
+  auto bus = std::make_shared<MemoryBus>();
+  bool drop_bonus = false;
+  bus->drop = [&](const std::string& ch) { return drop_bonus && ch == channel::kBonus; };
+  replay::ReplayService* replay_service = nullptr;
+  MemoryTransport tr(bus), ta(bus);
+  ReplayPumpingTransport te(bus, replay_service);
+  Node replay_node(tr, "replay"), emb_node(te, "embedder"), actor(ta, "actor");
+  replay::ReplayOptions ro;
+  ro.db_path = dir + ".db";
+  ro.commit_ms = 0;
+  ro.n_cameras = 1;
+  ro.height = ro.width = 4;
+  ro.action_dim = ro.proprio_dim = 2;
+  replay::ReplayStore store(ro);
+  replay::ReplayService rs(replay_node, store);
+  replay_service = &rs;
+  EmbedderService svc(emb_node, c);
+  svc.start(false);
+  replay::RecordShape shape{1, 4, 4, 2, 2};
+  int64_t seq = 0;
+  auto make = [&](int actor_id, int64_t ep, int step, float x, bool demo) {
+    transition_t t = replay::make_record(actor_id, ep, step, replay::SyntheticEpisode{30, false, demo}, shape);
+    t.proprio = {x, 0.01f * float(step % 3)};
+    t.actor_epoch = 1;
+    t.record_seq = demo ? step : seq++;
+    return t;
+  };
+  auto send = [&](transition_t t) { actor.publish(channel::kTransition, t); };
+  for (int t = 0; t <= 4; ++t) send(make(-1, 0, t, 0.25f * t, true));
+  for (int t = 0; t <= 24; ++t) send(make(0, 1, t, 0.04f * t, false));
+  for (int i = 0; i < 400 && svc.embedder().status().model_version < 1; ++i) svc.step(0);
+  ASSERT_EQ(svc.embedder().status().model_version, 1);
+  for (int i = 0; i < 5; ++i) svc.step(0);  // the relabel's bonuses reach the replay
+  EXPECT_EQ(store.index().tuples(), 4u + 24u);
+  EXPECT_EQ(svc.rescan(), 0) << "every tuple has model 1's bonus";
+  // Lost on the way to the embedder: episode 2, steps 0-2, stored by the replay alone (2 tuples).
+  for (int t = 0; t <= 2; ++t) store.submit(make(0, 2, t, 0.3f, false));
+  store.commit();
+  // Lost on the way to the replay: the bonuses of episode 1's steps 25 and 26 (2 tuples).
+  drop_bonus = true;
+  for (int t = 25; t <= 26; ++t) send(make(0, 1, t, 0.5f, false));
+  for (int i = 0; i < 5; ++i) svc.step(0);
+  drop_bonus = false;
+  EXPECT_EQ(store.index().tuples(), 28u + 2u + 2u);
+  EXPECT_FALSE(svc.embedder().cache().contains({0, 2, 1}));
+  EXPECT_EQ(svc.rescan(), 4);
+  EXPECT_EQ(svc.stats().rescan_fetched, 2u);
+  EXPECT_TRUE(svc.embedder().cache().contains({0, 2, 0}));
+  EXPECT_TRUE(svc.embedder().cache().contains({0, 2, 2}));
+  for (int i = 0; i < 5; ++i) svc.step(0);
+  EXPECT_EQ(svc.rescan(), 0) << "the re-published bonuses arrived";
+  const int64_t r = store.index().find(replay::RecordKey{0, 2, 2});
+  ASSERT_GE(r, 0);
+  EXPECT_EQ(store.index().record(r)->bonus_version, 1);
+  EXPECT_EQ(svc.stats().rescans, 3u);
+  std::remove((dir + ".db").c_str());
 }
 
 // embedder.decoder=broadcast: the grid comes from the pixel features, survives the checkpoint

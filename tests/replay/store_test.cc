@@ -62,7 +62,9 @@ TEST(ReplayStore, StitchesConsecutiveRecordsInAnyOrder) {
     EXPECT_FLOAT_EQ(b.next_proprio[i * 2 + 1], float(b.step[i]) + 0.5f);
     EXPECT_FLOAT_EQ(b.reward[i], -1.0f);
     EXPECT_EQ(b.weights[i], 1.0f);
-    if (i) EXPECT_GT(b.ids[i], b.ids[i - 1]);  // id order
+    if (i) {
+      EXPECT_GT(b.ids[i], b.ids[i - 1]);  // id order
+    }
   }
 }
 
@@ -277,6 +279,58 @@ TEST(ReplayStore, BonusAddsToRewardAndKeepsNewestModel) {
   EXPECT_FLOAT_EQ(b.reward_dense[2], -0.5f);
   EXPECT_FLOAT_EQ(b.reward[2], -1.0f);
   EXPECT_EQ(b.bonus_version, 2);
+}
+
+// MODE_SCAN_STALE: keys only, the tuples whose bonus is missing or from a model older than asked.
+TEST(ReplayStore, StaleScanListsTuplesWithoutACurrentBonusKeysOnly) {
+  ReplayStore s(small_options(fresh_db()));
+  for (int k = 0; k < 5; ++k) s.submit(rec(1, 0, k, 5));  // tuples reaching steps 1..4
+  s.commit();
+  bonus_t m{};
+  m.model_version = 2;
+  m.n = 2;
+  m.actor_id = {1, 1};
+  m.episode_id = {0, 0};
+  m.step = {1, 2};
+  m.bonus = {0.25f, 0.5f};
+  s.apply_bonus(m);
+  m.model_version = 1;
+  m.n = 1;
+  m.actor_id = {1};
+  m.episode_id = {0};
+  m.step = {3};
+  m.bonus = {0.1f};
+  s.apply_bonus(m);
+  auto stale = [&](int64_t below, int64_t after, int size, bool* end) {
+    batch_request_t q{};
+    q.size = size;
+    q.mode = batch_request_t::MODE_SCAN_STALE;
+    q.bonus_below = below;
+    q.scan_after_id = after;
+    Batch b;
+    std::string err;
+    EXPECT_TRUE(s.build_batch(q, &b, &err)) << err;
+    *end = b.scan_end;
+    return b;
+  };
+  bool end = false;
+  Batch b = stale(2, 0, 10, &end);  // step 3 has model 1's bonus, step 4 none
+  EXPECT_EQ(b.step, (std::vector<int32_t>{3, 4}));
+  EXPECT_TRUE(end);
+  EXPECT_EQ(b.image_bytes(), 0u);  // keys only
+  EXPECT_TRUE(b.obs.empty());
+  EXPECT_EQ(b.action_dim, 0);
+  EXPECT_EQ(b.actor_id, (std::vector<int32_t>{1, 1}));
+  EXPECT_EQ(stale(1, 0, 10, &end).step, (std::vector<int32_t>{4}));  // only the unbonused one
+  EXPECT_EQ(stale(3, 0, 10, &end).step, (std::vector<int32_t>{1, 2, 3, 4}));
+  // Pages: one stale tuple at a time, after the last id returned.
+  Batch p1 = stale(2, 0, 1, &end);
+  ASSERT_EQ(p1.size(), 1u);
+  EXPECT_FALSE(end);
+  Batch p2 = stale(2, p1.ids[0], 1, &end);
+  EXPECT_EQ(p2.step, (std::vector<int32_t>{4}));
+  EXPECT_TRUE(end);
+  EXPECT_TRUE(stale(2, p2.ids[0], 1, &end).ids.empty());
 }
 
 TEST(ReplayStore, CountsOnlineStepsPerActorOverEvictionAndRestart) {

@@ -6,11 +6,14 @@ add_test(NAME system_configs COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/configs.sh WORK
 set_tests_properties(system_configs PROPERTIES TIMEOUT 120 LABELS integration
   ENVIRONMENT "LANE_BIN=${CMAKE_BINARY_DIR}/bin")
 
-# The whole system headless in a private namespace (scripts/smoke), both transports, and
-# recovery from kill -9 of each service.
+# The whole system headless in a private namespace (scripts/smoke): over udpm with the embedder on
+# a second host and 5% of the UDP datagrams dropped at each host (issue 24), over tcpq without
+# loss; and recovery from kill -9 of each service.
+add_test(NAME system_smoke_udpm COMMAND ${PROJECT_SOURCE_DIR}/scripts/smoke --transport udpm --loss 5 --steps 1500
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+add_test(NAME system_smoke_tcpq COMMAND ${PROJECT_SOURCE_DIR}/scripts/smoke --transport tcpq --steps 3000
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 foreach(t udpm tcpq)
-  add_test(NAME system_smoke_${t} COMMAND ${PROJECT_SOURCE_DIR}/scripts/smoke --transport ${t} --steps 3000
-           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(system_smoke_${t} PROPERTIES TIMEOUT 600 LABELS "integration;smoke" RUN_SERIAL TRUE
     ENVIRONMENT "LANE_BIN=${CMAKE_BINARY_DIR}/bin")
 endforeach()

@@ -19,29 +19,11 @@ cleanup() { kill "${pids[@]}" 2>/dev/null || true; }
 trap cleanup EXIT
 fail() { echo "LAN FAIL: $*" >&2; tail -n 5 "$run"/logs/*.log >&2 2>/dev/null || true; exit 1; }
 
-# Host A: the bridge; multicast goes out on it.
-ip link add br0 type bridge
-ip link set br0 type bridge mcast_snooping 0
-ip addr add 10.77.0.1/24 dev br0
-ip link set br0 up
-ip route replace 224.0.0.0/4 dev br0
-declare -A host_pid
-n=2
-for h in b c; do
-  unshare -n sleep 100000 &
-  host_pid[$h]=$!
-  pids+=($!)
-  for _ in $(seq 50); do
-    [ "$(readlink /proc/${host_pid[$h]}/ns/net)" != "$(readlink /proc/self/ns/net)" ] && break
-    sleep 0.05
-  done
-  ip link add veth-$h type veth peer name eth0 netns "${host_pid[$h]}"
-  ip link set veth-$h master br0
-  ip link set veth-$h up
-  nsenter -t "${host_pid[$h]}" -n sh -c "ip link set lo up && ip addr add 10.77.0.$n/24 dev eth0 &&
-    ip link set eth0 up && ip route add 224.0.0.0/4 dev eth0"
-  n=$((n + 1))
-done
+. "$root/tests/system/hosts.sh"
+make_bridge  # host A
+add_host b 2
+add_host c 3
+pids+=("${HOST_PIDS[@]}")
 export LCM_DEFAULT_URL='udpm://239.255.76.67:7667?ttl=1&recv_buf_size=4194304'
 nsenter -t "${host_pid[b]}" -n ip route get 10.77.0.1 >/dev/null || fail "host B has no route to host A"
 
