@@ -1,6 +1,6 @@
 # lane_learner_sac: the transport-free SAC agent (tests drive it in-process).
 lane_add_library(lane_learner_sac
-  SOURCES adam.cc sac_config.cc train_batch.cc sac_agent.cc
+  SOURCES adam.cc sac_config.cc train_batch.cc sac_losses.cc sac_agent.cc
   DEPS lane_policy lane_nn lane_core)
 # lane_learner: the service (batches, UTD gate, policy publishing, checkpoints, metrics).
 lane_add_library(lane_learner SOURCES run_db.cc service.cc DEPS lane_learner_sac)

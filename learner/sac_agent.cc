@@ -7,6 +7,7 @@
 #include "core/nn/augment.h"
 #include "core/nn/optim.h"
 #include "core/nn/serialize.h"
+#include "learner/sac_losses.h"
 
 namespace lane::learner {
 
@@ -21,10 +22,10 @@ nn::Sequential<float> make_critic(const SacConfig& c, const std::string& name) {
                              c.critic_layernorm);
 }
 
-void check_finite(float v, const char* what, int64_t update) {
+void check_finite(float v, const char* what, int64_t update, const char* state = "weights unchanged") {
   if (!std::isfinite(v))
     throw DivergedError(std::string("non-finite ") + what + " at update " + std::to_string(update) +
-                        "; updates stopped, weights unchanged");
+                        "; updates stopped, " + state);
 }
 
 // [a; b] into out without reallocating when the shape is unchanged.
@@ -144,15 +145,11 @@ UpdateInfo SacAgent::update(const TrainBatch& b) {
   const nn::Matf& qt2 = q2_t_.forward(qin_t_, ws_q2t_);
   y_.resize(1, n);
   int clipped = 0;
+  const ValueClip clip{c_.value_clip, c_.q_low(), c_.q_high()};
   for (int i = 0; i < n; ++i) {
-    float v = std::min(qt1(0, i), qt2(0, i)) - alpha * logp2_(0, i);
-    float y = b.reward(0, i) + c_.gamma * b.not_done(0, i) * v;
-    if (c_.value_clip) {
-      float yc = std::min(std::max(y, c_.q_low()), c_.q_high());
-      clipped += yc != y;
-      y = yc;
-    }
-    y_(0, i) = y;
+    bool c = false;
+    y_(0, i) = td_target(b.reward(0, i), b.not_done(0, i), qt1(0, i), qt2(0, i), logp2_(0, i), alpha, c_.gamma, clip, &c);
+    clipped += c;
   }
   info.clipped_fraction = float(clipped) * inv_n;
   info.target_mean = y_.mean();
@@ -197,15 +194,10 @@ UpdateInfo SacAgent::update(const TrainBatch& b) {
     stack_rows(h_, a_, qin_pi_);
     const nn::Matf& qp1 = q1_.forward(qin_pi_, ws_q1pi_);
     const nn::Matf& qp2 = q2_.forward(qin_pi_, ws_q2pi_);
-    float loss = 0;
-    nn::Matf d1 = nn::Matf::Zero(1, n), d2 = nn::Matf::Zero(1, n);
-    for (int i = 0; i < n; ++i) {
-      bool first = qp1(0, i) <= qp2(0, i);
-      loss += alpha * logp_(0, i) - (first ? qp1(0, i) : qp2(0, i));
-      (first ? d1 : d2)(0, i) = -inv_n;
-    }
-    info.actor_loss = loss * inv_n;
-    check_finite(info.actor_loss, "actor loss", updates_);
+    nn::Matf d1, d2;
+    info.actor_loss = actor_loss(qp1, qp2, logp_, alpha, d1, d2);
+    check_finite(info.actor_loss, "actor loss", updates_, "this update's critic step was applied; actor, temperature "
+                 "and targets unchanged");
     const int off = s.head_input();
     da_ = q1_.backward(d1, ws_q1pi_, true)->middleRows(off, s.action_dim);
     da_ += q2_.backward(d2, ws_q2pi_, true)->middleRows(off, s.action_dim);
@@ -215,9 +207,8 @@ UpdateInfo SacAgent::update(const TrainBatch& b) {
     actor_.backward(dout_, ws_pi_, false);
     actor_opt_->step(true);  // gradients cleared in the same pass
     // --- temperature: loss = mean(T (-log pi - target_entropy)) (DrQ); d/dlog T = T * mean(...).
-    const float gap = info.entropy - c_.entropy_target();
-    info.alpha_loss = alpha * gap;
-    log_alpha_.grad(0, 0) = alpha * gap;
+    info.alpha_loss = temperature_loss(alpha, info.entropy, c_.entropy_target());
+    log_alpha_.grad(0, 0) = info.alpha_loss;  // d/dlog T of T (H - H_target) is the loss itself
     alpha_opt_->step(true);  // gradients cleared in the same pass
     info.actor_updated = true;
   }

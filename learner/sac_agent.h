@@ -2,8 +2,10 @@
 // encoder + twin critics with target copies, tanh-Gaussian actor on the critic encoder's detached
 // features, learned temperature, clipped TD targets, DrQ random-shift augmentation, and MoDem BC
 // pretraining. Owns all networks, optimizers and its RNG; single-threaded (numeric kernels may use
-// the threads set with nn::set_num_threads). update() never leaves NaN in the weights: a
-// non-finite loss throws DivergedError before any parameter changes.
+// the threads set with nn::set_num_threads). A non-finite critic loss or policy log-prob throws
+// DivergedError before any parameter changes; a non-finite actor loss (the policy's actions
+// scored by the critics this update just stepped) throws after that critic step, before the
+// actor, temperature and targets change. The losses themselves: learner/sac_losses.h.
 #pragma once
 
 #include <cstdint>
@@ -39,7 +41,7 @@ class SacAgent {
   explicit SacAgent(const SacConfig& c);
 
   // One SAC update (critic every call; actor, temperature and targets every actor_every /
-  // target_every calls). Throws DivergedError on a non-finite loss (nothing changed).
+  // target_every calls). Throws DivergedError on a non-finite loss (see above for what changed).
   UpdateInfo update(const TrainBatch& b);
   // MoDem BC step on encoder + actor: minimizes mean ||tanh(mu(o)) - a||^2 over the batch.
   // Returns the loss before the step. Throws DivergedError on a non-finite loss.

@@ -158,11 +158,11 @@ MazeScores train_and_score(const PointMaze& maze, bool broadcast, int steps, uin
 }
 
 // The acceptance check, with the broadcast decoder (docs/EMBEDDER.md): in the room the
-// latent orders states by geodesic distance ~3x better than raw pixels (seed 3: 0.92 vs 0.24;
-// other model seeds in docs/EMBEDDER.md); the paper's MLP decoder there is mostly refused as
-// collapsed.
+// latent orders states by geodesic distance ~3x better than raw pixels (seed 3 at 2,500 steps:
+// 0.70 vs 0.24, 0.92 at 5,000; other model seeds in docs/EMBEDDER.md); the paper's MLP decoder
+// there is mostly refused as collapsed. 2,500 steps (~7 min here) keep the suite in its budget.
 TEST(PointMaze, LatentDistanceOrdersByGeodesicFarBetterThanPixels) {
-  const MazeScores r = train_and_score(PointMaze(PointMaze::room_layout(), 6, 0.45), true, 5000, 3);
+  const MazeScores r = train_and_score(PointMaze(PointMaze::room_layout(), 6, 0.45), true, 2500, 3);
   EXPECT_GT(r.latent, 2.0 * r.pixels);
   EXPECT_GT(r.local_latent, 0.5);
 }
