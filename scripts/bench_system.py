@@ -105,7 +105,7 @@ def main():
     if train.returncode != 0:
         sys.exit(f"bench_system: lane train failed ({train.returncode}); see runs/{name}.err and {run}/logs")
     db = sqlite3.connect(os.path.join(run, "lane.db"))
-    n, t_first, t_last = db.execute("SELECT COUNT(*), MIN(utime), MAX(utime) FROM records WHERE is_demo = 0").fetchone()
+    n, t_first, t_last = db.execute("SELECT SUM(step > 0), MIN(utime), MAX(utime) FROM records WHERE is_demo = 0").fetchone()
     wall = (t_last - t_first) / 1e6
     updates = db.execute("SELECT MAX(updates) FROM learner_metrics").fetchone()[0] or 0
     cfg = {"task": a.task, "demos": a.demos, "steps": n, "config": os.path.relpath(a.config, ROOT), "seed": a.seed,
