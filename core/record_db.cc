@@ -21,7 +21,8 @@ void check_schema_version(Db& db, const std::string& component, int version) {
   ins.bind(1, component).bind(2, version).run();
 }
 
-RecordDb::RecordDb(const std::string& path) : db_(std::make_unique<Db>(path)) {
+RecordDb::RecordDb(const std::string& path, int new_file_page_size)
+    : db_(std::make_unique<Db>(path, new_file_page_size)) {
   db_->check_integrity();
   db_->exec(
       "CREATE TABLE IF NOT EXISTS records("

@@ -19,8 +19,9 @@ class RecordDb {
  public:
   static constexpr int kSchemaVersion = 1;
 
-  // Opens or creates `path`. Throws StorageError (also when the file has a newer schema).
-  explicit RecordDb(const std::string& path);
+  // Opens or creates `path` (a new file with new_file_page_size-byte pages when > 0). Throws
+  // StorageError (also when the file has a newer schema).
+  explicit RecordDb(const std::string& path, int new_file_page_size = 0);
 
   Db& db() { return *db_; }
 

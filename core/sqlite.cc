@@ -81,7 +81,7 @@ std::vector<uint8_t> Stmt::col_blob(int i) const {
 }
 bool Stmt::col_null(int i) const { return sqlite3_column_type(st_, i) == SQLITE_NULL; }
 
-Db::Db(const std::string& path) : path_(path) {
+Db::Db(const std::string& path, int new_file_page_size) : path_(path) {
   int rc = sqlite3_open_v2(path.c_str(), &db_, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, nullptr);
   if (rc != SQLITE_OK) {
     std::string msg = db_ ? sqlite3_errmsg(db_) : sqlite3_errstr(rc);
@@ -91,6 +91,14 @@ Db::Db(const std::string& path) : path_(path) {
   }
   sqlite3_busy_timeout(db_, 10000);
   try {
+    if (new_file_page_size > 0) {
+      bool empty = false;
+      {
+        Stmt pc = prepare("PRAGMA page_count");
+        empty = pc.step() && pc.col_int(0) == 0;
+      }  // finalized: no statement open while the page size is set
+      if (empty) exec("PRAGMA page_size=" + std::to_string(new_file_page_size));
+    }
     exec("PRAGMA journal_mode=WAL");
   } catch (const StorageError& e) {  // e.g. "file is not a database", or a read-only directory
     sqlite3_close(db_);

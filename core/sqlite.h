@@ -60,8 +60,10 @@ class Stmt {
 class Db {
  public:
   // Opens (creating) `path` in WAL mode, synchronous=NORMAL (a committed transaction survives a
-  // process kill), busy timeout 10 s so several processes can share one file.
-  explicit Db(const std::string& path);
+  // process kill), busy timeout 10 s so several processes can share one file. A new (empty) file
+  // gets new_file_page_size bytes per page when > 0, set before WAL mode (it cannot change later
+  // without leaving WAL, which fails while any reader has the file open).
+  explicit Db(const std::string& path, int new_file_page_size = 0);
   ~Db();
   Db(const Db&) = delete;
   Db& operator=(const Db&) = delete;

@@ -58,7 +58,7 @@ int64_t Embedder::add_transition(const transition_t& t, bool from_stream) {
                     from_stream);
 }
 
-int Embedder::add_scan(const Batch& b, std::vector<int64_t>* reached) {
+int Embedder::add_scan(const Batch& b, std::vector<int64_t>* reached, bool missed_from_stream) {
   int added = 0;
   const size_t ib = b.image_bytes();
   for (size_t i = 0; i < b.size(); ++i) {
@@ -67,11 +67,12 @@ int Embedder::add_scan(const Batch& b, std::vector<int64_t>* reached) {
     const float* np = b.proprio_dim ? b.next_proprio.data() + i * size_t(b.proprio_dim) : nullptr;
     if (k.step > 0 && !cache_.contains({k.actor_id, k.episode_id, k.step - 1})) {
       ObservationView o{b.n_cameras, b.height, b.width, b.obs.data() + i * ib, pp, b.proprio_dim};
-      added += add_record({k.actor_id, k.episode_id, k.step - 1}, o, nullptr, 0, b.is_demo[i], false, false) >= 0;
+      added += add_record({k.actor_id, k.episode_id, k.step - 1}, o, nullptr, 0, b.is_demo[i], false,
+                          missed_from_stream) >= 0;
     }
     ObservationView o2{b.n_cameras, b.height, b.width, b.next_obs.data() + i * ib, np, b.proprio_dim};
     const int64_t r = add_record(k, o2, b.actions.data() + i * size_t(b.action_dim), b.action_dim, b.is_demo[i],
-                                 b.terminal[i], false);
+                                 b.terminal[i], missed_from_stream);
     added += r >= 0;
     if (reached) reached->push_back(r >= 0 ? r : cache_.find(k));
   }

@@ -71,7 +71,9 @@ class Embedder {
   int64_t add_transition(const transition_t& t, bool from_stream = true);
   // Both observations of every tuple of a replay scan page (o has step - 1). Returns records
   // added; `reached` (when given) gets the cache index of each tuple's o', new or already cached.
-  int add_scan(const Batch& b, std::vector<int64_t>* reached = nullptr);
+  // missed_from_stream: the records are ones the live stream lost (a rescan), so new online ones
+  // count as env steps for the round schedule; a start-up scan's are counted by the checkpoint.
+  int add_scan(const Batch& b, std::vector<int64_t>* reached = nullptr, bool missed_from_stream = false);
 
   // Bonuses of the given records under the current model (empty before the first trained
   // model); only records with step > 0.

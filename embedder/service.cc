@@ -122,7 +122,7 @@ int64_t EmbedderService::rescan() {
     auto page = client.scan(id - 1, 1, 2.0);
     if (!page) break;  // the rest next time
     try {
-      emb_->add_scan(*page, &bonus_records);
+      emb_->add_scan(*page, &bonus_records, true);
       fetched += int64_t(page->size());
     } catch (const FeatureError& e) {
       ++stats_.rejected;

@@ -14,7 +14,8 @@ namespace lane::replay {
 
 ReplayStore::ReplayStore(const ReplayOptions& o)
     : o_(o),
-      rdb_(o.db_path),
+      // A fresh file gets larger pages: a 24 KB image blob then spans 1 page, not 6 overflow pages.
+      rdb_(o.db_path, o.page_size),
       index_([alpha = o.per_alpha](double p) { return std::pow(p, alpha); }),
       rng_(static_cast<uint64_t>(o.seed)) {
   shape_.n_cameras = o.n_cameras;
@@ -28,22 +29,6 @@ ReplayStore::ReplayStore(const ReplayOptions& o)
 
 void ReplayStore::create_tables() {
   Db& db = rdb_.db();
-  // A fresh file gets larger pages (a 24 KB image blob then spans 1 page instead of 6 overflow
-  // pages); the page size of a WAL database can only change while it is empty, out of WAL mode.
-  if (o_.page_size > 0 && rdb_.count() == 0) {
-    int64_t have = 0;
-    {
-      Stmt ps = db.prepare("PRAGMA page_size");
-      ps.step();
-      have = ps.col_int(0);
-    }
-    if (have != o_.page_size) {
-      db.exec("PRAGMA journal_mode=DELETE");
-      db.exec("PRAGMA page_size=" + std::to_string(o_.page_size));
-      db.exec("VACUUM");
-      db.exec("PRAGMA journal_mode=WAL");
-    }
-  }
   // Fewer, larger WAL checkpoints: each checkpoint syncs the main file (docs/STORAGE.md).
   db.exec("PRAGMA wal_autocheckpoint=" + std::to_string(o_.wal_autocheckpoint_pages));
   db.exec("PRAGMA cache_size=-" + std::to_string(o_.sqlite_cache_mb * 1024));

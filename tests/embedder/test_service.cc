@@ -234,8 +234,10 @@ TEST(EmbedderService, RescanRecoversWhatTheBusLost) {
   drop_bonus = false;
   EXPECT_EQ(store.index().tuples(), 28u + 2u + 2u);
   EXPECT_FALSE(svc.embedder().cache().contains({0, 2, 1}));
+  const int64_t steps = svc.embedder().env_steps();
   EXPECT_EQ(svc.rescan(), 4);
   EXPECT_EQ(svc.stats().rescan_fetched, 2u);
+  EXPECT_EQ(svc.embedder().env_steps(), steps + 2) << "steps 1 and 2 of episode 2 count for the schedule";
   EXPECT_TRUE(svc.embedder().cache().contains({0, 2, 0}));
   EXPECT_TRUE(svc.embedder().cache().contains({0, 2, 2}));
   for (int i = 0; i < 5; ++i) svc.step(0);

@@ -281,6 +281,34 @@ TEST(ReplayStore, BonusAddsToRewardAndKeepsNewestModel) {
   EXPECT_EQ(b.bonus_version, 2);
 }
 
+// replay.page_size applies to a new file, set before WAL mode (no later journal-mode switch that
+// a reader holding the file open would make fail), and leaves an existing file as it is.
+TEST(ReplayStore, NewFileGetsTheConfiguredPageSize) {
+  auto page_size = [](Db& db) {
+    Stmt s = db.prepare("PRAGMA page_size");
+    s.step();
+    return s.col_int(0);
+  };
+  ReplayOptions o = small_options(fresh_db());
+  o.page_size = 32768;
+  {
+    Db reader_first(o.db_path + ".other");  // an unrelated file keeps SQLite's default
+    EXPECT_EQ(page_size(reader_first), 4096);
+  }
+  {
+    ReplayStore s(o);
+    EXPECT_EQ(page_size(s.records().db()), 32768);
+    s.submit(rec(1, 0, 0));
+    s.commit();
+    Db reader(o.db_path);  // a second connection while the store is open
+    EXPECT_EQ(page_size(reader), 32768);
+  }
+  o.page_size = 8192;  // reopening with another setting changes nothing
+  ReplayStore again(o);
+  EXPECT_EQ(page_size(again.records().db()), 32768);
+  EXPECT_EQ(again.records().count(), 1);
+}
+
 // MODE_SCAN_STALE: keys only, the tuples whose bonus is missing or from a model older than asked.
 TEST(ReplayStore, StaleScanListsTuplesWithoutACurrentBonusKeysOnly) {
   ReplayStore s(small_options(fresh_db()));
