@@ -239,27 +239,27 @@ TEST(ReplayStore, DemoFractionAnnealsOverOnlineTuples) {
   EXPECT_DOUBLE_EQ(s.current_demo_fraction(), 0.25);
 }
 
+// LANE_BONUS of one model for steps of one episode.
+bonus_t bonus_msg(int64_t version, int32_t actor, int64_t episode, std::vector<int32_t> steps,
+                  std::vector<float> values) {
+  bonus_t m{};
+  m.model_version = version;
+  m.n = int32_t(steps.size());
+  m.actor_id.assign(steps.size(), actor);
+  m.episode_id.assign(steps.size(), episode);
+  m.step = std::move(steps);
+  m.bonus = std::move(values);
+  return m;
+}
+
 TEST(ReplayStore, BonusAddsToRewardAndKeepsNewestModel) {
   std::string path = fresh_db();
   {
     ReplayStore s(small_options(path));
     for (int k = 0; k < 3; ++k) s.submit(rec(1, 0, k, 5));
     s.commit();
-    bonus_t m{};
-    m.model_version = 2;
-    m.n = 2;
-    m.actor_id = {1, 1};
-    m.episode_id = {0, 0};
-    m.step = {2, 3};  // (1,0,3) not stored yet: applied when it arrives
-    m.bonus = {0.25f, 0.5f};
-    s.apply_bonus(m);
-    m.model_version = 1;  // older model, late
-    m.n = 1;
-    m.step = {2};
-    m.bonus = {0.9f};
-    m.actor_id = {1};
-    m.episode_id = {0};
-    s.apply_bonus(m);
+    s.apply_bonus(bonus_msg(2, 1, 0, {2, 3}, {0.25f, 0.5f}));  // (1,0,3) not stored yet: applied when it arrives
+    s.apply_bonus(bonus_msg(1, 1, 0, {2}, {0.9f}));              // older model, late
     EXPECT_EQ(s.counters().bonuses_stale, 1u);
     s.submit(rec(1, 0, 3, 5));
     s.commit();
@@ -314,21 +314,8 @@ TEST(ReplayStore, StaleScanListsTuplesWithoutACurrentBonusKeysOnly) {
   ReplayStore s(small_options(fresh_db()));
   for (int k = 0; k < 5; ++k) s.submit(rec(1, 0, k, 5));  // tuples reaching steps 1..4
   s.commit();
-  bonus_t m{};
-  m.model_version = 2;
-  m.n = 2;
-  m.actor_id = {1, 1};
-  m.episode_id = {0, 0};
-  m.step = {1, 2};
-  m.bonus = {0.25f, 0.5f};
-  s.apply_bonus(m);
-  m.model_version = 1;
-  m.n = 1;
-  m.actor_id = {1};
-  m.episode_id = {0};
-  m.step = {3};
-  m.bonus = {0.1f};
-  s.apply_bonus(m);
+  s.apply_bonus(bonus_msg(2, 1, 0, {1, 2}, {0.25f, 0.5f}));
+  s.apply_bonus(bonus_msg(1, 1, 0, {3}, {0.1f}));
   auto stale = [&](int64_t below, int64_t after, int size, bool* end) {
     batch_request_t q{};
     q.size = size;
