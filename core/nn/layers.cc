@@ -1,10 +1,12 @@
 #include "core/nn/layers.h"
 
+#include "core/nn/conv_kernels.h"
 #include "core/nn/parallel.h"
 
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <type_traits>
 
 namespace lane::nn {
 
@@ -178,6 +180,12 @@ void Conv2d<T>::col2im(const Mat<T>& col, Mat<T>& dx, Eigen::Index b0, Eigen::In
   }
 }
 
+namespace {
+kernels::ConvGeom conv_geom(ImageShape in, ImageShape out, int k, int stride) {
+  return {in.height, in.width, in.channels, out.height, out.width, out.channels, k, stride};
+}
+}  // namespace
+
 // Samples per im2col block: its patches (K x s*P floats) stay in L2 for the GEMM that reads them.
 template <class T>
 Eigen::Index conv_block(Eigen::Index K, Eigen::Index P) {
@@ -191,6 +199,16 @@ template <class T>
 void Conv2d<T>::forward(CMap<T> x, Mat<T>& y, Cache<T>& c) const {
   check_input("conv2d", x.rows(), in_size());
   const Eigen::Index B = x.cols(), P = Eigen::Index(out_.height) * out_.width, K = w_.value.cols();
+  if constexpr (std::is_same_v<T, float>) {
+    const kernels::ConvGeom g = conv_geom(in_, out_, k_, stride_);
+    if (kernels::conv_direct_supported(g, pad_)) {
+      y.resize(out_size(), B);
+      parallel_chunks(B, 1 + kMinWork / (P * K * out_.channels), [&](int, Eigen::Index b, Eigen::Index e) {
+        kernels::conv_forward_direct(g, x.data(), w_.value.data(), b_.value.data(), y.data(), b, e);
+      });
+      return;
+    }
+  }
   const Eigen::Index sb = conv_block<T>(K, P);
   const int nt = nn_threads();
   c.parts.resize(4 * size_t(nt));
@@ -222,6 +240,25 @@ void Conv2d<T>::backward(CMap<T> x, const Mat<T>&, const Mat<T>& dy, Mat<T>* dx,
     c.parts[2 * nt + i].setZero(Co, 1);
   }
   if (dx) dx->resize(in_size(), B);
+  if constexpr (std::is_same_v<T, float>) {
+    const kernels::ConvGeom g = conv_geom(in_, out_, k_, stride_);
+    if (kernels::conv_direct_supported(g, pad_) && (!dx || kernels::conv_direct_input_supported(g))) {
+      if (dx) {
+        c.m0.resize(K * Co, 1);
+        kernels::conv_transpose_weights(g, w_.value.data(), c.m0.data());
+      }
+      parallel_chunks(B, 1 + kMinWork / (P * K * Co), [&](int t, Eigen::Index b, Eigen::Index e) {
+        kernels::conv_backward_weights_direct(g, x.data(), dy.data(), c.parts[nt + t].data(), c.parts[2 * nt + t].data(),
+                                              b, e);
+        if (dx) kernels::conv_backward_input_direct(g, dy.data(), c.m0.data(), dx->data(), b, e);
+      });
+      for (int i = 0; i < nt; ++i) {
+        w_.grad += c.parts[nt + i];
+        b_.grad += c.parts[2 * nt + i];
+      }
+      return;
+    }
+  }
   // per thread: partial dW = dy col^T and db over its samples; dcol = W^T dy and col2im for them
   parallel_chunks(B, 1 + kMinWork / (P * K * Co), [&](int t, Eigen::Index b, Eigen::Index e) {
     Mat<T>& col = c.parts[t];
@@ -260,46 +297,88 @@ void LayerNorm<T>::init(std::mt19937&) {
   beta_.value.setZero();
 }
 
+namespace {
+
+// Columns [j0, j1) of a (C, N) LayerNorm. CC is C when it is a compile-time constant (the conv
+// encoders' 32 channels: Eigen then unrolls and vectorizes each column), else Eigen::Dynamic.
+template <class T, int CC>
+void layernorm_forward_cols(const T* x, T* xhat, T* rstd, T* y, const T* gamma, const T* beta, Eigen::Index C,
+                            T eps, Eigen::Index j0, Eigen::Index j1) {
+  using Vec = Eigen::Matrix<T, CC, 1>;
+  const Eigen::Map<const Vec> g(gamma, C), bt(beta, C);
+  for (Eigen::Index j = j0; j < j1; ++j) {
+    const Eigen::Map<const Vec> xj(x + j * C, C);
+    Eigen::Map<Vec> hj(xhat + j * C, C), yj(y + j * C, C);
+    const T mean = xj.sum() / T(C);
+    hj = xj.array() - mean;
+    const T r = T(1) / std::sqrt(hj.squaredNorm() / T(C) + eps);
+    rstd[j] = r;
+    hj *= r;
+    yj = hj.cwiseProduct(g) + bt;
+  }
+}
+
+// dx = rstd * (dxhat - mean(dxhat) - xhat * mean(dxhat * xhat)), dxhat = gamma * dy; adds the
+// columns' dL/dgamma and dL/dbeta into dg, dbeta (the caller's per-thread partial sums).
+template <class T, int CC>
+void layernorm_backward_cols(const T* dy, const T* xhat, const T* rstd, const T* gamma, T* dx, T* dg, T* dbeta,
+                             Eigen::Index C, Eigen::Index j0, Eigen::Index j1) {
+  using Vec = Eigen::Matrix<T, CC, 1>;
+  const Eigen::Map<const Vec> g(gamma, C);
+  Eigen::Map<Vec> dgv(dg, C), dbv(dbeta, C);
+  Vec dxh(C);
+  for (Eigen::Index j = j0; j < j1; ++j) {
+    const Eigen::Map<const Vec> dyj(dy + j * C, C), hj(xhat + j * C, C);
+    dgv += dyj.cwiseProduct(hj);
+    dbv += dyj;
+    if (!dx) continue;
+    dxh = dyj.cwiseProduct(g);
+    const T m1 = dxh.sum() / T(C), m2 = dxh.dot(hj) / T(C);
+    Eigen::Map<Vec>(dx + j * C, C) = rstd[j] * (dxh.array() - m1 - hj.array() * m2).matrix();
+  }
+}
+
+}  // namespace
+
 template <class T>
 void LayerNorm<T>::forward(CMap<T> x, Mat<T>& y, Cache<T>& c) const {
   check_input("layernorm", x.rows(), size_);
   const Eigen::Index C = channels_, N = x.size() / C;
-  CMap<T> xv(x.data(), C, N);
   Mat<T>& xhat = c.m0;  // (C, N) normalized input
   Mat<T>& rstd = c.m1;  // (1, N) 1/sqrt(var + eps)
   xhat.resize(C, N);
   rstd.resize(1, N);
-  for (Eigen::Index j = 0; j < N; ++j) {
-    const T mean = xv.col(j).mean();
-    xhat.col(j) = xv.col(j).array() - mean;
-    const T var = xhat.col(j).squaredNorm() / T(C);
-    const T r = T(1) / std::sqrt(var + eps_);
-    rstd(0, j) = r;
-    xhat.col(j) *= r;
-  }
   y.resize(x.rows(), x.cols());
-  MMap<T> yv(y.data(), C, N);
-  yv = (xhat.array().colwise() * gamma_.value.col(0).array()).colwise() + beta_.value.col(0).array();
+  const T *g = gamma_.value.data(), *bt = beta_.value.data();
+  parallel_chunks(N, 1 + kMinWork / (4 * C), [&](int, Eigen::Index j0, Eigen::Index j1) {
+    if (C == 32)
+      layernorm_forward_cols<T, 32>(x.data(), xhat.data(), rstd.data(), y.data(), g, bt, C, eps_, j0, j1);
+    else
+      layernorm_forward_cols<T, Eigen::Dynamic>(x.data(), xhat.data(), rstd.data(), y.data(), g, bt, C, eps_, j0, j1);
+  });
 }
 
 template <class T>
 void LayerNorm<T>::backward(CMap<T>, const Mat<T>&, const Mat<T>& dy, Mat<T>* dx, Cache<T>& c) {
   const Eigen::Index C = channels_, N = dy.size() / C;
-  CMap<T> dyv(dy.data(), C, N);
   const Mat<T>& xhat = c.m0;
   const Mat<T>& rstd = c.m1;
-  gamma_.grad.col(0) += (dyv.array() * xhat.array()).rowwise().sum().matrix();
-  beta_.grad.col(0) += dyv.rowwise().sum();
-  if (!dx) return;
-  dx->resize(dy.rows(), dy.cols());
-  MMap<T> dxv(dx->data(), C, N);
-  const auto g = gamma_.value.col(0).array();
-  // dx = rstd * (dxhat - mean(dxhat) - xhat * mean(dxhat * xhat)), dxhat = gamma * dy
-  for (Eigen::Index j = 0; j < N; ++j) {
-    const auto dxh = dyv.col(j).array() * g;
-    const T m1 = dxh.mean();
-    const T m2 = (dxh * xhat.col(j).array()).mean();
-    dxv.col(j) = (rstd(0, j) * (dxh - m1 - xhat.col(j).array() * m2)).matrix();
+  if (dx) dx->resize(dy.rows(), dy.cols());
+  const int nt = nn_threads();
+  c.parts.resize(2 * size_t(nt));
+  for (auto& p : c.parts) p.setZero(C, 1);
+  parallel_chunks(N, 1 + kMinWork / (4 * C), [&](int t, Eigen::Index j0, Eigen::Index j1) {
+    T* dxp = dx ? dx->data() : nullptr;
+    T *dg = c.parts[size_t(t)].data(), *db = c.parts[size_t(nt + t)].data();
+    if (C == 32)
+      layernorm_backward_cols<T, 32>(dy.data(), xhat.data(), rstd.data(), gamma_.value.data(), dxp, dg, db, C, j0, j1);
+    else
+      layernorm_backward_cols<T, Eigen::Dynamic>(dy.data(), xhat.data(), rstd.data(), gamma_.value.data(), dxp, dg,
+                                                 db, C, j0, j1);
+  });
+  for (int t = 0; t < nt; ++t) {
+    gamma_.grad.col(0) += c.parts[size_t(t)];
+    beta_.grad.col(0) += c.parts[size_t(nt + t)];
   }
 }
 

@@ -2,6 +2,7 @@
 
 #include <thread>
 
+#include "core/nn/conv_kernels.h"
 #include "tests/nn/gradcheck.h"
 
 namespace lane::nn {
@@ -207,6 +208,54 @@ TEST(Conv2d, ThreadCountDoesNotChangeResults) {
   conv.backward(cmap(x), y1, dy, &dx1, c);
   EXPECT_LT((y1 - y2).cwiseAbs().maxCoeff(), 1e-5);
   EXPECT_LT((dx1 - dx2).cwiseAbs().maxCoeff(), 1e-5);
+}
+
+// The float direct kernels (core/nn/conv_kernels.h) against im2col + GEMM, on the encoders'
+// geometries and the other supported channel counts: y, dW, db and dx agree to float rounding
+// (|diff| <= 1e-5 of the largest magnitude; both sum the same products in different orders).
+TEST(Conv2d, DirectKernelsMatchIm2colGemm) {
+  struct G {
+    ImageShape in;
+    int co, k, stride;
+  };
+  const G cases[] = {{{64, 64, 6}, 32, 3, 2}, {{31, 31, 32}, 32, 3, 2}, {{15, 15, 32}, 32, 3, 2},
+                     {{7, 7, 32}, 32, 3, 2},  {{12, 11, 8}, 16, 3, 1},  {{9, 10, 16}, 8, 2, 3},
+                     {{13, 9, 3}, 32, 5, 1}};
+  std::mt19937 rng(12);
+  for (int threads : {1, 2}) {
+    set_num_threads(threads);
+    for (const auto& g : cases) {
+      Conv2d<float> conv(g.in, g.co, g.k, g.stride, Padding::kValid);
+      conv.init(rng);
+      const int B = 5;
+      const Matf x = random_mat(conv.in_size(), B, rng).cast<float>();
+      const Matf dy = random_mat(conv.out_size(), B, rng).cast<float>();
+      Matf y[2], dx[2], dw[2], db[2];
+      for (int direct : {0, 1}) {
+        kernels::set_direct_conv(direct);
+        Cache<float> c;
+        conv.weight().grad.setConstant(0.5f);  // backward accumulates onto what is there
+        conv.bias().grad.setConstant(-0.25f);
+        conv.forward(cmap(x), y[direct], c);
+        conv.backward(cmap(x), y[direct], dy, &dx[direct], c);
+        dw[direct] = conv.weight().grad;
+        db[direct] = conv.bias().grad;
+      }
+      kernels::set_direct_conv(true);
+      auto close = [](const Matf& a, const Matf& b) {
+        return (a - b).cwiseAbs().maxCoeff() <= 1e-5f * std::max(1.f, b.cwiseAbs().maxCoeff());
+      };
+      const std::string what = std::to_string(g.in.height) + "x" + std::to_string(g.in.width) + "x" +
+                               std::to_string(g.in.channels) + " -> " + std::to_string(g.co) + " k" +
+                               std::to_string(g.k) + " s" + std::to_string(g.stride) + " threads " +
+                               std::to_string(threads);
+      EXPECT_TRUE(close(y[1], y[0])) << what;
+      EXPECT_TRUE(close(dw[1], dw[0])) << what;
+      EXPECT_TRUE(close(db[1], db[0])) << what;
+      EXPECT_TRUE(close(dx[1], dx[0])) << what;
+    }
+  }
+  set_num_threads(1);
 }
 
 TEST(Linear, ThreadCountDoesNotChangeResults) {
