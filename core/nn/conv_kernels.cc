@@ -113,7 +113,7 @@ inline void dw_block(const float* xb, const Idx* origin, const float* dy, int n,
 template <int V>
 void backward_weights_v(const ConvGeom& g, const float* x, const float* dy, float* dw, float* db, Idx b0, Idx b1) {
   constexpr int Co = 8 * V, KB = V >= 4 ? 3 : 12 / V;
-  constexpr int kTile = 256;  // output pixels per tile: their dy (32 KB at Co 32) stays in L1/L2
+  constexpr int kTile = 128;  // output pixels per tile: their dy (16 KB at Co 32) and x lines stay in L1
   const std::vector<Idx> off = patch_offsets(g);
   const int K = int(off.size());
   const Idx P = Idx(g.Ho) * g.Wo;
@@ -139,30 +139,48 @@ void backward_weights_v(const ConvGeom& g, const float* x, const float* dy, floa
   for (int v = 0; v < V; ++v) _mm256_storeu_ps(db + 8 * v, bacc[v]);
 }
 
-// dx: for each output pixel and kernel tap, dx(tap's input pixel, 0..C) += wt[tap] (Co x C) ^T dy(pixel).
+// dx, one kernel tap (ky, kx) at a time: dx(oy*s + ky, ox*s + kx, 0..C) += wt[tap] (Co x C)^T
+// dy(oy, ox) for NP output pixels of a row at once (distinct input pixels for any stride, so their
+// accumulators never alias); the taps run one after another, so overlapping patches add up.
+template <int VC, int NP>
+inline void dx_block(const float* d, Idx dstride, const float* wk, int Co, float* t, Idx tstride, bool first) {
+  constexpr int C = 8 * VC;
+  __m256 acc[NP][VC];
+  for (int p = 0; p < NP; ++p)
+    for (int v = 0; v < VC; ++v) acc[p][v] = first ? _mm256_setzero_ps() : _mm256_loadu_ps(t + p * tstride + 8 * v);
+  for (int co = 0; co < Co; ++co) {
+    __m256 wv[VC];
+    for (int v = 0; v < VC; ++v) wv[v] = _mm256_loadu_ps(wk + Idx(co) * C + 8 * v);
+    for (int p = 0; p < NP; ++p) {
+      const __m256 ds = _mm256_broadcast_ss(d + p * dstride + co);
+      for (int v = 0; v < VC; ++v) acc[p][v] = _mm256_fmadd_ps(ds, wv[v], acc[p][v]);
+    }
+  }
+  for (int p = 0; p < NP; ++p)
+    for (int v = 0; v < VC; ++v) _mm256_storeu_ps(t + p * tstride + 8 * v, acc[p][v]);
+}
+
 template <int VC>
 void backward_input_v(const ConvGeom& g, const float* dy, const float* wt, float* dx, Idx b0, Idx b1) {
-  constexpr int C = 8 * VC;
+  constexpr int C = 8 * VC, NP = VC >= 4 ? 3 : 12 / VC;
   const int Co = g.Co;
+  const Idx tstride = Idx(g.stride) * C;  // input pixels between adjacent output pixels' taps
   for (Idx b = b0; b < b1; ++b) {
     float* dxb = dx + b * g.in_size();
     const float* dyb = dy + b * g.out_size();
-    std::memset(dxb, 0, sizeof(float) * size_t(g.in_size()));
-    for (int oy = 0; oy < g.Ho; ++oy)
-      for (int ox = 0; ox < g.Wo; ++ox) {
-        const float* d = dyb + (Idx(oy) * g.Wo + ox) * Co;
-        for (int ky = 0; ky < g.k; ++ky)
-          for (int kx = 0; kx < g.k; ++kx) {
-            float* t = dxb + ((Idx(oy) * g.stride + ky) * g.W + Idx(ox) * g.stride + kx) * C;
-            const float* wk = wt + Idx(ky * g.k + kx) * Co * C;
-            __m256 acc[VC];
-            for (int v = 0; v < VC; ++v) acc[v] = _mm256_loadu_ps(t + 8 * v);
-            for (int co = 0; co < Co; ++co) {
-              const __m256 ds = _mm256_broadcast_ss(d + co);
-              for (int v = 0; v < VC; ++v) acc[v] = _mm256_fmadd_ps(ds, _mm256_loadu_ps(wk + Idx(co) * C + 8 * v), acc[v]);
-            }
-            for (int v = 0; v < VC; ++v) _mm256_storeu_ps(t + 8 * v, acc[v]);
-          }
+    // A 1 x 1 stride-1 conv (a Linear layer) writes every input pixel once: no zero fill.
+    const bool once = g.k == 1 && g.stride == 1;
+    if (!once) std::memset(dxb, 0, sizeof(float) * size_t(g.in_size()));
+    for (int ky = 0; ky < g.k; ++ky)
+      for (int kx = 0; kx < g.k; ++kx) {
+        const float* wk = wt + Idx(ky * g.k + kx) * Co * C;
+        for (int oy = 0; oy < g.Ho; ++oy) {
+          const float* dr = dyb + Idx(oy) * g.Wo * Co;
+          float* tr = dxb + ((Idx(oy) * g.stride + ky) * g.W + kx) * C;
+          int ox = 0;
+          for (; ox + NP <= g.Wo; ox += NP) dx_block<VC, NP>(dr + Idx(ox) * Co, Co, wk, Co, tr + ox * tstride, tstride, once);
+          for (; ox < g.Wo; ++ox) dx_block<VC, 1>(dr + Idx(ox) * Co, Co, wk, Co, tr + ox * tstride, tstride, once);
+        }
       }
   }
 }

@@ -27,6 +27,18 @@ void check_input(const char* what, Eigen::Index got, Eigen::Index want) {
                      std::to_string(want));
 }
 
+kernels::ConvGeom conv_geom(ImageShape in, ImageShape out, int k, int stride) {
+  return {in.height, in.width, in.channels, out.height, out.width, out.channels, k, stride};
+}
+
+// A Linear layer on n columns is a 1 x 1 convolution over one row of n "pixels" (x's columns are
+// HWC pixels of `in` channels, W's layout is the conv weight's): the direct kernels then serve
+// the narrow layers (8, 16 or 32 outputs) on many columns, e.g. the broadcast decoder's per-pixel
+// MLP (32 x 32 on 65,536 columns), where Eigen's GEMM packs its whole input for a depth of 32.
+kernels::ConvGeom linear_geom(Eigen::Index in, Eigen::Index out, Eigen::Index cols) {
+  return {1, int(cols), int(in), 1, int(cols), int(out), 1, 1};
+}
+
 }  // namespace
 
 // ---------------------------------------------------------------- Linear
@@ -45,6 +57,15 @@ template <class T>
 void Linear<T>::forward(CMap<T> x, Mat<T>& y, Cache<T>&) const {
   check_input("linear", x.rows(), in_size());
   y.resize(out_size(), x.cols());
+  if constexpr (std::is_same_v<T, float>) {
+    if (kernels::conv_direct_supported(linear_geom(in_size(), out_size(), x.cols()), 0)) {
+      parallel_chunks(x.cols(), 1 + kMinWork / (in_size() * out_size()), [&](int, Eigen::Index b, Eigen::Index e) {
+        kernels::conv_forward_direct(linear_geom(in_size(), out_size(), e - b), x.data() + b * in_size(),
+                                     w_.value.data(), b_.value.data(), y.data() + b * out_size(), 0, 1);
+      });
+      return;
+    }
+  }
   // Wide layers: each thread takes a slice of W's rows (packs half of W, not all of it); narrow
   // ones (the Q head, batch 1 stays serial): a slice of the batch.
   if (out_size() >= 64) {
@@ -63,7 +84,37 @@ void Linear<T>::forward(CMap<T> x, Mat<T>& y, Cache<T>&) const {
 }
 
 template <class T>
-void Linear<T>::backward(CMap<T> x, const Mat<T>&, const Mat<T>& dy, Mat<T>* dx, Cache<T>&) {
+void Linear<T>::backward(CMap<T> x, const Mat<T>&, const Mat<T>& dy, Mat<T>* dx, Cache<T>& c) {
+  if constexpr (std::is_same_v<T, float>) {
+    const kernels::ConvGeom g = linear_geom(in_size(), out_size(), dy.cols());
+    if (kernels::conv_direct_supported(g, 0) && (!dx || kernels::conv_direct_input_supported(g))) {
+      // per thread: partial dW, db over its columns (the 1 x 1 conv's weight gradient), its dx columns
+      const int nt = nn_threads();
+      c.parts.resize(2 * size_t(nt));
+      for (int i = 0; i < nt; ++i) {
+        c.parts[size_t(i)].setZero(out_size(), in_size());
+        c.parts[size_t(nt + i)].setZero(out_size(), 1);
+      }
+      if (dx) {
+        dx->resize(in_size(), dy.cols());
+        c.m0.resize(in_size() * out_size(), 1);
+        kernels::conv_transpose_weights(g, w_.value.data(), c.m0.data());
+      }
+      parallel_chunks(dy.cols(), 1 + kMinWork / (in_size() * out_size()), [&](int t, Eigen::Index b, Eigen::Index e) {
+        const kernels::ConvGeom gt = linear_geom(in_size(), out_size(), e - b);
+        kernels::conv_backward_weights_direct(gt, x.data() + b * in_size(), dy.data() + b * out_size(),
+                                              c.parts[size_t(t)].data(), c.parts[size_t(nt + t)].data(), 0, 1);
+        if (dx)
+          kernels::conv_backward_input_direct(gt, dy.data() + b * out_size(), c.m0.data(), dx->data() + b * in_size(),
+                                              0, 1);
+      });
+      for (int i = 0; i < nt; ++i) {
+        w_.grad += c.parts[size_t(i)];
+        b_.grad += c.parts[size_t(nt + i)];
+      }
+      return;
+    }
+  }
   const Eigen::Index work = in_size() * dy.cols();
   // dL/dW = dy x^T, cut along the longer side of W (columns when equal: contiguous slices)
   if (out_size() > in_size()) {
@@ -179,12 +230,6 @@ void Conv2d<T>::col2im(const Mat<T>& col, Mat<T>& dx, Eigen::Index b0, Eigen::In
     }
   }
 }
-
-namespace {
-kernels::ConvGeom conv_geom(ImageShape in, ImageShape out, int k, int stride) {
-  return {in.height, in.width, in.channels, out.height, out.width, out.channels, k, stride};
-}
-}  // namespace
 
 // Samples per im2col block: its patches (K x s*P floats) stay in L2 for the GEMM that reads them.
 template <class T>

@@ -258,6 +258,45 @@ TEST(Conv2d, DirectKernelsMatchIm2colGemm) {
   set_num_threads(1);
 }
 
+// Narrow float Linear layers run on the direct kernels (a 1 x 1 conv over the columns): y, dW, db
+// and dx against Eigen's products, with and without dx, serial and on 2 threads.
+TEST(Linear, DirectKernelsMatchEigen) {
+  std::mt19937 rng(13);
+  for (int threads : {1, 2}) {
+    set_num_threads(threads);
+    for (auto [in, out, cols] : {std::tuple<int, int, int>{32, 32, 3000}, {288, 32, 128}, {5, 16, 77}, {32, 8, 9},
+                                 {7, 32, 50}}) {
+      Linear<float> fc(in, out);
+      fc.init(rng);
+      const Matf x = random_mat(in, cols, rng).cast<float>(), dy = random_mat(out, cols, rng).cast<float>();
+      for (bool want_dx : {false, true}) {
+        Matf y[2], dx[2], dw[2], db[2];
+        for (int direct : {0, 1}) {
+          kernels::set_direct_conv(direct);
+          Cache<float> c;
+          fc.weight().grad.setConstant(0.5f);
+          fc.bias().grad.setConstant(-0.25f);
+          fc.forward(cmap(x), y[direct], c);
+          fc.backward(cmap(x), y[direct], dy, want_dx ? &dx[direct] : nullptr, c);
+          dw[direct] = fc.weight().grad;
+          db[direct] = fc.bias().grad;
+        }
+        kernels::set_direct_conv(true);
+        auto close = [](const Matf& a, const Matf& b) {
+          return (a - b).cwiseAbs().maxCoeff() <= 1e-5f * std::max(1.f, b.cwiseAbs().maxCoeff());
+        };
+        const std::string what = std::to_string(in) + " -> " + std::to_string(out) + " x " + std::to_string(cols) +
+                                 (want_dx ? " with dx" : "") + ", threads " + std::to_string(threads);
+        EXPECT_TRUE(close(y[1], y[0])) << what;
+        EXPECT_TRUE(close(dw[1], dw[0])) << what;
+        EXPECT_TRUE(close(db[1], db[0])) << what;
+        if (want_dx) EXPECT_TRUE(close(dx[1], dx[0])) << what;
+      }
+    }
+  }
+  set_num_threads(1);
+}
+
 TEST(Linear, ThreadCountDoesNotChangeResults) {
   // wide enough that every product is cut across 2 threads (rows, columns and batch paths)
   std::mt19937 rng(10);
