@@ -29,9 +29,9 @@ nn::Sequential<float> make_policy_encoder(const PolicySpec& s, const std::string
     shape = conv->out_shape();
     if (shape.height < 1 || shape.width < 1) throw nn::ShapeError(name + ": image too small for the convs");
     net.add(std::move(conv));
-    // LayerNorm over the channels of each pixel, then ReLU (paper 7.10: ReLU(LayerNorm(Conv2D))).
-    net.emplace<nn::LayerNorm<float>>(shape.size(), shape.channels, 1e-5f, pfx(idx++) + ".ln");
-    net.emplace<nn::Activation<float>>(nn::Act::kRelu, shape.size());
+    // LayerNorm over the channels of each pixel, then ReLU (paper 7.10: ReLU(LayerNorm(Conv2D))),
+    // fused into one layer; idx still counts the ReLU, so parameter names are as before the fusion.
+    net.emplace<nn::LayerNorm<float>>(shape.size(), shape.channels, 1e-5f, pfx(idx++) + ".ln", true);
     idx++;
   }
   net.emplace<nn::Flatten<float>>(shape.size());

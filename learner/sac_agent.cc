@@ -134,7 +134,10 @@ UpdateInfo SacAgent::update(const TrainBatch& b) {
   }
   encode(enc_, aug_o_, b.proprio, n, px_o_, ws_enc_, h_);
   encode(enc_, aug_o2_, b.next_proprio, n, px_o2_, ws_enc2_, h2_);     // actor's view of o' (no grad)
-  encode(enc_t_, aug_o2_, b.next_proprio, n, px_o2t_, ws_enc2t_, h2t_);  // target critics' view of o'
+  if (s.pixels())  // target critics' view of o': the same scaled pixels through the target encoder
+    stack_rows(enc_t_.forward(px_o2_, ws_enc2t_), b.next_proprio, h2t_);
+  else
+    h2t_ = b.next_proprio;
 
   // --- TD target: y = r_dense + gamma (1 - terminal) (min(Q1', Q2')(o', a') - T log pi(a'|o')),
   // a' ~ pi(.|o'); clipped to [r_live/(1-gamma), r_done] (paper 4.4). Truncated ends bootstrap.

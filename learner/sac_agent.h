@@ -81,7 +81,7 @@ class SacAgent {
 
   // Scratch (reused between updates).
   std::vector<uint8_t> aug_o_, aug_o2_;
-  nn::Matf px_o_, px_o2_, px_o2t_, h_, h2_, h2t_, qin_, qin_t_, qin_pi_, y_, dq_, dh_;
+  nn::Matf px_o_, px_o2_, h_, h2_, h2t_, qin_, qin_t_, qin_pi_, y_, dq_, dh_;
   nn::Matf pi_out2_, a2_, logp2_, pi_out_, a_, logp_, dout_, da_, dlogp_;
   nn::Sequential<float>::Workspace ws_enc_, ws_enc2_, ws_enc2t_, ws_q1_, ws_q2_, ws_q1t_, ws_q2t_, ws_pi2_,
       ws_pi_, ws_q1pi_, ws_q2pi_, ws_act_enc_, ws_act_;

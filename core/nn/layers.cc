@@ -330,8 +330,8 @@ void Conv2d<T>::backward(CMap<T> x, const Mat<T>&, const Mat<T>& dy, Mat<T>* dx,
 
 // ---------------------------------------------------------------- LayerNorm
 template <class T>
-LayerNorm<T>::LayerNorm(Eigen::Index size, Eigen::Index channels, T eps, const std::string& name)
-    : size_(size), channels_(channels), eps_(eps), gamma_(name + ".gamma", channels, 1), beta_(name + ".beta", channels, 1) {
+LayerNorm<T>::LayerNorm(Eigen::Index size, Eigen::Index channels, T eps, const std::string& name, bool relu)
+    : size_(size), channels_(channels), eps_(eps), relu_(relu), gamma_(name + ".gamma", channels, 1), beta_(name + ".beta", channels, 1) {
   if (channels < 1 || size % channels != 0) throw ShapeError("layernorm: size must be a multiple of channels");
   gamma_.value.setOnes();
 }
@@ -346,7 +346,7 @@ namespace {
 
 // Columns [j0, j1) of a (C, N) LayerNorm. CC is C when it is a compile-time constant (the conv
 // encoders' 32 channels: Eigen then unrolls and vectorizes each column), else Eigen::Dynamic.
-template <class T, int CC>
+template <class T, int CC, bool RELU>
 void layernorm_forward_cols(const T* x, T* xhat, T* rstd, T* y, const T* gamma, const T* beta, Eigen::Index C,
                             T eps, Eigen::Index j0, Eigen::Index j1) {
   using Vec = Eigen::Matrix<T, CC, 1>;
@@ -359,21 +359,30 @@ void layernorm_forward_cols(const T* x, T* xhat, T* rstd, T* y, const T* gamma, 
     const T r = T(1) / std::sqrt(hj.squaredNorm() / T(C) + eps);
     rstd[j] = r;
     hj *= r;
-    yj = hj.cwiseProduct(g) + bt;
+    if constexpr (RELU)
+      yj = (hj.cwiseProduct(g) + bt).cwiseMax(T(0));
+    else
+      yj = hj.cwiseProduct(g) + bt;
   }
 }
 
 // dx = rstd * (dxhat - mean(dxhat) - xhat * mean(dxhat * xhat)), dxhat = gamma * dy; adds the
-// columns' dL/dgamma and dL/dbeta into dg, dbeta (the caller's per-thread partial sums).
-template <class T, int CC>
-void layernorm_backward_cols(const T* dy, const T* xhat, const T* rstd, const T* gamma, T* dx, T* dg, T* dbeta,
-                             Eigen::Index C, Eigen::Index j0, Eigen::Index j1) {
+// columns' dL/dgamma and dL/dbeta into dg, dbeta (the caller's per-thread partial sums). RELU:
+// dy first passes the ReLU's gradient (zero where the output y is 0).
+template <class T, int CC, bool RELU>
+void layernorm_backward_cols(const T* dy_in, const T* y, const T* xhat, const T* rstd, const T* gamma, T* dx, T* dg,
+                             T* dbeta, Eigen::Index C, Eigen::Index j0, Eigen::Index j1) {
   using Vec = Eigen::Matrix<T, CC, 1>;
   const Eigen::Map<const Vec> g(gamma, C);
   Eigen::Map<Vec> dgv(dg, C), dbv(dbeta, C);
-  Vec dxh(C);
+  Vec dxh(C), dyr(C);
   for (Eigen::Index j = j0; j < j1; ++j) {
-    const Eigen::Map<const Vec> dyj(dy + j * C, C), hj(xhat + j * C, C);
+    if constexpr (RELU)
+      dyr = (Eigen::Map<const Vec>(y + j * C, C).array() > T(0)).select(Eigen::Map<const Vec>(dy_in + j * C, C), T(0));
+    else
+      dyr = Eigen::Map<const Vec>(dy_in + j * C, C);
+    const auto& dyj = dyr;
+    const Eigen::Map<const Vec> hj(xhat + j * C, C);
     dgv += dyj.cwiseProduct(hj);
     dbv += dyj;
     if (!dx) continue;
@@ -395,16 +404,22 @@ void LayerNorm<T>::forward(CMap<T> x, Mat<T>& y, Cache<T>& c) const {
   rstd.resize(1, N);
   y.resize(x.rows(), x.cols());
   const T *g = gamma_.value.data(), *bt = beta_.value.data();
-  parallel_chunks(N, 1 + kMinWork / (4 * C), [&](int, Eigen::Index j0, Eigen::Index j1) {
-    if (C == 32)
-      layernorm_forward_cols<T, 32>(x.data(), xhat.data(), rstd.data(), y.data(), g, bt, C, eps_, j0, j1);
-    else
-      layernorm_forward_cols<T, Eigen::Dynamic>(x.data(), xhat.data(), rstd.data(), y.data(), g, bt, C, eps_, j0, j1);
-  });
+  auto run = [&](auto cc, auto relu) {
+    parallel_chunks(N, 1 + kMinWork / (4 * C), [&](int, Eigen::Index j0, Eigen::Index j1) {
+      layernorm_forward_cols<T, decltype(cc)::value, decltype(relu)::value>(x.data(), xhat.data(), rstd.data(),
+                                                                            y.data(), g, bt, C, eps_, j0, j1);
+    });
+  };
+  using Fixed = std::integral_constant<int, 32>;
+  using Dyn = std::integral_constant<int, Eigen::Dynamic>;
+  if (C == 32)
+    relu_ ? run(Fixed{}, std::true_type{}) : run(Fixed{}, std::false_type{});
+  else
+    relu_ ? run(Dyn{}, std::true_type{}) : run(Dyn{}, std::false_type{});
 }
 
 template <class T>
-void LayerNorm<T>::backward(CMap<T>, const Mat<T>&, const Mat<T>& dy, Mat<T>* dx, Cache<T>& c) {
+void LayerNorm<T>::backward(CMap<T>, const Mat<T>& y, const Mat<T>& dy, Mat<T>* dx, Cache<T>& c) {
   const Eigen::Index C = channels_, N = dy.size() / C;
   const Mat<T>& xhat = c.m0;
   const Mat<T>& rstd = c.m1;
@@ -412,15 +427,19 @@ void LayerNorm<T>::backward(CMap<T>, const Mat<T>&, const Mat<T>& dy, Mat<T>* dx
   const int nt = nn_threads();
   c.parts.resize(2 * size_t(nt));
   for (auto& p : c.parts) p.setZero(C, 1);
-  parallel_chunks(N, 1 + kMinWork / (4 * C), [&](int t, Eigen::Index j0, Eigen::Index j1) {
-    T* dxp = dx ? dx->data() : nullptr;
-    T *dg = c.parts[size_t(t)].data(), *db = c.parts[size_t(nt + t)].data();
-    if (C == 32)
-      layernorm_backward_cols<T, 32>(dy.data(), xhat.data(), rstd.data(), gamma_.value.data(), dxp, dg, db, C, j0, j1);
-    else
-      layernorm_backward_cols<T, Eigen::Dynamic>(dy.data(), xhat.data(), rstd.data(), gamma_.value.data(), dxp, dg,
-                                                 db, C, j0, j1);
-  });
+  auto run = [&](auto cc, auto relu) {
+    parallel_chunks(N, 1 + kMinWork / (4 * C), [&](int t, Eigen::Index j0, Eigen::Index j1) {
+      layernorm_backward_cols<T, decltype(cc)::value, decltype(relu)::value>(
+          dy.data(), y.data(), xhat.data(), rstd.data(), gamma_.value.data(), dx ? dx->data() : nullptr,
+          c.parts[size_t(t)].data(), c.parts[size_t(nt + t)].data(), C, j0, j1);
+    });
+  };
+  using Fixed = std::integral_constant<int, 32>;
+  using Dyn = std::integral_constant<int, Eigen::Dynamic>;
+  if (C == 32)
+    relu_ ? run(Fixed{}, std::true_type{}) : run(Fixed{}, std::false_type{});
+  else
+    relu_ ? run(Dyn{}, std::true_type{}) : run(Dyn{}, std::false_type{});
   for (int t = 0; t < nt; ++t) {
     gamma_.grad.col(0) += c.parts[size_t(t)];
     beta_.grad.col(0) += c.parts[size_t(nt + t)];

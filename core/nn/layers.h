@@ -104,12 +104,16 @@ class Conv2d : public Layer<T> {
 // LayerNorm over contiguous groups of `channels` features: channels == size normalizes over all
 // features of a sample; channels == C on an HWC image normalizes each pixel over its channels.
 // y = gamma * (x - mean) / sqrt(var + eps) + beta, gamma and beta of length `channels`.
+// relu: y = max(0, that), the LayerNorm and the ReLU after it fused into one pass over the data
+// (the conv encoders' ReLU(LayerNorm(conv)), paper 7.10); the same function as LayerNorm then
+// Activation(kRelu), with the same parameters.
 template <class T>
 class LayerNorm : public Layer<T> {
  public:
-  LayerNorm(Eigen::Index size, Eigen::Index channels, T eps = T(1e-5), const std::string& name = "ln");
+  LayerNorm(Eigen::Index size, Eigen::Index channels, T eps = T(1e-5), const std::string& name = "ln",
+            bool relu = false);
   explicit LayerNorm(Eigen::Index size) : LayerNorm(size, size) {}
-  std::string kind() const override { return "layernorm"; }
+  std::string kind() const override { return relu_ ? "layernorm_relu" : "layernorm"; }
   Eigen::Index in_size() const override { return size_; }
   Eigen::Index out_size() const override { return size_; }
   void forward(CMap<T> x, Mat<T>& y, Cache<T>& c) const override;
@@ -122,6 +126,7 @@ class LayerNorm : public Layer<T> {
  private:
   Eigen::Index size_, channels_;
   T eps_;
+  bool relu_;
   Param<T> gamma_, beta_;
 };
 

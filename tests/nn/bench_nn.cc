@@ -2,6 +2,7 @@
 // batch 128; forward, backward and Adam) on 32-d features, and the same with the 4-layer conv
 // encoder on 2 stacked 64x64 RGB cameras: exactly the work of shared/reference/torch_sac.py.
 // Prints one JSON line per figure; --torch-reference runs that script first for a same-run ratio.
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <iostream>
@@ -10,7 +11,9 @@
 #include <regex>
 
 #include "core/cli.h"
+#include "core/nn/conv_kernels.h"
 #include "core/nn/nn.h"
+#include "core/nn/parallel.h"
 
 namespace {
 
@@ -124,6 +127,57 @@ std::map<std::string, double> run_torch(const std::string& python, const std::st
   return out;
 }
 
+// Each conv of lift's encoder (3x3, 32 filters, stride 2, batch 128) and the broadcast decoder's
+// 32 x 32 Linear on 65,536 columns: forward and backward (dW, db and dx where the layer has an
+// input gradient) on the direct kernels against im2col + GEMM / Eigen (the baseline), alternated
+// over `rounds` so drift in the machine's speed hits both alike. Median of the rounds.
+void bench_kernels(int iters, int rounds) {
+  struct Case {
+    std::string name;
+    std::unique_ptr<Layer<float>> layer;
+    Eigen::Index cols;
+    bool dx;
+  };
+  std::vector<Case> cases;
+  for (ImageShape in : {ImageShape{64, 64, 6}, ImageShape{31, 31, 32}, ImageShape{15, 15, 32}, ImageShape{7, 7, 32}})
+    cases.push_back({"conv_" + std::to_string(in.height) + "x" + std::to_string(in.width) + "x" + std::to_string(in.channels),
+                     std::make_unique<Conv2d<float>>(in, 32, 3, 2, Padding::kValid), 128, in.channels != 6});
+  cases.push_back({"linear_32x32_65536", std::make_unique<Linear<float>>(32, 32), 65536, true});
+  std::mt19937 rng(3);
+  for (auto& c : cases) {
+    c.layer->init(rng);
+    const Matf x = Matf::Random(c.layer->in_size(), c.cols), dy = Matf::Random(c.layer->out_size(), c.cols);
+    Matf y, dx;
+    Cache<float> cache;
+    std::vector<double> t[2][2];  // [direct][forward, backward]
+    for (int r = 0; r < rounds; ++r)
+      for (int direct : {0, 1}) {
+        kernels::set_direct_conv(direct);
+        for (int phase : {0, 1}) {
+          const auto t0 = std::chrono::steady_clock::now();
+          for (int i = 0; i < iters; ++i) {
+            if (phase == 0) c.layer->forward(cmap(x), y, cache);
+            else c.layer->backward(cmap(x), y, dy, c.dx ? &dx : nullptr, cache);
+          }
+          t[direct][phase].push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count() / iters);
+        }
+      }
+    kernels::set_direct_conv(true);
+    auto median = [](std::vector<double> v) {
+      std::sort(v.begin(), v.end());
+      return v[v.size() / 2];
+    };
+    for (int phase : {0, 1}) {
+      const double d = median(t[1][phase]), b = median(t[0][phase]);
+      std::printf("{\"bench\": \"nn\", \"name\": \"%s_%s_ms\", \"value\": %.3f, \"unit\": \"ms\", \"baseline\": %.3f, "
+                  "\"ratio\": %.2f, \"n\": %d, \"config\": \"direct kernels vs im2col + GEMM (Eigen), %d columns, %d threads, "
+                  "median of %d alternated rounds\"}\n",
+                  c.name.c_str(), phase ? "backward" : "forward", d, b, b / d, iters, int(c.cols), nn_threads(), rounds);
+      std::fflush(stdout);
+    }
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -134,7 +188,9 @@ int main(int argc, char** argv) {
   app.add_option("--iters-mlp", iters_mlp, "timed updates, MLP heads only")->check(CLI::Range(1, 100000));
   app.add_option("--iters-cnn", iters_cnn, "timed updates with the encoder")->check(CLI::Range(1, 100000));
   app.add_option("--warmup", warmup, "untimed updates before each figure")->check(CLI::Range(0, 1000));
-  app.add_option("--which", which, "mlp, cnn or all")->check(CLI::IsMember({"mlp", "cnn", "all"}));
+  app.add_option("--which", which, "mlp, cnn, all, or kernels (each encoder conv and the decoder's 32x32 Linear, "
+                 "direct kernels vs im2col + GEMM)")
+      ->check(CLI::IsMember({"mlp", "cnn", "all", "kernels"}));
   app.add_option("--torch-reference", torch_script,
                  "run this PyTorch script (shared/reference/torch_sac.py) first; adds baseline and ratio");
   app.add_option("--python", python, "interpreter for --torch-reference");
@@ -150,6 +206,10 @@ int main(int argc, char** argv) {
       std::fflush(stdout);
     }
     set_num_threads(threads);
+    if (which == "kernels") {
+      bench_kernels(5, 5);
+      return 0;
+    }
     std::mt19937 rng(0);
     SacWork work(rng, {2, 2, 2, 2});
     const std::string cfg = "{\\\"threads\\\": " + std::to_string(threads) + ", \\\"batch\\\": 128, \\\"hidden\\\": 1024}";

@@ -108,6 +108,48 @@ TEST(LayerNorm, GradCheckFeaturesAndChannels) {
   }
 }
 
+TEST(LayerNorm, FusedReluGradCheck) {
+  std::mt19937 rng(5);
+  for (auto [size, channels] : {std::pair<int, int>{6, 3}, {64, 32}}) {
+    Sequential<double> net("n");
+    net.emplace<Linear<double>>(4, size);
+    net.emplace<LayerNorm<double>>(size, channels, 1e-5, "ln", true);
+    net.emplace<Linear<double>>(size, 3);
+    net.init(rng);
+    auto& ln = static_cast<LayerNorm<double>&>(net.layer(1));
+    ln.gamma().value = random_mat(channels, 1, rng);
+    ln.beta().value = random_mat(channels, 1, rng);
+    check_network(net, 3, rng);
+  }
+}
+
+// The fused layer is LayerNorm then ReLU: same outputs, parameter and input gradients (float, the
+// 32-channel path the encoders use, and a generic channel count).
+TEST(LayerNorm, FusedReluEqualsLayerNormThenRelu) {
+  std::mt19937 rng(6);
+  for (int channels : {32, 5}) {
+    const int size = 4 * channels, B = 7;
+    LayerNorm<float> fused(size, channels, 1e-5f, "ln", true), plain(size, channels, 1e-5f, "ln");
+    Activation<float> relu(Act::kRelu, size);
+    fused.gamma().value = plain.gamma().value = random_mat(channels, 1, rng).cast<float>();
+    fused.beta().value = plain.beta().value = random_mat(channels, 1, rng).cast<float>();
+    const Matf x = random_mat(size, B, rng).cast<float>(), dy = random_mat(size, B, rng).cast<float>();
+    Matf yf, yp, yr, dxf, dxr, dxp;
+    Cache<float> cf, cp, cr;
+    fused.forward(cmap(x), yf, cf);
+    plain.forward(cmap(x), yp, cp);
+    relu.forward(cmap(yp), yr, cr);
+    EXPECT_TRUE(yf.isApprox(yr, 1e-6f));
+    EXPECT_GT((yf.array() == 0).count(), 0);  // the ReLU cut something
+    fused.backward(cmap(x), yf, dy, &dxf, cf);
+    relu.backward(cmap(yp), yr, dy, &dxr, cr);
+    plain.backward(cmap(x), yp, dxr, &dxp, cp);
+    EXPECT_TRUE(dxf.isApprox(dxp, 1e-5f));
+    EXPECT_TRUE(fused.gamma().grad.isApprox(plain.gamma().grad, 1e-5f));
+    EXPECT_TRUE(fused.beta().grad.isApprox(plain.beta().grad, 1e-5f));
+  }
+}
+
 // Direct convolution in HWC, for comparison with im2col + GEMM.
 Matd naive_conv(const Matd& x, ImageShape in, const Matd& w, const Matd& b, int k, int stride, int pad,
                 ImageShape out) {
