@@ -392,6 +392,18 @@ void layernorm_backward_cols(const T* dy_in, const T* y, const T* xhat, const T*
   }
 }
 
+// Calls f(channels, relu) with compile-time constants: channels 32 (the encoders') or
+// Eigen::Dynamic, relu true or false.
+template <class F>
+void with_layernorm_kind(Eigen::Index C, bool relu, F&& f) {
+  using Fixed = std::integral_constant<int, 32>;
+  using Dyn = std::integral_constant<int, Eigen::Dynamic>;
+  if (C == 32)
+    relu ? f(Fixed{}, std::true_type{}) : f(Fixed{}, std::false_type{});
+  else
+    relu ? f(Dyn{}, std::true_type{}) : f(Dyn{}, std::false_type{});
+}
+
 }  // namespace
 
 template <class T>
@@ -404,18 +416,12 @@ void LayerNorm<T>::forward(CMap<T> x, Mat<T>& y, Cache<T>& c) const {
   rstd.resize(1, N);
   y.resize(x.rows(), x.cols());
   const T *g = gamma_.value.data(), *bt = beta_.value.data();
-  auto run = [&](auto cc, auto relu) {
+  with_layernorm_kind(C, relu_, [&](auto cc, auto relu) {
     parallel_chunks(N, 1 + kMinWork / (4 * C), [&](int, Eigen::Index j0, Eigen::Index j1) {
       layernorm_forward_cols<T, decltype(cc)::value, decltype(relu)::value>(x.data(), xhat.data(), rstd.data(),
                                                                             y.data(), g, bt, C, eps_, j0, j1);
     });
-  };
-  using Fixed = std::integral_constant<int, 32>;
-  using Dyn = std::integral_constant<int, Eigen::Dynamic>;
-  if (C == 32)
-    relu_ ? run(Fixed{}, std::true_type{}) : run(Fixed{}, std::false_type{});
-  else
-    relu_ ? run(Dyn{}, std::true_type{}) : run(Dyn{}, std::false_type{});
+  });
 }
 
 template <class T>
@@ -427,19 +433,13 @@ void LayerNorm<T>::backward(CMap<T>, const Mat<T>& y, const Mat<T>& dy, Mat<T>* 
   const int nt = nn_threads();
   c.parts.resize(2 * size_t(nt));
   for (auto& p : c.parts) p.setZero(C, 1);
-  auto run = [&](auto cc, auto relu) {
+  with_layernorm_kind(C, relu_, [&](auto cc, auto relu) {
     parallel_chunks(N, 1 + kMinWork / (4 * C), [&](int t, Eigen::Index j0, Eigen::Index j1) {
       layernorm_backward_cols<T, decltype(cc)::value, decltype(relu)::value>(
           dy.data(), y.data(), xhat.data(), rstd.data(), gamma_.value.data(), dx ? dx->data() : nullptr,
           c.parts[size_t(t)].data(), c.parts[size_t(nt + t)].data(), C, j0, j1);
     });
-  };
-  using Fixed = std::integral_constant<int, 32>;
-  using Dyn = std::integral_constant<int, Eigen::Dynamic>;
-  if (C == 32)
-    relu_ ? run(Fixed{}, std::true_type{}) : run(Fixed{}, std::false_type{});
-  else
-    relu_ ? run(Dyn{}, std::true_type{}) : run(Dyn{}, std::false_type{});
+  });
   for (int t = 0; t < nt; ++t) {
     gamma_.grad.col(0) += c.parts[size_t(t)];
     beta_.grad.col(0) += c.parts[size_t(nt + t)];
