@@ -1,6 +1,6 @@
-// Direct float kernels for the encoders' convolutions (3x3 or any k, valid padding, HWC, output
-// channels a multiple of 8), used by Conv2d<float> in place of im2col + GEMM when the build has
-// AVX2 + FMA. They compute the same sums as the GEMM path in a different order (results agree to
+// Direct float kernels for the encoders' convolutions (any square kernel, valid padding, HWC,
+// 8, 16 or 32 output channels), used by Conv2d<float> in place of im2col + GEMM, and by narrow
+// Linear<float> layers as a 1 x 1 conv over their columns, when the build has AVX2 + FMA. They compute the same sums as the GEMM path in a different order (results agree to
 // float rounding: tests/nn/test_layers.cc). Why: with 32 output channels the GEMM's M side is 32
 // and its inputs (the im2col patches) are copies made for it; a kernel that keeps a few output
 // pixels' 32 channels in registers and reads the image where it lies does no copy (docs/NN.md).
