@@ -1,5 +1,7 @@
 #include "actor/env_config.h"
 
+#include <algorithm>
+
 namespace lane {
 
 const std::vector<std::string>& task_names() {
@@ -18,6 +20,40 @@ bool proprio_has_prev_action(const EnvConfig& c) {
   return c.proprio == "prev_action" || c.proprio == "pose+prev_action";
 }
 int proprio_dim(const EnvConfig& c) { return (proprio_has_pose(c) ? 8 : 0) + (proprio_has_prev_action(c) ? 7 : 0); }
+
+std::vector<ProprioPart> proprio_parts(const EnvConfig& c) {
+  std::vector<ProprioPart> parts;
+  int at = 0;
+  auto add = [&](const char* name, int size) {
+    parts.push_back({name, at, size});
+    at += size;
+  };
+  if (proprio_has_pose(c)) {
+    add("robot0_eef_pos", 3);
+    add("robot0_eef_quat", 4);
+    add("robot0_gripper_width", 1);
+  }
+  if (proprio_has_prev_action(c)) add("prev_action", 7);
+  return parts;
+}
+
+void proprio_part_to_robomimic(const ProprioPart& p, const float* ours, float* out) {
+  const float* src = ours + p.offset;
+  if (p.name == "robot0_eef_quat") {
+    out[0] = src[1], out[1] = src[2], out[2] = src[3], out[3] = src[0];
+  } else {
+    std::copy(src, src + p.size, out);
+  }
+}
+
+void proprio_part_from_robomimic(const ProprioPart& p, const float* theirs, float* ours) {
+  float* dst = ours + p.offset;
+  if (p.name == "robot0_eef_quat") {
+    dst[0] = theirs[3], dst[1] = theirs[0], dst[2] = theirs[1], dst[3] = theirs[2];
+  } else {
+    std::copy(theirs, theirs + p.size, dst);
+  }
+}
 
 void register_env_config(Config& cfg, EnvConfig* c) {
   cfg.add("env.task", &c->task, "task to run", task_names());

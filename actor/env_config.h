@@ -40,6 +40,20 @@ bool proprio_has_pose(const EnvConfig& c);
 bool proprio_has_prev_action(const EnvConfig& c);
 int proprio_dim(const EnvConfig& c);
 
+// The named parts of the proprio vector, in order, with robomimic's key names where robosuite
+// has the same quantity: robot0_eef_pos (3), robot0_eef_quat (4; ours is w, x, y, z, robosuite's
+// x, y, z, w), robot0_gripper_width (1: the finger gap, robosuite has two finger joints),
+// prev_action (7).
+struct ProprioPart {
+  std::string name;
+  int offset = 0, size = 0;
+};
+std::vector<ProprioPart> proprio_parts(const EnvConfig& c);
+// One part of a proprio vector (`ours` points at the vector's start) in robomimic's convention
+// (robot0_eef_quat as x, y, z, w), p.size floats to `out`; and back.
+void proprio_part_to_robomimic(const ProprioPart& p, const float* ours, float* out);
+void proprio_part_from_robomimic(const ProprioPart& p, const float* theirs, float* ours);
+
 void register_env_config(Config& cfg, EnvConfig* c);
 
 }  // namespace lane

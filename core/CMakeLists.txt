@@ -4,5 +4,6 @@ lane_add_library(lane_core
 add_subdirectory(nn)
 # lane_policy: the actor's policy from LANE_POLICY bytes (core/policy.h) and its chunked, signed
 # transfer (core/policy_transfer.h); linked by the learner and the actor. (The policies table,
-# core/policy_store.h, is plain SQLite: in lane_core.)
-lane_add_library(lane_policy SOURCES policy.cc policy_transfer.cc DEPS lane_nn lane_core)
+# core/policy_store.h, is plain SQLite: in lane_core.) And its ONNX export (core/policy_onnx.h):
+# hand-written protobuf, so no ONNX or OpenCV dependency here (tests verify it with OpenCV DNN).
+lane_add_library(lane_policy SOURCES policy.cc policy_transfer.cc policy_onnx.cc DEPS lane_nn lane_core)

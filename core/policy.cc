@@ -31,13 +31,13 @@ nn::Sequential<float> make_policy_encoder(const PolicySpec& s, const std::string
     net.add(std::move(conv));
     // LayerNorm over the channels of each pixel, then ReLU (paper 7.10: ReLU(LayerNorm(Conv2D))),
     // fused into one layer; idx still counts the ReLU, so parameter names are as before the fusion.
-    net.emplace<nn::LayerNorm<float>>(shape.size(), shape.channels, 1e-5f, pfx(idx++) + ".ln", true);
+    net.emplace<nn::LayerNorm<float>>(shape.size(), shape.channels, kPolicyLayerNormEps, pfx(idx++) + ".ln", true);
     idx++;
   }
   net.emplace<nn::Flatten<float>>(shape.size());
   idx++;
   net.emplace<nn::Linear<float>>(shape.size(), s.feature_dim, pfx(idx++) + ".fc");
-  net.emplace<nn::LayerNorm<float>>(s.feature_dim, s.feature_dim, 1e-5f, pfx(idx++) + ".ln");
+  net.emplace<nn::LayerNorm<float>>(s.feature_dim, s.feature_dim, kPolicyLayerNormEps, pfx(idx++) + ".ln");
   return net;
 }
 

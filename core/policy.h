@@ -40,6 +40,9 @@ struct PolicySpec {
   bool operator==(const PolicySpec& o) const;
 };
 
+// The epsilon of every LayerNorm in the policy nets.
+constexpr float kPolicyLayerNormEps = 1e-5f;
+
 // Encoder of paper 7.10: per conv ReLU(LayerNorm_over_channels(Conv3x3(stride))), Flatten,
 // LayerNorm(Linear(feature_dim)). Valid padding. Net name "encoder".
 nn::Sequential<float> make_policy_encoder(const PolicySpec& s, const std::string& name = "encoder");
@@ -62,6 +65,9 @@ class Policy {
   static Policy from_bytes(const std::vector<uint8_t>& b) { return from_bytes(b.data(), b.size()); }
 
   const PolicySpec& spec() const { return spec_; }
+  // Encoder then actor parameters, in encode_policy's order (for exporting the nets; writing
+  // through the pointers changes the policy).
+  nn::ParamList<float> params() { return nn::join(encoder_.params(), actor_.params()); }
   // images: spec.image_bytes() bytes (ignored when !pixels()); proprio: spec.proprio_dim floats
   // (may be null when 0). Writes action_dim floats in [-1, 1] to action: tanh(mu) when
   // deterministic, else tanh(mu + std * eps), eps ~ N(0, I) from rng.

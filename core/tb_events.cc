@@ -7,43 +7,22 @@
 #include <cstring>
 #include <filesystem>
 
+#include "core/protobuf_writer.h"
+
 namespace lane {
 namespace {
 
-// Protobuf wire format: varints, fixed 32/64-bit, length-delimited fields.
-void put_varint(std::string* o, uint64_t v) {
-  while (v >= 0x80) {
-    o->push_back(static_cast<char>((v & 0x7f) | 0x80));
-    v >>= 7;
-  }
-  o->push_back(static_cast<char>(v));
-}
-template <typename T>
-void put_fixed(std::string* o, T v) {
-  char b[sizeof(T)];
-  std::memcpy(b, &v, sizeof(T));  // little-endian host (x86-64)
-  o->append(b, sizeof(T));
-}
-void put_key(std::string* o, int field, int wire) { put_varint(o, (uint64_t(field) << 3) | wire); }
-void put_bytes(std::string* o, int field, const std::string& b) {
-  put_key(o, field, 2);
-  put_varint(o, b.size());
-  o->append(b);
-}
-
-constexpr int kVarint = 0, kFixed64 = 1, kBytes = 2, kFixed32 = 5;
+constexpr int kVarint = int(Wire::kVarint), kFixed64 = int(Wire::kFixed64), kBytes = int(Wire::kBytes),
+              kFixed32 = int(Wire::kFixed32);
 
 // Event fields: 1 wall_time (double), 2 step (int64), 3 file_version (string), 5 summary.
 // Summary: 1 value (repeated). Summary.Value: 1 tag (string), 2 simple_value (float).
 std::string event(double wall_time, int64_t step, const std::string* version, const std::string* summary) {
-  std::string e;
-  put_key(&e, 1, kFixed64);
-  put_fixed(&e, wall_time);
-  put_key(&e, 2, kVarint);
-  put_varint(&e, static_cast<uint64_t>(step));
-  if (version) put_bytes(&e, 3, *version);
-  if (summary) put_bytes(&e, 5, *summary);
-  return e;
+  ProtoWriter e;
+  e.float64(1, wall_time).varint(2, static_cast<uint64_t>(step));
+  if (version) e.bytes(3, *version);
+  if (summary) e.bytes(5, *summary);
+  return e.str();
 }
 
 double now_s() {
@@ -121,12 +100,9 @@ uint32_t masked_crc32c(const void* data, size_t n) {
 }
 
 std::string encode_scalar_event(const TbScalar& s) {
-  std::string value;
-  put_bytes(&value, 1, s.tag);
-  put_key(&value, 2, kFixed32);
-  put_fixed(&value, s.value);
-  std::string summary;
-  put_bytes(&summary, 1, value);
+  ProtoWriter value;
+  value.bytes(1, s.tag).float32(2, s.value);
+  const std::string summary = ProtoWriter().message(1, value).str();
   return event(s.wall_time, s.step, nullptr, &summary);
 }
 

@@ -58,7 +58,9 @@ TEST(Door, LatchHoldsUntilTheHandleIsTurned) {
       released = true;
       EXPECT_GE(std::abs(s.handle), 1.16) << "released before the handle was turned";
     }
-    if (!released) EXPECT_LT(s.joint, 0.035);
+    if (!released) {
+      EXPECT_LT(s.joint, 0.035);
+    }
     opened = r.success;
   }
   EXPECT_TRUE(released);

@@ -41,3 +41,8 @@ set_tests_properties(system_fuzz_bus PROPERTIES TIMEOUT 600 LABELS "integration;
 add_test(NAME system_lan COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/lan.sh WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(system_lan PROPERTIES TIMEOUT 600 LABELS "integration;smoke" RUN_SERIAL TRUE
   ENVIRONMENT "LANE_BIN=${CMAKE_BINARY_DIR}/bin")
+# robomimic HDF5 out and in (lane-data) over real files, read back with h5py (issue 26).
+add_test(NAME system_robomimic_hdf5 COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/robomimic_hdf5.py
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(system_robomimic_hdf5 PROPERTIES TIMEOUT 120 LABELS integration
+  ENVIRONMENT "LANE_BIN=${CMAKE_BINARY_DIR}/bin")

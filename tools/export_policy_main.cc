@@ -1,0 +1,167 @@
+// lane-export-policy: a stored policy of a run (the `policies` table of its lane.db) as ONNX
+// (core/policy_onnx.h) plus a JSON sidecar <out>.json saying how to feed it: cameras, pixel
+// scaling, proprio layout, action meaning, control rate, task and the run's configuration (its
+// config.yaml and overrides.txt next to the db unless --config is given; --set on top).
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+#include "actor/env_config.h"
+#include "core/cli.h"
+#include "core/policy_onnx.h"
+#include "core/policy_store.h"
+
+namespace lane {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string read_text(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) throw std::runtime_error("cannot read " + path);
+  std::ostringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+// The proprio layout of the env config (actor/env_config.h), as the vector the ONNX input takes.
+std::vector<ProprioField> proprio_fields(const EnvConfig& e) {
+  std::vector<ProprioField> f;
+  for (const ProprioPart& p : proprio_parts(e)) {
+    std::string note;
+    if (p.name == "robot0_eef_pos") note = "tool position, robot base frame, m";
+    if (p.name == "robot0_eef_quat") note = "w, x, y, z (robomimic files and lane_py's robot0_eef_quat are x, y, z, w)";
+    if (p.name == "robot0_gripper_width") note = "finger gap, m";
+    if (p.name == "prev_action") note = "the last applied action (zeros after a reset)";
+    f.push_back({p.name, p.size, note});
+  }
+  return f;
+}
+
+// The action of controller/action_map.h; the limits only when the run's config is known.
+std::string action_meaning(const EnvConfig& e, int action_dim, bool known) {
+  if (action_dim != 7) return "";
+  std::ostringstream j;
+  j << "{\"names\": [\"dx\", \"dy\", \"dz\", \"droll\", \"dpitch\", \"dyaw\", \"gripper\"], "
+    << "\"frame\": \"world; a change of the current tool pose per policy step\", ";
+  if (known)
+    j << "\"max_translation_m\": " << e.max_translation << ", \"max_rotation_rad\": " << e.max_rotation << ", ";
+  j << "\"scaling\": \"translation = a[0:3] * max_translation_m, rotation per axis = a[3:6] * max_rotation_rad "
+       "(the env's env.max_translation, env.max_rotation)\", \"gripper\": \"-1 open (widest), +1 closed\"}";
+  return j.str();
+}
+
+struct Args {
+  std::string db, out, config;
+  std::vector<std::string> sets;
+  int64_t version = -1;
+  bool best = false;
+};
+
+int run(const Args& a) {
+  if (!fs::is_regular_file(a.db)) throw CLI::ValidationError("--db", a.db + ": no such file");
+  // The run's configuration: --config, else config.yaml + overrides.txt beside the db.
+  const fs::path run_dir = fs::absolute(a.db).parent_path();
+  Config cfg;
+  EnvConfig env;
+  register_env_config(cfg, &env);
+  std::string config_text;
+  std::vector<std::string> sets;
+  const std::string config = !a.config.empty() ? a.config
+                             : fs::is_regular_file(run_dir / "config.yaml") ? (run_dir / "config.yaml").string()
+                                                                           : "";
+  if (!config.empty()) {
+    cfg.load_file(config);
+    config_text = read_text(config);
+  }
+  if (a.config.empty() && fs::is_regular_file(run_dir / "overrides.txt")) {
+    std::istringstream in(read_text((run_dir / "overrides.txt").string()));
+    for (std::string line; std::getline(in, line);)
+      if (!line.empty()) sets.push_back(line);
+  }
+  sets.insert(sets.end(), a.sets.begin(), a.sets.end());
+  cfg.set_all(sets);
+  const bool known = !config.empty() || !sets.empty();
+  if (!known)
+    std::cerr << "lane-export-policy: no config.yaml or overrides.txt beside " << a.db
+              << ": task and control rate left unknown (give --config or --set)\n";
+  if (!sets.empty()) {
+    config_text += "# overrides:\n";
+    for (const auto& s : sets) config_text += "# " + s + "\n";
+  }
+
+  Db db(a.db);
+  int64_t version = a.version;
+  if (a.best) {
+    auto best = load_best_policy(db);
+    if (!best) throw std::runtime_error(a.db + ": no best policy marked (it needs evaluation episodes)");
+    version = best->policy_version;
+  }
+  if (!db.has_table("policies")) throw std::runtime_error(a.db + ": no policies table (not a learner's run database?)");
+  auto row = load_policy(db, version);
+  if (!row) {
+    throw std::runtime_error(a.db + (version < 0 ? std::string(": no stored policy")
+                                                 : ": no policy version " + std::to_string(version) +
+                                                       " (newest " + std::to_string(newest_policy_version(db)) + ")"));
+  }
+  Policy p = Policy::from_bytes(row->payload);
+  const PolicySpec& s = p.spec();
+
+  PolicySidecarInfo info;
+  info.model_file = fs::path(a.out).filename().string();
+  info.task = known ? env.task : "";
+  info.control_hz = known ? env.policy_hz : 0;
+  info.config_text = config_text;
+  info.policy_version = row->policy_version;
+  info.updates = row->updates;
+  info.env_steps = row->env_steps;
+  info.action_meaning_json = action_meaning(env, s.action_dim, known);
+  info.proprio = proprio_fields(env);
+  int n = 0;
+  for (const auto& f : info.proprio) n += f.size;
+  if (n != s.proprio_dim) {
+    if (s.proprio_dim > 0)
+      std::cerr << "lane-export-policy: env.proprio '" << env.proprio << "' has " << n << " entries, the policy "
+                << s.proprio_dim << ": proprio layout left unnamed\n";
+    info.proprio.clear();
+  }
+
+  const std::string model = policy_to_onnx(p);
+  const std::string sidecar = policy_onnx_sidecar(s, info);
+  auto write = [](const std::string& path, const std::string& bytes) {
+    const std::string tmp = path + ".tmp";
+    {
+      std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+      if (!f || !f.write(bytes.data(), std::streamsize(bytes.size())) || !f.flush())
+        throw std::runtime_error("cannot write " + path);
+    }
+    std::error_code ec;
+    fs::rename(tmp, path, ec);
+    if (ec) throw std::runtime_error("cannot write " + path + ": " + ec.message());
+  };
+  write(a.out, model);
+  write(a.out + ".json", sidecar);
+  std::cout << "lane-export-policy: policy version " << row->policy_version << " (" << s.n_cameras << " cameras "
+            << s.height << "x" << s.width << ", proprio " << s.proprio_dim << ", " << s.action_dim
+            << " actions) -> " << a.out << " (" << model.size() << " bytes) and " << a.out << ".json\n";
+  return 0;
+}
+
+}  // namespace
+}  // namespace lane
+
+int main(int argc, char** argv) {
+  CLI::App app{"Export a run's stored policy as ONNX (deterministic action tanh(mean)) plus a JSON sidecar",
+               "lane-export-policy"};
+  lane::Args a;
+  app.add_option("--db", a.db, "the run database (runs/<name>/lane.db)")->required();
+  auto* ver = app.add_option("--version", a.version, "policy version (default: the newest)")
+                  ->check(CLI::NonNegativeNumber);
+  app.add_flag("--best", a.best, "the version lane-monitor marked best by evaluation success")->excludes(ver);
+  app.add_option("--out", a.out, "ONNX file to write; the sidecar goes to <out>.json")->required();
+  app.add_option("--config", a.config,
+                 "the run's config file (default: config.yaml and overrides.txt beside --db, when present)");
+  app.add_option("--set", a.sets, "override one config key: section.key=value (repeatable)");
+  return lane::run_cli(app, argc, argv, [&] { return lane::run(a); });
+}
