@@ -1,5 +1,7 @@
 #include "core/policy_onnx.h"
 
+#include "core/interop.h"
+
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -211,33 +213,11 @@ std::string policy_to_onnx(const PolicySpec& spec, const nn::ParamList<float>& e
 }
 
 std::string robomimic_camera_key(const std::string& camera) {
-  if (camera == "front") return "agentview_image";
-  if (camera == "wrist") return "robot0_eye_in_hand_image";
+  for (int c = 0; c < 2; ++c)
+    if (camera == kCameraNames[c]) return kRobomimicCameraKeys[c];
   return camera + "_image";
 }
 
-std::string json_quote(const std::string& s) {
-  std::string o = "\"";
-  for (char ch : s) {
-    const auto c = static_cast<unsigned char>(ch);
-    switch (ch) {
-      case '"': o += "\\\""; break;
-      case '\\': o += "\\\\"; break;
-      case '\n': o += "\\n"; break;
-      case '\r': o += "\\r"; break;
-      case '\t': o += "\\t"; break;
-      default:
-        if (c < 0x20) {
-          char b[8];
-          std::snprintf(b, sizeof b, "\\u%04x", c);
-          o += b;
-        } else {
-          o += ch;
-        }
-    }
-  }
-  return o + "\"";
-}
 
 namespace {
 

@@ -18,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "core/interop.h"
 #include "core/policy.h"
 
 namespace lane {
@@ -40,7 +41,7 @@ struct ProprioField {
 // What the sidecar says beyond the spec; everything optional.
 struct PolicySidecarInfo {
   std::string model_file;                              // e.g. "policy.onnx"
-  std::vector<std::string> cameras{"front", "wrist"};  // the first n_cameras are used
+  std::vector<std::string> cameras{kCameraNames[0], kCameraNames[1]};  // the first n_cameras are used
   // The proprio layout in order; its sizes must add up to proprio_dim (empty: one field "proprio").
   std::vector<ProprioField> proprio;
   std::string action_meaning_json;                  // a JSON value describing the action (empty: null)
@@ -57,8 +58,5 @@ std::string robomimic_camera_key(const std::string& camera);
 // The sidecar JSON (one object, "format": "lane-policy-onnx", version 1) for the model of `spec`.
 // Throws std::invalid_argument when info.proprio does not add up to spec.proprio_dim.
 std::string policy_onnx_sidecar(const PolicySpec& spec, const PolicySidecarInfo& info);
-
-// A JSON string literal of s (quoted, escaped).
-std::string json_quote(const std::string& s);
 
 }  // namespace lane

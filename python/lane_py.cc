@@ -32,6 +32,7 @@
 #include "actor/env_config.h"
 #include "actor/policies.h"
 #include "core/config.h"
+#include "core/interop.h"
 #include "core/record_db.h"
 #include "core/sqlite.h"
 
@@ -43,11 +44,7 @@ namespace {
 using FloatArray = py::array_t<float, py::array::c_style | py::array::forcecast>;
 
 // robomimic's image keys, in the order of Observation::images (front, wrist).
-const char* camera_key(int c) {
-  static const char* kNames[] = {"agentview_image", "robot0_eye_in_hand_image"};
-  return c < 2 ? kNames[c] : nullptr;
-}
-std::string camera_name(int c) { return camera_key(c) ? camera_key(c) : "camera" + std::to_string(c) + "_image"; }
+std::string camera_name(int c) { return c < 2 ? kRobomimicCameraKeys[c] : "camera" + std::to_string(c) + "_image"; }
 
 template <class T>
 py::array_t<T> copy_array(const T* data, std::vector<py::ssize_t> shape) {

@@ -11,34 +11,12 @@
 #include <vector>
 
 #include "actor/tasks.h"
+#include "core/interop.h"
 
 namespace lane {
 namespace {
 
 constexpr int kActionDim = 7;
-const char* const kCameraKeys[2] = {"agentview_image", "robot0_eye_in_hand_image"};
-
-std::string json_escape(const std::string& s) {
-  std::string o;
-  for (char c : s) {
-    switch (c) {
-      case '"': o += "\\\""; break;
-      case '\\': o += "\\\\"; break;
-      case '\n': o += "\\n"; break;
-      case '\t': o += "\\t"; break;
-      case '\r': o += "\\r"; break;
-      default:
-        if (static_cast<unsigned char>(c) < 0x20) {
-          char b[8];
-          std::snprintf(b, sizeof b, "\\u%04x", c);
-          o += b;
-        } else {
-          o += c;
-        }
-    }
-  }
-  return o;
-}
 
 // robosuite's name of the same task (robomimic's env_name), else ours.
 std::string robosuite_name(const std::string& task) {
@@ -72,7 +50,7 @@ std::string env_args_json(const EnvConfig& ec, int image_size, const std::string
                 "\"action\": \"(dx, dy, dz) / max_translation, (droll, dpitch, dyaw) / max_rotation, "
                 "gripper (-1 open, +1 closed)\", ",
                 ec.task.c_str(), ec.proprio.c_str(), parts.c_str(), ec.r_live, ec.r_done);
-  return std::string(head) + lane + "\"config\": \"" + json_escape(config_yaml) + "\"}}";
+  return std::string(head) + lane + "\"config\": " + json_quote(config_yaml) + "}}";
 }
 
 // ---- HDF5 writing ----
@@ -134,7 +112,7 @@ void write_demo(H5::Group& data, const std::string& name, const std::vector<tran
         std::vector<uint8_t> img(T * cam);
         for (size_t t = 0; t < T; ++t)
           std::memcpy(img.data() + t * cam, ep[t + size_t(side)].images.data() + size_t(c) * cam, cam);
-        write_dataset(o, kCameraKeys[c], H5::PredType::STD_U8LE, H5::PredType::NATIVE_UINT8, {T, H, W, 3},
+        write_dataset(o, kRobomimicCameraKeys[c], H5::PredType::STD_U8LE, H5::PredType::NATIVE_UINT8, {T, H, W, 3},
                       img.data(), gzip);
       }
     }
@@ -387,7 +365,7 @@ ImportSummary import_robomimic(const std::string& in, const EnvConfig& ec, const
       Reader obs{demo + "/obs", obs_g}, next{demo + "/next_obs", next_g};
       std::vector<std::vector<uint8_t>> cams, cams_next;
       if (ec.render)
-        for (const char* key : kCameraKeys) {
+        for (const char* key : kRobomimicCameraKeys) {
           cams.push_back(obs.images(key, T, ec.image_size));
           cams_next.push_back(next.images(key, T, ec.image_size));
         }
