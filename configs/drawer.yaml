@@ -24,7 +24,7 @@ learner:
   publish_every: 50
   checkpoint_every: 250
 embedder:
-  embed_every: 300        # paper / authors
+  embed_every: 300        # the authors' code; the paper says every 5,000 env steps (DECISIONS)
   embed_iters: 1000
   alpha: 0.98
   r_e: 1.0                # |r_e| <= |r_live|

@@ -17,7 +17,7 @@ struct BatchFormatError : std::runtime_error {
 struct Batch {
   int64_t request_id = 0;
   int8_t mode = 0;                // batch_request_t::MODE_*
-  float demo_fraction = 0;        // fraction the replay applied (floor(B p_d) demo tuples)
+  float demo_fraction = 0;        // fraction the replay applied (demo_count(B, p_d) demo tuples)
   int64_t bonus_version = -1;     // newest embedder model version among this batch's bonuses
   bool scan_end = false;          // scan mode: no tuple after the last one
   int64_t store_tuples = 0;       // tuples held by the replay when it served the batch

@@ -7,6 +7,7 @@
 #include "core/channels.h"
 #include "core/clock.h"
 #include "core/control.h"
+#include "core/demo_count.h"
 #include "core/heartbeat.h"
 #include "core/signals.h"
 
@@ -150,9 +151,9 @@ bool LearnerService::iterate(int timeout_ms) {
       last_bad_reason_ = why;
       return true;
     }
-    // The replay promises floor(B p_d) demos per batch; count batches that fall short.
+    // The replay promises demo_count(B, p_d) demos per batch; count batches that fall short.
     const float pd = b->demo_fraction;
-    if (pd > 0 && tb_.demos < int(std::floor(double(tb_.size) * pd + 1e-6))) ++demo_short_;
+    if (tb_.demos < demo_count(tb_.size, pd)) ++demo_short_;
     UpdateInfo info = agent_->update(tb_);
     if (o_.prioritized) client_->update_priorities(tb_.ids, info.td_error);
     w_.update_s += mono_s() - t0;

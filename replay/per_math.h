@@ -1,11 +1,13 @@
 // The sampling formulas of the replay, as pure functions (unit-tested on hand numbers):
 // prioritized replay (Schaul et al. 2016, Eq. 1 and the IS weights), the demo count of a batch
-// and MoDem's linearly annealed demo fraction. Thread-safe.
+// (core/demo_count.h) and MoDem's linearly annealed demo fraction. Thread-safe.
 #pragma once
 
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+
+#include "core/demo_count.h"
 
 namespace lane::replay {
 
@@ -15,13 +17,6 @@ inline double per_leaf(double td_abs, double alpha, double eps) { return std::po
 // w_i = (N * P(i))^-beta with P(i) = leaf_i / total (before normalising by the batch max).
 inline double per_weight(double leaf, double total, double n, double beta) {
   return std::pow(n * (leaf / total), -beta);
-}
-
-// Demo tuples in a batch of B: floor(B * p_d) (tiny epsilon so 128 * 0.25 stays 32).
-inline int demo_count(int batch, double p_d) {
-  if (p_d <= 0) return 0;
-  if (p_d >= 1) return batch;
-  return static_cast<int>(std::floor(batch * p_d + 1e-9));
 }
 
 // MoDem: p_d(t) = p0 + (p1 - p0) * min(1, t / T); T <= 0 means p1.

@@ -1,6 +1,6 @@
 // lane-replay-probe: a BatchClient that fetches batches and scans the whole store over LCM and
 // checks them against the synthetic records of lane-replay-testactor (o is step-1 of o', pixel
-// patterns, r_dense = r + bonus, demo count >= floor(B p_d)). Prints one JSON line; exit 0 = ok.
+// patterns, r_dense = r + bonus, demo count >= ceil(B p_d)). Prints one JSON line; exit 0 = ok.
 #include <cmath>
 #include <cstdio>
 #include <set>
@@ -53,7 +53,7 @@ int main(int argc, char** argv) {
       if (!b) break;
       ++got;
       if (static_cast<int>(b->size()) != size) ++bad;
-      int want = lane::replay::demo_count(size, demo_fraction);
+      int want = lane::demo_count(size, demo_fraction);
       if (b->demo_count() < want) ++bad;
       for (size_t i = 0; i < b->size(); ++i) check_tuple(*b, i);
     }

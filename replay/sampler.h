@@ -1,4 +1,4 @@
-// Draws the tuple ids of one batch from a TupleIndex: floor(B p_d) from the demo set, the rest
+// Draws the tuple ids of one batch from a TupleIndex: demo_count(B, p_d) = ceil(B p_d) from the demo set, the rest
 // from the online set, uniformly or proportionally to priority with importance weights
 // (normalised by the batch maximum). Pure given the engine passed in; not thread-safe.
 #pragma once

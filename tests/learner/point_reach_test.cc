@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <deque>
 
+#include "core/demo_count.h"
 #include "core/nn/optim.h"
 #include "core/policy.h"
 #include "learner/sac_agent.h"
@@ -59,7 +60,7 @@ class PointEnv {
   int t_ = 0;
 };
 
-// Demos never evicted; online FIFO; every batch holds floor(B p_d) demos.
+// Demos never evicted; online FIFO; every batch holds demo_count(B, p_d) demos.
 class TinyReplay {
  public:
   TinyReplay(float p_d, uint32_t seed) : p_d_(p_d), rng_(seed) {}
@@ -77,7 +78,7 @@ class TinyReplay {
     b.proprio_dim = 4;
     b.demo_fraction = p_d_;
     b.resize(size_t(n));
-    const int n_demo = int(std::floor(n * p_d_));
+    const int n_demo = demo_count(n, p_d_);
     for (int i = 0; i < n; ++i) {
       const bool demo = i < n_demo;
       const size_t m = demo ? demos_.size() : online_.size();
@@ -164,7 +165,7 @@ double train_point_reach(uint32_t k, int updates, const SacConfig& base, int* sh
     if (t < kWarmup) continue;
     std::string why;
     EXPECT_TRUE(from_batch(replay.sample(c.batch_size), c.spec, tb, &why)) << why;
-    *short_batches += tb.demos < int(std::floor(c.batch_size * p_d));  // demo fraction honoured
+    *short_batches += tb.demos < demo_count(c.batch_size, p_d);  // demo fraction honoured
     agent.update(tb);  // UTD 1: one update per env step
   }
   EXPECT_EQ(agent.updates(), updates);

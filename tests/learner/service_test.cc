@@ -133,7 +133,7 @@ TEST(LearnerService, UtdGateBadBatchesPolicyAndResume) {
     publish_stats(rn, "replay", {{"online_tuples", 9}, {"evicted_tuples", 2}});
     spin(s, 30);
     EXPECT_EQ(s.agent().updates(), 11);
-    EXPECT_GE(s.demo_short_batches(), 1u);  // 1 demo < floor(16 * 0.25)
+    EXPECT_GE(s.demo_short_batches(), 1u);  // 1 demo < ceil(16 * 0.25) = 4
     Db check(path);
     RunDb rdb(check);
     EXPECT_EQ(rdb.checkpoint_count(), 1);

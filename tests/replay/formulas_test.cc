@@ -40,10 +40,12 @@ TEST(PerMath, LeafAndWeight) {
 }
 
 TEST(PerMath, DemoCountIsFloor) {
-  EXPECT_EQ(demo_count(128, 0.15), 19);  // 19.2
+  EXPECT_EQ(demo_count(128, 0.15), 20);  // 19.2: at least 15%
   EXPECT_EQ(demo_count(128, 0.25), 32);  // exact
-  EXPECT_EQ(demo_count(10, 0.25), 2);    // 2.5
-  EXPECT_EQ(demo_count(128, 0.2f), 25);  // 25.6 (float 0.2 = 0.2000000030)
+  EXPECT_EQ(demo_count(10, 0.25), 3);    // 2.5
+  EXPECT_EQ(demo_count(128, 0.2f), 26);  // 25.6 (float 0.2 = 0.2000000030)
+  EXPECT_EQ(demo_count(100, 0.2f), 20);  // 20.0000003: not 21
+  EXPECT_EQ(demo_count(128, 0.01), 2);   // 1.28
   EXPECT_EQ(demo_count(7, 0.0), 0);
   EXPECT_EQ(demo_count(7, 1.0), 7);
 }

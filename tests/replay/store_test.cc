@@ -147,7 +147,7 @@ TEST(ReplayStore, BatchHoldsFloorOfDemoFraction) {
       ASSERT_TRUE(s.build_batch(q, &b, &err));
       ASSERT_EQ(b.size(), size_t(size));
       // Demo tuples come only from the demo draw here (online tuples are not demos): exact.
-      EXPECT_EQ(b.demo_count(), int(std::floor(size * double(p) + 1e-9))) << "p " << p << " B " << size;
+      EXPECT_EQ(b.demo_count(), int(std::ceil(size * double(p) - 1e-6))) << "p " << p << " B " << size;
       for (size_t i = 0; i < b.size(); ++i) EXPECT_EQ(b.is_demo[i], b.actor_id[i] == 9);
     }
   }
