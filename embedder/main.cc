@@ -16,6 +16,7 @@
 #include "core/signals.h"
 #include "core/transport.h"
 #include "embedder/fit.h"
+#include "embedder/maze_check.h"
 #include "embedder/service.h"
 #include "embedder/tools.h"
 
@@ -109,6 +110,48 @@ int run_fit(const EmbedderConfig& ec, const std::string& records, const std::str
   return 0;
 }
 
+// One JSON line per model seed (Table 2 and the rank correlations), then the seeds' spread.
+int run_maze(MazeTrainOptions o, int seeds, const std::string& png) {
+  o.progress = true;
+  std::vector<double> ratios;
+  const uint32_t first = o.seed;
+  for (int k = 0; k < seeds; ++k) {
+    o.seed = first + uint32_t(k);
+    TrainedMaze t = train_maze(o);
+    const MazeTriple abc = table2_states(t);
+    const std::vector<MazeState> three{abc.a, abc.b, abc.c};
+    const Table2Row px = table2_row(maze_pixels(t.maze, three));
+    if (!t.served) {
+      std::printf("{\"bench\": \"embedder\", \"name\": \"maze_table2\", \"seed\": %u, \"served\": false, "
+                  "\"pixel_ratio\": %.3f}\n", o.seed, px.ratio());
+      std::fflush(stdout);
+      continue;
+    }
+    const Table2Row lat = table2_row(maze_latents(t, three));
+    const MazeScores sc = maze_scores(t);
+    std::printf("{\"bench\": \"embedder\", \"name\": \"maze_table2\", \"layout\": \"%s\", \"decoder\": \"%s\", "
+                "\"interactions\": %d, \"steps\": %d, \"seed\": %u, \"served\": true, \"latent_ab\": %.4f, "
+                "\"latent_ac\": %.4f, \"latent_ratio\": %.3f, \"pixel_ab\": %.3f, \"pixel_ac\": %.3f, "
+                "\"pixel_ratio\": %.3f, \"truth_ratio\": 3, \"spearman_latent\": %.3f, \"spearman_pixels\": %.3f}\n",
+                o.room ? "room" : "corridor", o.broadcast ? "broadcast" : "mlp", o.interactions, o.train_steps, o.seed,
+                lat.ab, lat.ac, lat.ratio(), px.ab, px.ac, px.ratio(), sc.latent, sc.pixels);
+    std::fflush(stdout);
+    ratios.push_back(lat.ratio());
+    if (k == 0) {
+      write_distance_map(t, abc.a, png);
+      std::fprintf(stderr, "maze: wrote %s (geodesic | latent | pixel distance from a)\n", png.c_str());
+    }
+  }
+  if (ratios.empty()) throw ConfigError("maze: every model was refused as collapsed (latent spread below min_spread)");
+  std::sort(ratios.begin(), ratios.end());
+  double mean = 0;
+  for (double r : ratios) mean += r / double(ratios.size());
+  std::printf("{\"bench\": \"embedder\", \"name\": \"maze_table2_seeds\", \"served\": %zu, \"of\": %d, "
+              "\"latent_ratio_mean\": %.3f, \"latent_ratio_min\": %.3f, \"latent_ratio_max\": %.3f}\n",
+              ratios.size(), seeds, mean, ratios.front(), ratios.back());
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -139,7 +182,23 @@ int main(int argc, char** argv) {
   std::string fit_out;
   fit->add_option("--records", records, "RecordDb with demos and episodes (replay store)")->required();
   fit->add_option("--out", fit_out, "checkpoint db to create")->required();
+  auto* maze = app.add_subcommand(
+      "maze", "the paper's check of its distance (appendix 7.1): train on random point-maze interactions, print "
+              "Table 2 (latent and pixel d(a,b), d(a,c), ratio; truth 3) per model seed, write Fig. 9's heat map");
+  MazeTrainOptions maze_opt;
+  maze_opt.interactions = 10000;  // the paper's count
+  int maze_seeds = 3;
+  std::string maze_layout = "room", maze_decoder = "broadcast", maze_png = "maze_distance.png";
+  maze->add_option("--layout", maze_layout, "room (7 x 7 around a 3 x 3 block) | corridor (S-shaped)")
+      ->check(CLI::IsMember({"room", "corridor"}));
+  maze->add_option("--decoder", maze_decoder, "broadcast | mlp (the paper's)")->check(CLI::IsMember({"broadcast", "mlp"}));
+  maze->add_option("--interactions", maze_opt.interactions, "random steps (episodes of 40)")->check(CLI::Range(40, 1000000));
+  maze->add_option("--steps", maze_opt.train_steps, "training steps per model")->check(CLI::Range(1, 1000000));
+  maze->add_option("--seeds", maze_seeds, "model seeds")->check(CLI::Range(1, 100));
+  maze->add_option("--first-seed", maze_opt.seed, "first model seed");
+  maze->add_option("--png", maze_png, "heat map of the first seed's model (Fig. 9)");
   app.add_subcommand("run", "run the service (default)")->fallthrough();
+  maze->fallthrough();
   fit->fallthrough();
   distance->fallthrough();
   project->fallthrough();
@@ -160,6 +219,11 @@ int main(int argc, char** argv) {
     if (project->parsed()) return run_project(model_path, records, out, max_points);
     if (near->parsed()) return run_near(model_path, records, max_states);
     if (fit->parsed()) return run_fit(ec, records, fit_out);
+    if (maze->parsed()) {
+      maze_opt.room = maze_layout == "room";
+      maze_opt.broadcast = maze_decoder == "broadcast";
+      return run_maze(maze_opt, maze_seeds, maze_png);
+    }
     try {  // config and features (e.g. an ONNX file that does not load) checked before any LCM I/O
       make_feature_extractor(to_options(ec).features);
     } catch (const FeatureError& e) {

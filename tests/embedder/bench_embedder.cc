@@ -1,7 +1,8 @@
 // lane-bench-embedder: relabel_100k_s (recompute latents + nearest demo + bonuses for 100k cached
 // transitions and 5 demos of 40 steps, default pixel features and model) and train_step_ms (one
-// Adam step of the full loss, batch 128; and with the broadcast decoder, against it). One JSON
-// object per figure per line.
+// Adam step of the full loss, batch 128; and with the broadcast decoder, against it) and
+// onnx_features_ms_per_record (the onnx feature path with a conv stack of known FLOPs, against the
+// pixels extractor). One JSON object per figure per line.
 #include <chrono>
 #include <cstdio>
 #include <random>
@@ -11,6 +12,8 @@
 #include "core/nn/optim.h"
 #include "embedder/embedder.h"
 #include "embedder/embedder_config.h"
+#include "embedder/features.h"
+#include "tests/embedder/onnx_writer.h"
 
 using namespace lane;
 using namespace lane::embedder;
@@ -80,6 +83,46 @@ int main(int argc, char** argv) {
                 "\"baseline\": %.3f, \"ratio\": %.3f, \"n\": %d, \"config\": \"batch 128, pixels 1536-d, broadcast "
                 "decoder 2x32 per pixel (baseline: the MLP decoder above), %d threads\"}\n",
                 bms, ms, bms / ms, bdone, threads);
+    // Bring-your-own features: the cost per record of the onnx path (both cameras, 64 px resized
+    // to 224, ImageNet normalisation, OpenCV DNN) with a conv stack of known size, against the
+    // pixels extractor on the same observation. Scale by a model's FLOPs (DINOv2 ViT-S/14 at 224:
+    // ~4.6 GFLOP per camera) to estimate its cost.
+    {
+      const std::string path = "/tmp/lane_bench_features.onnx";
+      std::vector<testing::ConvLayer> layers;
+      int in = 3, side = 224;
+      double flops = 0;
+      for (int out : {32, 64, 128, 256}) {
+        testing::ConvLayer l;
+        l.out = out, l.k = 3, l.stride = 2;
+        for (int i = 0; i < out * in * 9; ++i) l.w.push_back(float(px(rng)) / 255.f / float(in * 9));
+        l.b.assign(size_t(out), 0.f);
+        side = (side - 3) / 2 + 1;
+        flops += 2.0 * out * in * 9 * side * side;
+        layers.push_back(std::move(l));
+        in = out;
+      }
+      testing::write_conv_onnx(path, 224, layers);
+      auto time_features = [&](FeatureSpec fs, int reps) {
+        auto fx = make_feature_extractor(fs);
+        std::vector<float> f(size_t(fx->dim()));
+        fx->extract({2, h, w, img.data(), nullptr, 0}, nullptr, f.data());  // warm-up
+        const auto s0 = std::chrono::steady_clock::now();
+        for (int i = 0; i < reps; ++i) fx->extract({2, h, w, img.data(), nullptr, 0}, nullptr, f.data());
+        return 1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now() - s0).count() / reps;
+      };
+      FeatureSpec ps = o.features;
+      ps.aug_pad = 0;
+      FeatureSpec os = ps;
+      os.kind = "onnx", os.onnx_path = path, os.onnx_input = 224, os.onnx_imagenet_norm = true;
+      const double pms = time_features(ps, 2000), oms = time_features(os, 20);
+      std::printf("{\"bench\": \"embedder\", \"name\": \"onnx_features_ms_per_record\", \"value\": %.3f, "
+                  "\"unit\": \"ms\", \"baseline\": %.4f, \"ratio\": %.1f, \"gflop_per_record\": %.3f, "
+                  "\"gflop_per_s\": %.2f, \"config\": \"2 cameras 64 px -> 224, conv 3x3/2 x4 (32-64-128-256) + GAP, "
+                  "OpenCV DNN; baseline: pixels features\"}\n",
+                  oms, pms, oms / pms, 2 * flops / 1e9, 2 * flops / 1e9 / (oms / 1e3));
+      std::remove(path.c_str());
+    }
     return 0;
   });
 }

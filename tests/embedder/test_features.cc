@@ -1,6 +1,7 @@
 // Feature extractors: pixel downsampling, a tiny hand-written ONNX model, state, and bad input.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -115,6 +116,62 @@ TEST(OnnxFeatures, TinyModelMatchesHandComputation) {
           }
       EXPECT_NEAR(f[size_t(cam * out + j)], y, 1e-4) << "camera " << cam << " output " << j;
     }
+  std::remove(path.c_str());
+}
+
+// Bring-your-own features (docs/EMBEDDER.md): a small real conv model (Conv 3x3 stride 2 + Relu,
+// GlobalAveragePool) with the ImageNet normalisation and a resize from the camera size, against
+// the same computed by hand: each camera resized to onnx_input (here 2x down, bilinear: the mean
+// of each 2x2 block, rounded to uint8 as OpenCV's fixed-point resize does), / 255, (x - mean) /
+// std per channel, NCHW.
+TEST(OnnxFeatures, ConvModelWithImagenetNormMatchesHandComputation) {
+  const int cam = 16, side = 8, filters = 4, k = 3, stride = 2, o = (side - k) / stride + 1;
+  testing::ConvLayer l;
+  l.out = filters, l.k = k, l.stride = stride;
+  for (int i = 0; i < filters * 3 * k * k; ++i) l.w.push_back(float((i * 5) % 13) / 13.0f - 0.45f);
+  l.b = {0.1f, -0.2f, 0.3f, 0.0f};
+  const std::string path = ::testing::TempDir() + "lane_conv.onnx";
+  testing::write_conv_onnx(path, side, {l});
+  FeatureSpec s;
+  s.kind = "onnx";
+  s.cameras = 2;
+  s.onnx_path = path;
+  s.onnx_input = side;
+  s.onnx_imagenet_norm = true;
+  s.aug_pad = 0;
+  auto fx = make_feature_extractor(s);
+  ASSERT_EQ(fx->dim(), 2 * filters);
+  std::vector<uint8_t> img(size_t(2) * cam * cam * 3);
+  std::mt19937 rng(5);
+  for (auto& p : img) p = uint8_t(rng() % 256);
+  ObservationView v{2, cam, cam, img.data(), nullptr, 0};
+  std::vector<float> f(size_t(fx->dim()));
+  fx->extract(v, nullptr, f.data());
+  EXPECT_GT(*std::max_element(f.begin(), f.end()), 0.05f) << "every feature 0: the check would prove little";
+  EXPECT_GT(std::count_if(f.begin(), f.end(), [](float z) { return z > 0; }), 4);
+  const double mean[3] = {0.485, 0.456, 0.406}, sd[3] = {0.229, 0.224, 0.225};
+  for (int c0 = 0; c0 < 2; ++c0) {
+    auto x = [&](int c, int y, int xx) {  // the normalised input at (c, y, x) of the 8 x 8 blob
+      double sum = 0;
+      for (int dy = 0; dy < 2; ++dy)
+        for (int dx = 0; dx < 2; ++dx)
+          sum += img[size_t(c0) * cam * cam * 3 + size_t((2 * y + dy) * cam + 2 * xx + dx) * 3 + size_t(c)];
+      return (std::floor(sum / 4 + 0.5) / 255.0 - mean[c]) / sd[c];
+    };
+    for (int m = 0; m < filters; ++m) {
+      double gap = 0;
+      for (int oy = 0; oy < o; ++oy)
+        for (int ox = 0; ox < o; ++ox) {
+          double a = l.b[size_t(m)];
+          for (int c = 0; c < 3; ++c)
+            for (int ky = 0; ky < k; ++ky)
+              for (int kx = 0; kx < k; ++kx)
+                a += l.w[size_t(((m * 3 + c) * k + ky) * k + kx)] * x(c, oy * stride + ky, ox * stride + kx);
+          gap += std::max(0.0, a);
+        }
+      EXPECT_NEAR(f[size_t(c0 * filters + m)], gap / (o * o), 1e-4) << "camera " << c0 << " filter " << m;
+    }
+  }
   std::remove(path.c_str());
 }
 

@@ -38,6 +38,11 @@ check lane-learner 2 --set security.keyfile=x
 check lane-embedder 2 distance --model "$tmp/none.db" --maze 1.5,1.5 --maze 2.5,1.5
 check lane-embedder 2 near --model "$tmp/none.db" --records "$tmp/none.db"
 check lane-embedder 2 project --model "$tmp/none.db" --records "$tmp/none.db"
+check lane-embedder 2 maze --layout nowhere
+check lane-embedder 2 maze --seeds 0
+check lane-data 1 import "$tmp/bad.yaml" --out "$tmp/x.db"  # not HDF5: refused, nothing created
+[ -e "$tmp/x.db" ] && { echo "FAIL lane-data created $tmp/x.db"; fail=1; }
+check lane-export-policy 2 --db "$tmp/none.db" --out "$tmp/p.onnx"
 if [ -e "$tmp/none.db" ]; then echo "FAIL lane-embedder created $tmp/none.db"; fail=1; fi
 echo "checked $n binaries"
 exit $fail
