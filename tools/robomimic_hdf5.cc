@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstring>
 #include <map>
+#include <set>
 #include <utility>
 #include <vector>
 
@@ -17,6 +18,7 @@ namespace lane {
 namespace {
 
 constexpr int kActionDim = 7;
+constexpr hsize_t kMaxSamples = 100000;  // env.max_steps' limit
 
 // robosuite's name of the same task (robomimic's env_name), else ours.
 std::string robosuite_name(const std::string& task) {
@@ -330,6 +332,7 @@ ImportSummary import_robomimic(const std::string& in, const EnvConfig& ec, const
         std::find(task_names().begin(), task_names().end(), ec.task) - task_names().begin();
     const auto parts = proprio_parts(ec);
     const int pdim = proprio_dim(ec);
+    std::set<int64_t> episode_ids;
     const int64_t utime = std::chrono::duration_cast<std::chrono::microseconds>(
                               std::chrono::system_clock::now().time_since_epoch())
                               .count();
@@ -344,6 +347,9 @@ ImportSummary import_robomimic(const std::string& in, const EnvConfig& ec, const
                               "(dx, dy, dz, droll, dpitch, dyaw, gripper)");
       const hsize_t T = ad[0];
       if (T == 0) throw DataFormatError(demo + ": no samples");
+      if (T > kMaxSamples)
+        throw DataFormatError(demo + ": " + std::to_string(T) + " samples, more than an episode can hold (" +
+                              std::to_string(kMaxSamples) + ")");
       const int64_t ns = read_attr_i64(g, "num_samples", int64_t(T));
       if (ns != int64_t(T))
         throw DataFormatError(demo + ": num_samples " + std::to_string(ns) + " but actions has " +
@@ -374,6 +380,9 @@ ImportSummary import_robomimic(const std::string& in, const EnvConfig& ec, const
         prop.push_back(obs.floats(p.name, T, hsize_t(p.size)));
         prop_next.push_back(next.floats(p.name, T, hsize_t(p.size)));
       }
+      const int64_t episode_id = read_attr_i64(g, "lane_episode_id", task_index * 1000000000LL + 990000000LL + index);
+      if (!episode_ids.insert(episode_id).second)
+        throw DataFormatError(demo + ": lane_episode_id " + std::to_string(episode_id) + " is another demo's too");
       std::vector<transition_t> ep(T + 1);
       const size_t cam = size_t(ec.image_size) * size_t(ec.image_size) * 3;
       for (size_t k = 0; k <= T; ++k) {
@@ -386,7 +395,7 @@ ImportSummary import_robomimic(const std::string& in, const EnvConfig& ec, const
         r.actor_id = -1;
         r.actor_epoch = 0;
         r.record_seq = int64_t(k);
-        r.episode_id = read_attr_i64(g, "lane_episode_id", task_index * 1000000000LL + 990000000LL + index);
+        r.episode_id = episode_id;
         r.step = int32_t(k);
         r.policy_version = -1;
         r.is_demo = true;

@@ -190,6 +190,11 @@ def main():
     copy_with(a, f"{t}/done.hdf5", early_done)
     refused(f"{t}/done.hdf5", "done at step 0")
 
+    def same_episode_id(f):
+        f["data/demo_1"].attrs["lane_episode_id"] = f["data/demo_0"].attrs["lane_episode_id"]
+    copy_with(a, f"{t}/dup.hdf5", same_episode_id)
+    refused(f"{t}/dup.hdf5", "is another demo's too")
+
     with open(f"{t}/junk.hdf5", "wb") as j:
         j.write(b"\x89HDF\r\n\x1a\n" + os.urandom(3000))
     refused(f"{t}/junk.hdf5", "junk.hdf5")
