@@ -8,7 +8,8 @@ set_tests_properties(system_configs PROPERTIES TIMEOUT 120 LABELS integration
 
 # The whole system headless in a private namespace (scripts/smoke): over udpm with the embedder on
 # a second host and 5% of the UDP datagrams dropped at each host (issue 24), over tcpq without
-# loss, its demo given as robomimic HDF5 (lane train --demos-from); and recovery from kill -9 of each service.
+# loss, its demo given as robomimic HDF5 (lane train --demos-from); and recovery from kill -9 of each service
+# and of the monitor.
 add_test(NAME system_smoke_udpm COMMAND ${PROJECT_SOURCE_DIR}/scripts/smoke --transport udpm --loss 5 --steps 1500
          WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 add_test(NAME system_smoke_tcpq COMMAND ${PROJECT_SOURCE_DIR}/scripts/smoke --transport tcpq --steps 3000 --demos-via-hdf5
@@ -17,7 +18,7 @@ foreach(t udpm tcpq)
   set_tests_properties(system_smoke_${t} PROPERTIES TIMEOUT 600 LABELS "integration;smoke" RUN_SERIAL TRUE
     ENVIRONMENT "LANE_BIN=${CMAKE_BINARY_DIR}/bin")
 endforeach()
-foreach(role replay learner embedder actor)
+foreach(role replay learner embedder actor monitor)
   add_test(NAME system_kill9_${role} COMMAND ${PROJECT_SOURCE_DIR}/scripts/smoke --kill ${role} --steps 1500
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(system_kill9_${role} PROPERTIES TIMEOUT 600 LABELS "integration;smoke" RUN_SERIAL TRUE
