@@ -1,5 +1,7 @@
 #include "core/batch_client.h"
 
+#include <algorithm>
+
 #include "core/channels.h"
 #include "core/clock.h"
 #include "lane/priority_update_t.hpp"
@@ -24,6 +26,8 @@ int64_t BatchClient::send_new(int8_t scan_mode, int64_t scan_after, int64_t bonu
   p.req.size = size;
   p.req.demo_fraction = o_.demo_fraction;
   p.req.mode = scan ? scan_mode : o_.mode;
+  p.req.seq_len = scan ? 0 : o_.seq_len;  // 0 and 1 both mean single tuples
+  p.seq_len = std::max<int32_t>(1, p.req.seq_len);
   p.req.scan_after_id = scan_after;
   p.req.bonus_below = bonus_below;
   p.req.n_missing = 0;
@@ -98,6 +102,7 @@ void BatchClient::on_chunk(const batch_chunk_t& c) {
   bool scan = it->second.scan;
   try {
     Batch b = decode_batch(bytes);
+    if (b.seq_len != it->second.seq_len) throw BatchFormatError("batch: not the requested seq_len");
     (scan ? scan_done_ : done_).emplace(c.request_id, std::move(b));
     ++stats_.completed;
     pending_.erase(it);

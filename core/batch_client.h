@@ -21,8 +21,12 @@ namespace lane {
 
 struct BatchClientOptions {
   std::string client = "learner";  // reply stream name; unique per client process
-  int batch_size = 128;
+  int batch_size = 128;            // tuples, or windows when seq_len >= 2
   int8_t mode = batch_request_t::MODE_UNIFORM;
+  // 1: single tuples. 2..batch_request_t::MAX_SEQ_LEN: windows of seq_len consecutive tuples
+  // (batch_size * seq_len tuples, at most the replay's replay.max_batch). A batch whose seq_len
+  // is not the requested one counts as a bad payload. Scans are always single tuples.
+  int seq_len = 1;
   float demo_fraction = -1;        // < 0: the replay's configured / annealed fraction
   int prefetch = 2;                // batch requests kept in flight or ready
   double chunk_timeout_s = 0.1;    // partial batch silent this long -> re-request missing chunks
@@ -37,7 +41,7 @@ struct BatchClientStats {
   uint64_t chunks = 0;          // chunks accepted
   uint64_t completed = 0;
   uint64_t abandoned = 0;
-  uint64_t bad_payloads = 0;    // reassembled but undecodable, or inconsistent chunks
+  uint64_t bad_payloads = 0;    // reassembled but undecodable (or not the requested seq_len), or inconsistent chunks
 };
 
 class BatchClient {
@@ -65,12 +69,14 @@ class BatchClient {
   // Non-blocking scan: send the request (re-sent by poll() as needed), later take its page.
   int64_t request_scan(int64_t after_id, int max_tuples);
   std::optional<Batch> take_scan(int64_t request_id);
-  // PER: new priorities |TD error| for the given tuple ids (best effort, one message).
+  // PER: new priorities |TD error| for the given tuple ids (best effort, one message). For
+  // windows, send the window's priority for its first tuple (ids[w * seq_len]).
   void update_priorities(const std::vector<int64_t>& tuple_ids, const std::vector<float>& priorities);
 
   // Takes effect for requests sent from now on (e.g. an annealed demo fraction).
   void set_demo_fraction(float f) { o_.demo_fraction = f; }
   void set_mode(int8_t m) { o_.mode = m; }
+  void set_seq_len(int l) { o_.seq_len = l; }
   const BatchClientOptions& options() const { return o_; }
   const BatchClientStats& stats() const { return stats_; }
   size_t in_flight() const { return pending_.size(); }
@@ -80,6 +86,7 @@ class BatchClient {
   struct Pending {
     batch_request_t req;  // as first sent (n_missing = 0)
     bool scan = false;
+    int32_t seq_len = 1;  // what the decoded batch must say
     double sent_s = 0;
     double last_chunk_s = -1;  // < 0: nothing received yet
     int retries = 0;

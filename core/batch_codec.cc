@@ -3,13 +3,36 @@
 #include <cstring>
 #include <string>
 
+#include "lane/batch_request_t.hpp"
+
 namespace lane {
 
 namespace {
 
 constexpr uint32_t kMagic = 0x3142414cu;  // "LAB1"
-constexpr uint32_t kVersion = 1;
+constexpr uint32_t kVersion = 2;  // 2: seq_len (windows of consecutive tuples)
 constexpr uint64_t kMaxTuples = 1u << 20;
+constexpr int32_t kMaxSeqLen = 1 << 16;  // the codec's bound; the replay serves at most 64
+
+// Windows (seq_len >= 2) hold what the replay promises; anything else is a corrupt payload.
+void check_windows(const Batch& b) {
+  const size_t L = size_t(b.seq_len);
+  if (L < 2) return;
+  if (b.mode != batch_request_t::MODE_UNIFORM && b.mode != batch_request_t::MODE_PRIORITIZED)
+    throw BatchFormatError("batch: windows in scan mode " + std::to_string(b.mode));
+  for (size_t w = 0; w < b.size() / L; ++w) {
+    for (size_t j = 1; j < L; ++j) {
+      const size_t i = w * L + j;
+      if (b.actor_id[i] != b.actor_id[i - 1] || b.episode_id[i] != b.episode_id[i - 1] ||
+          int64_t(b.step[i]) != int64_t(b.step[i - 1]) + 1)
+        throw BatchFormatError("batch: window " + std::to_string(w) + " is not consecutive steps of one episode");
+      if (b.terminal[i - 1] || b.truncated[i - 1])
+        throw BatchFormatError("batch: window " + std::to_string(w) + " goes on after its episode ended");
+      if ((b.is_demo[i] != 0) != (b.is_demo[i - 1] != 0))
+        throw BatchFormatError("batch: window " + std::to_string(w) + " mixes demo and online tuples");
+    }
+  }
+}
 
 class Writer {
  public:
@@ -91,8 +114,9 @@ void Batch::resize(size_t n) {
 }
 
 int Batch::demo_count() const {
+  const size_t L = seq_len > 1 ? size_t(seq_len) : 1;
   int c = 0;
-  for (uint8_t d : is_demo) c += d != 0;
+  for (size_t i = 0; i < is_demo.size(); i += L) c += is_demo[i] != 0;  // first element of each window
   return c;
 }
 
@@ -119,6 +143,7 @@ void encode_batch(const Batch& b, std::vector<uint8_t>& out) {
   w.put(b.width);
   w.put(b.action_dim);
   w.put(b.proprio_dim);
+  w.put(b.seq_len);
   w.put(n);
   w.vec(b.ids);
   w.vec(b.actor_id);
@@ -158,8 +183,13 @@ Batch decode_batch(const uint8_t* data, size_t size) {
   if (b.n_cameras < 0 || b.n_cameras > 16 || b.height < 0 || b.height > 4096 || b.width < 0 ||
       b.width > 4096 || b.action_dim < 0 || b.action_dim > 1024 || b.proprio_dim < 0 || b.proprio_dim > 1024)
     throw BatchFormatError("batch: dimensions out of range");
+  b.seq_len = r.get<int32_t>();
+  if (b.seq_len < 1 || b.seq_len > kMaxSeqLen)
+    throw BatchFormatError("batch: seq_len " + std::to_string(b.seq_len) + " out of range");
   const uint64_t n = r.get<uint64_t>();
   if (n > kMaxTuples) throw BatchFormatError("batch: too many tuples");
+  if (n % uint64_t(b.seq_len) != 0)
+    throw BatchFormatError("batch: " + std::to_string(n) + " tuples are not windows of " + std::to_string(b.seq_len));
   const uint64_t ib = b.image_bytes();
   r.vec(b.ids, n, "ids");
   r.vec(b.actor_id, n, "actor_id");
@@ -178,6 +208,7 @@ Batch decode_batch(const uint8_t* data, size_t size) {
   r.vec(b.is_demo, n, "is_demo");
   r.vec(b.weights, n, "weights");
   if (r.left() != 0) throw BatchFormatError("batch: trailing bytes");
+  check_windows(b);
   return b;
 }
 

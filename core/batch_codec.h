@@ -1,5 +1,6 @@
 // Wire format of one replay batch (LANE_BATCH payload, before chunking): tuples
-// (o, a, o', r, r_dense, terminal, truncated, is_demo, importance weight) with their ids and keys.
+// (o, a, o', r, r_dense, terminal, truncated, is_demo, importance weight) with their ids and keys,
+// either single tuples (seq_len 1) or windows of seq_len consecutive tuples of one episode.
 // Plain value type; encode/decode are pure functions, thread-safe. Little-endian (x86/ARM hosts).
 #pragma once
 
@@ -23,6 +24,12 @@ struct Batch {
   int64_t store_tuples = 0;       // tuples held by the replay when it served the batch
   int32_t n_cameras = 0, height = 0, width = 0;  // images: n_cameras x H x W x 3, HWC uint8
   int32_t action_dim = 0, proprio_dim = 0;
+  // Tuples per window. 1: independent tuples. L >= 2: size() / L windows, window-major (element
+  // j of window w at index w * L + j): consecutive steps of one (actor, episode), all demo or all
+  // online, terminal/truncated only on the last element, o of element j+1 = o' of element j.
+  // A window's importance weight (on each of its elements) is that of the tuple the sampler drew;
+  // its PER priority lives on its first tuple (ids[w * L]).
+  int32_t seq_len = 1;
 
   // Per tuple i (size() entries; arrays of dims are row-major, tuple-major).
   std::vector<int64_t> ids;         // tuple id = records.id of the reached observation o'
@@ -42,17 +49,22 @@ struct Batch {
   std::vector<uint8_t> is_demo;
   std::vector<float> weights;       // importance-sampling weights (1 for uniform / scan)
 
-  size_t size() const { return ids.size(); }
+  size_t size() const { return ids.size(); }  // tuples (windows x seq_len)
+  size_t windows() const { return seq_len > 0 ? size() / size_t(seq_len) : size(); }
   size_t image_bytes() const { return size_t(n_cameras) * height * width * 3; }
   // Resizes every per-tuple array for n tuples with the current dims.
   void resize(size_t n);
+  // Demo tuples (seq_len 1) or demo windows (seq_len >= 2: windows whose tuples are demos; the
+  // replay serves demo_count(B, p_d) of B windows as demo windows).
   int demo_count() const;
 };
 
 std::vector<uint8_t> encode_batch(const Batch& b);
 // The same into `out`, reusing its capacity (a service encoding batch after batch).
 void encode_batch(const Batch& b, std::vector<uint8_t>& out);
-// Throws BatchFormatError on anything inconsistent (bad magic, sizes, truncation).
+// Throws BatchFormatError on anything inconsistent (bad magic, sizes, truncation; for windows:
+// size() not a multiple of seq_len, keys not consecutive steps of one episode, an episode end
+// before the last element, demo and online tuples mixed, a window in a scan mode).
 Batch decode_batch(const uint8_t* data, size_t size);
 inline Batch decode_batch(const std::vector<uint8_t>& v) { return decode_batch(v.data(), v.size()); }
 

@@ -8,6 +8,7 @@
 #include "core/nn/optim.h"
 #include "core/nn/serialize.h"
 #include "learner/sac_losses.h"
+#include "learner/state_blocks.h"
 
 namespace lane::learner {
 
@@ -37,25 +38,6 @@ void stack_rows(const nn::Matf& a, const nn::Matf& b, nn::Matf& out) {
 
 constexpr uint32_t kStateMagic = 0x4b434e4cu;  // "LNCK"
 constexpr uint32_t kStateVersion = 1;
-
-void put_block(std::vector<uint8_t>& out, const std::vector<uint8_t>& b) {
-  uint64_t n = b.size();
-  size_t at = out.size();
-  out.resize(at + 8 + b.size());
-  std::memcpy(out.data() + at, &n, 8);
-  if (n) std::memcpy(out.data() + at + 8, b.data(), b.size());
-}
-
-std::vector<uint8_t> get_block(const std::vector<uint8_t>& in, size_t& at) {
-  uint64_t n;
-  if (in.size() - at < 8) throw nn::FormatError("learner state: truncated");
-  std::memcpy(&n, in.data() + at, 8);
-  at += 8;
-  if (n > in.size() - at) throw nn::FormatError("learner state: truncated block");
-  std::vector<uint8_t> b(in.begin() + long(at), in.begin() + long(at + n));
-  at += size_t(n);
-  return b;
-}
 
 }  // namespace
 

@@ -1,13 +1,18 @@
 // lane-bench-replay: ingest of 2x64x64 step records over LCM (records/s, acked records lost)
 // and batch service (128-tuple batches/s and MB/s through BatchClient), each with an
-// in-process baseline of the same work without LCM (ratio = over LCM / in-process).
-// Run inside scripts/netns. One JSON object per figure per line (CONVENTIONS.md).
+// in-process baseline of the same work without LCM (ratio = over LCM / in-process); and the
+// replay's CPU per batch of windows (seq_len L, batch_size / L windows) against single-tuple
+// batches of as many tuples, in-process. Run inside scripts/netns (`--no-lcm`: only the
+// in-process batch figures, on a store filled directly; publishes nothing).
+// One JSON object per figure per line (CONVENTIONS.md).
+#include <time.h>
 #include <unistd.h>
 
 #include <atomic>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <stdexcept>
 #include <thread>
 
 #include "core/batch_client.h"
@@ -31,6 +36,46 @@ void figure(const char* name, double value, const char* unit, double baseline, l
   std::fflush(stdout);
 }
 
+double cpu_s() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
+}
+
+// CPU ms per built + encoded batch of `size` x seq_len tuples (this thread: the replay's loop).
+double batch_cpu_ms(lane::replay::ReplayStore& store, int size, int seq_len, int n, double* tuples_per_batch) {
+  lane::batch_request_t r{};
+  r.size = size;
+  r.seq_len = seq_len;
+  r.demo_fraction = 0.15f;
+  r.mode = lane::batch_request_t::MODE_PRIORITIZED;
+  std::string err;
+  lane::Batch b;
+  std::vector<uint8_t> payload;
+  size_t tuples = 0;
+  const double t0 = cpu_s();
+  for (int i = 0; i < n; ++i) {
+    r.request_id = i;
+    if (!store.build_batch(r, &b, &err)) throw std::runtime_error(err);
+    lane::encode_batch(b, payload);
+    tuples += b.size();
+  }
+  *tuples_per_batch = double(tuples) / n;
+  return (cpu_s() - t0) * 1e3 / n;
+}
+
+// Windows of seq_len against single tuples, the same number of tuples per batch, same store.
+void window_figures(lane::replay::ReplayStore& store, int batch_size, int seq_len, int n, const std::string& cfg) {
+  const int windows = std::max(1, batch_size / seq_len);
+  double t_single = 0, t_window = 0;
+  const double single = batch_cpu_ms(store, windows * seq_len, 1, n, &t_single);
+  const double window = batch_cpu_ms(store, windows, seq_len, n, &t_window);
+  const std::string c = cfg + ", PER, " + std::to_string(windows) + " windows of " + std::to_string(seq_len) +
+                        " vs " + std::to_string(windows * seq_len) + " single tuples";
+  figure("window_batch_cpu_ms", window, "ms", single, n, c);
+  figure("window_batch_tuples", t_window, "tuples", t_single, n, c);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -49,7 +94,43 @@ int main(int argc, char** argv) {
   app.add_option("--batch-size", batch_size);
   app.add_option("--prefetch", prefetch);
   app.add_option("--dir", dir, "directory for the benchmark DB (default: a fresh temp dir)");
+  int seq_len = 4, cpu_batches = 30;
+  bool no_lcm = false;
+  app.add_option("--seq-len", seq_len, "tuples per window for the window figures")->check(CLI::Range(2, 64));
+  app.add_option("--cpu-batches", cpu_batches, "batches timed for each CPU figure")->check(CLI::Range(1, 100000));
+  app.add_flag("--no-lcm", no_lcm, "only the in-process batch figures (store filled directly; no LCM)");
   return lane::run_cli(app, argc, argv, [&] {
+    if (no_lcm) {
+      if (dir.empty()) {
+        char tmpl[] = "/tmp/lane-bench-replay-XXXXXX";
+        dir = mkdtemp(tmpl);
+      }
+      lane::replay::RecordShape shape;  // 2 x 64 x 64 RGB, action 7
+      shape.proprio_dim = 0;
+      lane::replay::ReplayOptions o;
+      o.db_path = dir + "/lane.db";
+      o.page_size = page_size;
+      o.wal_autocheckpoint_pages = wal_pages;
+      {
+        lane::replay::ReplayStore store(o);
+        for (int64_t i = 0; i < records; ++i) {
+          lane::replay::SyntheticEpisode ep{steps, false, i < 5 * steps};
+          lane::transition_t r = lane::replay::make_record(1, i / steps, static_cast<int32_t>(i % steps), ep, shape);
+          r.actor_epoch = 1;
+          r.record_seq = i;
+          store.submit(std::move(r));
+          if (store.queued() >= static_cast<size_t>(o.commit_records)) store.commit();
+        }
+        store.commit();
+        double unused = 0;
+        batch_cpu_ms(store, batch_size, 1, 3, &unused);  // warm the page cache
+        window_figures(store, batch_size, seq_len, cpu_batches,
+                       "2x64x64 RGB, " + std::to_string(records) + " records, episodes of " + std::to_string(steps) +
+                           ", page_size " + std::to_string(page_size));
+      }
+      std::filesystem::remove_all(dir);
+      return 0;
+    }
     if (std::getenv("LANE_IN_NETNS") == nullptr)
       throw CLI::ValidationError("refusing to publish LCM outside a private namespace: run it via scripts/netns");
     if (dir.empty()) {
@@ -192,6 +273,7 @@ int main(int argc, char** argv) {
     const double bps = got > 0 ? got / batch_s : 0;
     figure("batch_per_s", bps, "1/s", base_batches, got, cfg);
     figure("batch_mb_per_s", got > 0 ? bytes / batch_s / 1e6 : 0, "MB/s", 0, got, cfg);
+    window_figures(*store, batch_size, seq_len, cpu_batches, cfg);
     store.reset();
     std::filesystem::remove_all(dir);
     return stored == records && got == batches ? 0 : 1;

@@ -1,6 +1,7 @@
 // lane-replay-probe: a BatchClient that fetches batches and scans the whole store over LCM and
 // checks them against the synthetic records of lane-replay-testactor (o is step-1 of o', pixel
-// patterns, r_dense = r + bonus, demo count >= ceil(B p_d)). Prints one JSON line; exit 0 = ok.
+// patterns, r_dense = r + bonus, demo count >= ceil(B p_d); with --seq-len L, B windows of L
+// consecutive steps of one episode, an episode end only last). Prints one JSON line; exit 0 = ok.
 #include <cmath>
 #include <cstdio>
 #include <set>
@@ -16,7 +17,7 @@ int main(int argc, char** argv) {
   CLI::App app{"lane-replay-probe: fetch and verify batches from lane-replay", "lane-replay-probe"};
   lane::CommonOptions common;
   lane::add_transport_options(app, common);
-  int batches = 20, size = 32, prefetch = 2;
+  int batches = 20, size = 32, prefetch = 2, seq_len = 1;
   float demo_fraction = 0.25f;
   int64_t expect_tuples = -1;
   bool prioritized = false;
@@ -26,6 +27,7 @@ int main(int argc, char** argv) {
   app.add_option("--prefetch", prefetch);
   app.add_option("--demo-fraction", demo_fraction);
   app.add_flag("--prioritized", prioritized);
+  app.add_option("--seq-len", seq_len, "windows of this many tuples (1: single tuples)")->check(CLI::Range(1, 64));
   app.add_option("--expect-tuples", expect_tuples, "scan must find exactly this many tuples");
   app.add_option("--timeout-s", timeout_s);
   return lane::run_cli(app, argc, argv, [&] {
@@ -38,6 +40,7 @@ int main(int argc, char** argv) {
     bo.prefetch = prefetch;
     bo.demo_fraction = demo_fraction;
     bo.mode = prioritized ? lane::batch_request_t::MODE_PRIORITIZED : lane::batch_request_t::MODE_UNIFORM;
+    bo.seq_len = seq_len;
     lane::BatchClient client(node, bo);
     int bad = 0, got = 0;
     auto check_tuple = [&](const lane::Batch& b, size_t i) {
@@ -52,10 +55,16 @@ int main(int argc, char** argv) {
       auto b = client.take(timeout_s);
       if (!b) break;
       ++got;
-      if (static_cast<int>(b->size()) != size) ++bad;
+      if (static_cast<int>(b->size()) != size * seq_len || b->seq_len != seq_len) ++bad;
       int want = lane::demo_count(size, demo_fraction);
-      if (b->demo_count() < want) ++bad;
-      for (size_t i = 0; i < b->size(); ++i) check_tuple(*b, i);
+      if (b->demo_count() < want) ++bad;  // demo windows when seq_len > 1
+      for (size_t i = 0; i < b->size(); ++i) {
+        check_tuple(*b, i);
+        if (i % size_t(seq_len) == 0) continue;
+        if (b->actor_id[i] != b->actor_id[i - 1] || b->episode_id[i] != b->episode_id[i - 1] ||
+            b->step[i] != b->step[i - 1] + 1 || b->terminal[i - 1] || b->truncated[i - 1])
+          ++bad;
+      }
     }
     int64_t scanned = 0, after = 0;
     std::set<int64_t> seen;

@@ -372,6 +372,22 @@ bool ReplayStore::build_batch(const batch_request_t& q, Batch* b, std::string* e
     *err = "unknown mode " + std::to_string(q.mode);
     return false;
   }
+  const bool sampled = q.mode == batch_request_t::MODE_UNIFORM || q.mode == batch_request_t::MODE_PRIORITIZED;
+  if (q.seq_len < 0 || q.seq_len > batch_request_t::MAX_SEQ_LEN) {
+    *err = "seq_len " + std::to_string(q.seq_len) + " outside [0, " +
+           std::to_string(int(batch_request_t::MAX_SEQ_LEN)) + "]";
+    return false;
+  }
+  const int L = std::max(1, q.seq_len);
+  if (L > 1 && !sampled) {
+    *err = "seq_len " + std::to_string(q.seq_len) + " in scan mode " + std::to_string(q.mode);
+    return false;
+  }
+  if (int64_t(q.size) * L > o_.max_batch) {
+    *err = std::to_string(q.size) + " windows of " + std::to_string(L) + " tuples exceed " +
+           std::to_string(o_.max_batch) + " tuples";
+    return false;
+  }
   {  // a fresh header, but keep the image buffers (no page faults for every batch)
     std::vector<uint8_t> obs = std::move(b->obs), next_obs = std::move(b->next_obs);
     *b = Batch();
@@ -380,6 +396,7 @@ bool ReplayStore::build_batch(const batch_request_t& q, Batch* b, std::string* e
   }
   b->request_id = q.request_id;
   b->mode = q.mode;
+  b->seq_len = L;
   b->n_cameras = std::max(0, shape_.n_cameras);
   b->height = std::max(0, shape_.height);
   b->width = std::max(0, shape_.width);
@@ -403,14 +420,20 @@ bool ReplayStore::build_batch(const batch_request_t& q, Batch* b, std::string* e
     spec.demo_fraction = q.demo_fraction >= 0 ? std::min(1.0, double(q.demo_fraction)) : current_demo_fraction();
     spec.prioritized = q.mode == batch_request_t::MODE_PRIORITIZED;
     spec.beta = o_.per_beta;
+    spec.seq_len = L;
     Sampled s = sample_tuples(index_, spec, rng_);
     ids = std::move(s.ids);
     weights = std::move(s.weights);
     b->demo_fraction = static_cast<float>(spec.demo_fraction);
     ++c_.batches_built;
+    if (L > 1) {
+      ++c_.window_batches_built;
+      c_.window_redraws += uint64_t(s.redraws);
+      c_.windows_missing += uint64_t(s.missing);
+    }
   }
   b->resize(ids.size());
-  ReadTransaction snapshot(rdb_.db());  // one read snapshot for the 2 x size image loads
+  ReadTransaction snapshot(rdb_.db());  // one read snapshot for the image loads
   const size_t ib = b->image_bytes();
   const size_t ad = size_t(b->action_dim), pd = size_t(b->proprio_dim);
   for (size_t i = 0; i < ids.size(); ++i) {
@@ -423,7 +446,14 @@ bool ReplayStore::build_batch(const batch_request_t& q, Batch* b, std::string* e
     b->episode_id[i] = m->key.episode_id;
     b->step[i] = m->key.step;
     if (!keys_only) {
-      load_obs(t->prev_id, &b->obs[i * ib], pd ? &b->proprio[i * pd] : nullptr);
+      // Inside a window o is the previous element's o': copied, not read again (L + 1 record
+      // reads per window instead of 2 L).
+      if (i % size_t(L) != 0 && t->prev_id == ids[i - 1]) {
+        std::memcpy(&b->obs[i * ib], &b->next_obs[(i - 1) * ib], ib);
+        if (pd) std::memcpy(&b->proprio[i * pd], &b->next_proprio[(i - 1) * pd], pd * sizeof(float));
+      } else {
+        load_obs(t->prev_id, &b->obs[i * ib], pd ? &b->proprio[i * pd] : nullptr);
+      }
       load_obs(id, &b->next_obs[i * ib], pd ? &b->next_proprio[i * pd] : nullptr);
     }
     for (size_t j = 0; j < ad; ++j) b->actions[i * ad + j] = j < m->action.size() ? m->action[j] : 0.0f;

@@ -41,6 +41,9 @@ struct StoreCounters {
   uint64_t priority_updates = 0, priority_unknown = 0;
   uint64_t demos_imported = 0;
   uint64_t batches_built = 0, scans_built = 0;
+  uint64_t window_batches_built = 0;  // batches of windows (seq_len >= 2), also in batches_built
+  uint64_t window_redraws = 0;        // draws around which no window fitted (drawn again)
+  uint64_t windows_missing = 0;       // windows left out of a batch after every redraw failed
   uint64_t rejected() const {
     return rejected_image + rejected_non_finite + rejected_action + rejected_proprio + rejected_key +
            rejected_stale_epoch;
@@ -71,7 +74,10 @@ class ReplayStore {
   void apply_bonus(const bonus_t& m);
   void apply_priorities(const priority_update_t& m);
 
-  // Builds the batch a request asks for. False (and *err) for an invalid request.
+  // Builds the batch a request asks for: single tuples, or (seq_len >= 2) windows of seq_len
+  // consecutive tuples (sampler.h). False (and *err) for an invalid request: size outside
+  // [1, max_batch], an unknown mode, seq_len outside [0, MAX_SEQ_LEN], seq_len >= 2 with a scan
+  // mode, or size * seq_len > max_batch.
   bool build_batch(const batch_request_t& req, Batch* out, std::string* err);
   // p_d used when a request leaves it to the replay (< 0): annealed or fixed.
   double current_demo_fraction() const;

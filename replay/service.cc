@@ -1,5 +1,7 @@
 #include "replay/service.h"
 
+#include <spdlog/spdlog.h>
+
 #include <algorithm>
 #include <cmath>
 
@@ -12,6 +14,17 @@
 #include "lane/transition_t.hpp"
 
 namespace lane::replay {
+
+namespace {
+
+// A client name from the bus, safe for one log line (bounded, no control characters).
+std::string printable(const std::string& s) {
+  std::string out;
+  for (char c : s.substr(0, 64)) out += (c >= 0x20 && c < 0x7f) ? c : '?';
+  return out;
+}
+
+}  // namespace
 
 ReplayService::ReplayService(Node& node, ReplayStore& store)
     : node_(node), store_(store), hb_(node, "replay"), start_s_(mono_s()) {
@@ -134,6 +147,15 @@ void ReplayService::serve(const batch_request_t& q) {
   std::string err;
   if (!store_.build_batch(q, &batch_, &err)) {
     ++c_.bad_requests;
+    // One line when the reason changes (else once a minute), at most one a second: a broken or
+    // hostile client re-sending its request cannot flood the log. The count is in LANE_STATS.
+    const double now = mono_s();
+    if (now - last_bad_log_s_ >= 1.0 && (err != last_bad_request_ || now - last_bad_log_s_ >= 60.0)) {
+      spdlog::warn("bad batch request {} from '{}': {} ({} bad requests so far)", q.request_id, printable(q.client),
+                   err, c_.bad_requests);
+      last_bad_request_ = err;
+      last_bad_log_s_ = now;
+    }
     return;
   }
   std::vector<uint8_t> payload = std::move(spare_);
@@ -171,6 +193,9 @@ std::vector<std::pair<std::string, double>> ReplayService::stats() const {
       {"demos_imported", double(c.demos_imported)},
       {"demo_fraction", store_.current_demo_fraction()},
       {"batches_served", double(c_.batches_served)},
+      {"window_batches", double(c.window_batches_built)},
+      {"window_redraws", double(c.window_redraws)},
+      {"windows_missing", double(c.windows_missing)},
       {"chunks_sent", double(c_.chunks_sent)},
       {"chunks_resent", double(c_.chunks_resent)},
       {"bad_requests", double(c_.bad_requests)},

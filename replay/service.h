@@ -52,6 +52,8 @@ class ReplayService {
   std::vector<uint8_t> spare_;   // an evicted payload's buffer, encoded into next
   ServiceCounters c_;
   double last_ack_s_ = 0, last_stats_s_ = 0, start_s_;
+  std::string last_bad_request_;  // why the last bad request was refused (its log line)
+  double last_bad_log_s_ = -1e9;
 };
 
 }  // namespace lane::replay

@@ -1,6 +1,8 @@
 #include "replay/tuple_index.h"
 
 #include <algorithm>
+#include <climits>
+#include <cstddef>
 
 namespace lane::replay {
 
@@ -116,6 +118,40 @@ bool TupleIndex::set_priority(int64_t id, double priority) {
   it->second.priority = priority;
   max_priority_ = std::max(max_priority_, priority);
   (it->second.demo ? demo_ : online_).tree().set(it->second.slot, leaf_(priority));
+  return true;
+}
+
+bool TupleIndex::window(int64_t id, int len, std::vector<int64_t>* out) const {
+  auto t = tuples_.find(id);
+  const RecordMeta* m = record(id);
+  if (t == tuples_.end() || !m || len < 1) return false;
+  const RecordKey k = m->key;
+  const bool demo = t->second.demo;
+  // The tuple reaching step s of k's episode, in the same set; -1 when not stored.
+  auto at = [&](int64_t s) -> int64_t {
+    if (s < 1 || s > INT32_MAX) return -1;  // a tuple reaches step >= 1
+    int64_t r = find(RecordKey{k.actor_id, k.episode_id, static_cast<int32_t>(s)});
+    if (r < 0) return -1;
+    auto u = tuples_.find(r);
+    return u != tuples_.end() && u->second.demo == demo ? r : -1;
+  };
+  const size_t base = out->size();
+  out->push_back(id);
+  int ahead = 1;  // tuples from k on
+  for (; ahead < len; ++ahead) {
+    int64_t n = at(int64_t(k.step) + ahead);
+    if (n < 0) break;
+    out->push_back(n);
+  }
+  const int back = len - ahead;  // the run ends sooner: start this much before k
+  for (int b = 1; b <= back; ++b) {
+    int64_t p = at(int64_t(k.step) - b);
+    if (p < 0) {
+      out->resize(base);
+      return false;
+    }
+    out->insert(out->begin() + std::ptrdiff_t(base), p);
+  }
   return true;
 }
 

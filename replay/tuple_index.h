@@ -83,6 +83,13 @@ class TupleIndex {
   int64_t find(const RecordKey& k) const;  // record id or -1
   const Tuple* tuple(int64_t id) const;
   bool set_priority(int64_t tuple_id, double priority);
+  // A window of `len` tuples around tuple `id`: appends the ids of len tuples with consecutive
+  // steps k+1..k+len of id's (actor, episode), all stored and in id's set (demo or online), that
+  // include id. It starts at id or, when the contiguous run of stored tuples from id on ends
+  // sooner, as much earlier as the run ends after it (the window then ends on the run's last
+  // tuple). False (nothing appended) when the run around id is shorter than len. A tuple never
+  // follows an episode end, so a terminal / truncated tuple can only be a window's last.
+  bool window(int64_t id, int len, std::vector<int64_t>* out) const;
   // Tuple ids > after_id in id order, at most n; *end = nothing after the last returned.
   std::vector<int64_t> scan(int64_t after_id, size_t n, bool* end) const;
   // The same over the tuples whose reached record's bonus is from a model older than

@@ -466,7 +466,9 @@ void Activation<T>::forward(CMap<T> x, Mat<T>& y, Cache<T>&) const {
     auto ya = y.middleCols(b, e - b).array();
     switch (act_) {
       case Act::kRelu: ya = xa.max(T(0)); break;
-      case Act::kElu: ya = (xa > T(0)).select(xa, xa.exp() - T(1)); break;
+      // max(x, 0) + (exp(min(x, 0)) - 1): ELU in SIMD ops only (Eigen's select is scalar and
+      // took libm's expf on every element); exact for x > 0, since exp(0) - 1 is 0.
+      case Act::kElu: ya = xa.max(T(0)) + (xa.min(T(0)).exp() - T(1)); break;
       case Act::kTanh: ya = xa.tanh(); break;
       default: ya = xa; break;
     }
@@ -483,7 +485,7 @@ void Activation<T>::backward(CMap<T>, const Mat<T>& y, const Mat<T>& dy, Mat<T>*
     auto da = dx->middleCols(b, e - b).array();
     switch (act_) {
       case Act::kRelu: da = (ya > T(0)).select(ga, T(0)); break;
-      case Act::kElu: da = (ya > T(0)).select(ga, ga * (ya + T(1))); break;
+      case Act::kElu: da = ga * (ya.min(T(0)) + T(1)); break;  // 1 for y > 0, else y + 1 = exp(x)
       case Act::kTanh: da = ga * (T(1) - ya.square()); break;
       default: da = ga; break;
     }

@@ -81,6 +81,8 @@ inline std::map<std::string, std::vector<uint8_t>> all_samples() {
   r.demo_fraction = 0.25f;
   r.mode = batch_request_t::MODE_PRIORITIZED;
   r.scan_after_id = 0;
+  r.bonus_below = 0;
+  r.seq_len = 0;
   r.n_missing = 2;
   r.missing = {3, 9};
   s["batch_request_t"] = encode(r);

@@ -9,3 +9,5 @@ lane_add_test(lane_policy_onnx_test SOURCES policy_onnx_test.cc DEPS lane_policy
 target_include_directories(lane_policy_onnx_test PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_compile_definitions(lane_policy_onnx_test PRIVATE LANE_EXPORT_POLICY_BIN="$<TARGET_FILE:lane-export-policy>")
 add_dependencies(lane_policy_onnx_test lane-export-policy)
+# TD-MPC / MoDem (issue 25): the planner, the model's losses and gradients, and the point reach.
+lane_add_test(lane_tdmpc_test SOURCES mppi_test.cc tdmpc_test.cc tdmpc_point_reach_test.cc DEPS lane_learner_tdmpc TIMEOUT 240)

@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Multi-process replay test over real LCM (run inside scripts/netns): lane-replay, two lossy
 # test actors (own drops, duplicates, reordering) plus 5% real UDP packet loss (iptables), then a
-# probe that fetches batches (re-requesting lost chunks) and scans every tuple. Checks that every
-# record is stored exactly once and every tuple is consistent.
+# probe that fetches batches (re-requesting lost chunks), windows of consecutive tuples, and scans
+# every tuple. Checks that every record is stored exactly once and every tuple is consistent.
 set -euo pipefail
 B=${LANE_BIN:?}
 [ "${LANE_IN_NETNS:-}" = 1 ] || { echo "run inside scripts/netns" >&2; exit 1; }
@@ -21,6 +21,8 @@ wait $A2
 # 3 demo episodes of 20 records -> 57 tuples; 2 x 30 episodes of 40 records -> 2340 tuples.
 $B/lane-replay-probe --batches 20 --size 64 --demo-fraction 0.25 --expect-tuples $((57 + 2340)) --timeout-s 30
 $B/lane-replay-probe --batches 10 --size 64 --demo-fraction 0.25 --prioritized --timeout-s 30
+# Windows of 5 consecutive tuples (TD-MPC sequences): 16 x 5 tuples a batch, 4 demo windows.
+$B/lane-replay-probe --batches 10 --size 16 --seq-len 5 --demo-fraction 0.25 --prioritized --timeout-s 30
 kill -TERM $R
 wait $R
 read -r n distinct demos < <(sqlite3 -separator ' ' "$D/lane.db" \
