@@ -37,12 +37,15 @@ struct TdmpcConfig {
 // B sequences of H steps (window-major from the replay). obs: H + 1 arrays (t = 0..H) of
 // B x image_bytes (cameras stacked HWC; empty from state); proprio: H + 1 of (P, B); action,
 // reward, not_done: H of (A, B), (1, B), (1, B) (not_done = 1 - terminal of step t);
-// weight (1, B): PER importance weights.
+// weight (1, B): PER importance weights; ids: the replay's tuple ids, window-major (H per window;
+// empty when not from the replay); demos: demo windows.
 struct SeqBatch {
   int size = 0;
   std::vector<std::vector<uint8_t>> obs;
   std::vector<nn::Matf> proprio, action, reward, not_done;
   nn::Matf weight;
+  std::vector<int64_t> ids;
+  int demos = 0;
   int horizon() const { return int(action.size()); }
 };
 

@@ -8,6 +8,7 @@
 #include "../nn/gradcheck.h"
 #include "core/nn/optim.h"
 #include "learner/tdmpc_agent.h"
+#include "learner/tdmpc_batch.h"
 
 namespace lane::learner {
 namespace {
@@ -295,6 +296,63 @@ TEST(Tdmpc, AgentUpdatesFromPixelsAndRestoresItsState) {
   TdmpcAgent d(other);
   EXPECT_THROW(d.load_state(a.save_state()), nn::FormatError);
   EXPECT_EQ(a.update(random_seq_batch(c, 21)).loss, b.update(random_seq_batch(c, 21)).loss);
+}
+
+// Two windows of H = 2 from the replay's window-major layout, with two 2 x 2 cameras: s_t is
+// element t's o (t < H) and the last element's o' (t = H); the weight is the first element's.
+TEST(Tdmpc, WindowBatchBecomesSequences) {
+  TdmpcSpec spec = tiny_spec(false);
+  spec.obs.n_cameras = 2;
+  spec.obs.height = spec.obs.width = 2;
+  Batch b;
+  b.seq_len = 2;
+  b.n_cameras = 2, b.height = 2, b.width = 2, b.action_dim = 2, b.proprio_dim = 3;
+  b.resize(4);
+  const size_t img = 2 * 2 * 2 * 3;
+  for (size_t k = 0; k < 4; ++k) {
+    b.ids[k] = int64_t(100 + k);
+    b.episode_id[k] = int64_t(k / 2), b.step[k] = int32_t(k % 2 + 1);
+    for (size_t p = 0; p < img; ++p) b.obs[k * img + p] = uint8_t(10 * k + (p < img / 2 ? 0 : 1)),
+                                     b.next_obs[k * img + p] = uint8_t(10 * k + 5);
+    for (size_t j = 0; j < 3; ++j) b.proprio[k * 3 + j] = float(k), b.next_proprio[k * 3 + j] = float(k) + 0.5f;
+    b.actions[k * 2] = 0.1f * float(k), b.actions[k * 2 + 1] = -0.1f * float(k);
+    b.reward_dense[k] = float(k), b.weights[k] = k % 2 ? 0.25f : 0.5f + 0.1f * float(k);
+  }
+  b.terminal[3] = 1;
+  b.is_demo[0] = b.is_demo[1] = 1;
+  SeqBatch s;
+  std::string why;
+  ASSERT_TRUE(from_window_batch(b, spec, 2, s, &why)) << why;
+  ASSERT_EQ(s.size, 2);
+  ASSERT_EQ(s.horizon(), 2);
+  ASSERT_EQ(s.obs.size(), 3u);
+  EXPECT_EQ(s.demos, 1);
+  EXPECT_EQ(s.ids, b.ids);
+  EXPECT_FLOAT_EQ(s.weight(0, 0), 0.5f);  // element 0's, not element 1's 0.25
+  EXPECT_FLOAT_EQ(s.weight(0, 1), 0.7f);  // element 2's
+  // window 1 (elements 2, 3): s_0 = o of 2, s_1 = o of 3, s_2 = o' of 3
+  EXPECT_FLOAT_EQ(s.proprio[0](0, 1), 2.f);
+  EXPECT_FLOAT_EQ(s.proprio[1](0, 1), 3.f);
+  EXPECT_FLOAT_EQ(s.proprio[2](0, 1), 3.5f);
+  EXPECT_FLOAT_EQ(s.action[1](1, 1), -0.3f);
+  EXPECT_FLOAT_EQ(s.reward[1](0, 1), 3.f);
+  EXPECT_FLOAT_EQ(s.not_done[1](0, 1), 0.f);
+  EXPECT_FLOAT_EQ(s.not_done[0](0, 1), 1.f);
+  // images stacked HWC: pixel 0 of window 1 at s_1 is camera 0's byte (30) then camera 1's (31)
+  const size_t off = img;  // window 1
+  EXPECT_EQ(s.obs[1][off + 0], 30);
+  EXPECT_EQ(s.obs[1][off + 3], 31);
+  EXPECT_EQ(s.obs[2][off + 0], 35);
+  EXPECT_EQ(s.obs[0][0], 0);
+  // Refused: another window length, NaN, an action outside [-1, 1].
+  EXPECT_FALSE(from_window_batch(b, spec, 3, s, &why));
+  EXPECT_NE(why.find("windows of 2"), std::string::npos) << why;
+  Batch bad = b;
+  bad.proprio[5] = std::nanf("");
+  EXPECT_FALSE(from_window_batch(bad, spec, 2, s, &why));
+  bad = b;
+  bad.actions[0] = 2.f;
+  EXPECT_FALSE(from_window_batch(bad, spec, 2, s, &why));
 }
 
 }  // namespace
