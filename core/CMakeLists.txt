@@ -8,5 +8,6 @@ add_subdirectory(nn)
 # hand-written protobuf, so no ONNX or OpenCV dependency here (tests verify it with OpenCV DNN).
 lane_add_library(lane_policy SOURCES policy.cc policy_transfer.cc policy_onnx.cc DEPS lane_nn lane_core)
 # lane_tdmpc: TD-MPC's latent world model (core/tdmpc_model.h) and the MPPI planner over it
-# (core/mppi.h); linked by the learner (training) and the actor (planning).
-lane_add_library(lane_tdmpc SOURCES mppi.cc tdmpc_model.cc DEPS lane_nn lane_policy)
+# (core/mppi.h), the model's LNTM bytes, and TdmpcPolicy (core/tdmpc_policy.h), what a planning
+# actor runs; linked by the learner (training) and the actor (planning).
+lane_add_library(lane_tdmpc SOURCES mppi.cc tdmpc_model.cc tdmpc_policy.cc DEPS lane_nn lane_policy)

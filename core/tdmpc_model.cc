@@ -4,6 +4,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
+#include <stdexcept>
+#include <string>
+
+#include "core/nn/serialize.h"
 
 namespace lane {
 
@@ -164,6 +169,145 @@ void TdmpcModel<T>::encode_backward(const nn::Mat<T>& dz, EncodeWs& ws) {
   ws.dsum = *fuse_.backward(dz, ws.fuse, true);
   if (s_.obs.proprio_dim > 0) state_.backward(ws.dsum, ws.state, false);
   conv_.backward(ws.dsum, ws.conv, false);
+}
+
+// ---- bytes (the learner -> actor model transfer)
+
+namespace {
+
+constexpr uint32_t kModelMagic = 0x4d544e4cu;  // "LNTM"
+// Bounds that keep a forged spec from asking for gigabytes of scratch at act() time: the widest
+// conv layer's buffers (its output, or its 3x3 patches) per observation, in floats.
+constexpr int64_t kMaxConvBuffer = int64_t(1) << 26;
+
+template <class V>
+void put(std::vector<uint8_t>& out, V v) {
+  const size_t at = out.size();
+  out.resize(at + sizeof v);
+  std::memcpy(out.data() + at, &v, sizeof v);
+}
+
+struct Reader {
+  const uint8_t* p;
+  size_t n, at = 0;
+  template <class V>
+  V get() {
+    V v;
+    if (sizeof v > n - at) throw nn::FormatError("tdmpc model: truncated payload at byte " + std::to_string(at));
+    std::memcpy(&v, p + at, sizeof v);
+    at += sizeof v;
+    return v;
+  }
+};
+
+[[noreturn]] void bad_spec(const std::string& what) { throw nn::FormatError("tdmpc model: bad spec: " + what); }
+
+void check_spec(const TdmpcSpec& t) {
+  const PolicySpec& s = t.obs;
+  auto in = [](int64_t v, int64_t lo, int64_t hi) { return v >= lo && v <= hi; };
+  if (!in(s.n_cameras, 0, 8)) bad_spec("n_cameras " + std::to_string(s.n_cameras) + " not in [0, 8]");
+  if (s.pixels() && (!in(s.height, 3, 1024) || !in(s.width, 3, 1024)))
+    bad_spec("image " + std::to_string(s.height) + "x" + std::to_string(s.width) + " not in [3, 1024]^2");
+  if (!in(s.proprio_dim, 0, 4096)) bad_spec("proprio_dim " + std::to_string(s.proprio_dim) + " not in [0, 4096]");
+  if (!in(s.action_dim, 1, 64)) bad_spec("action_dim " + std::to_string(s.action_dim) + " not in [1, 64]");
+  if (!in(s.filters, 1, 1024)) bad_spec("filters " + std::to_string(s.filters) + " not in [1, 1024]");
+  for (int32_t st : s.strides)
+    if (!in(st, 1, 4)) bad_spec("stride " + std::to_string(st) + " not in [1, 4]");
+  // Not used by the TOLD model, but part of the spec (it round-trips whole): bounded all the same.
+  if (!in(s.feature_dim, 1, 4096) || !in(s.hidden, 1, 16384) || !in(s.hidden_layers, 0, 16))
+    bad_spec("feature_dim, hidden or hidden_layers out of range");
+  for (float f : {s.log_std_min, s.log_std_max, s.pixel_scale, s.pixel_offset})
+    if (!std::isfinite(f)) bad_spec("a non-finite float field");
+  if (!in(t.latent_dim, 1, 4096)) bad_spec("latent_dim " + std::to_string(t.latent_dim) + " not in [1, 4096]");
+  if (!in(t.enc_dim, 1, 16384) || !in(t.mlp_dim, 1, 16384)) bad_spec("enc_dim or mlp_dim not in [1, 16384]");
+  if (!s.pixels() && s.proprio_dim < 1) bad_spec("no cameras and no proprio");
+  if (tdmpc_param_count(t) < 1) bad_spec("image too small for the convs");
+}
+
+}  // namespace
+
+int64_t tdmpc_param_count(const TdmpcSpec& t) {
+  const PolicySpec& s = t.obs;
+  const int64_t L = t.latent_dim, A = s.action_dim, M = t.mlp_dim, E = t.enc_dim, P = s.proprio_dim;
+  auto lin = [](int64_t in, int64_t out) { return in * out + out; };
+  int64_t n = 0;
+  if (s.pixels()) {
+    int64_t h = s.height, w = s.width, c = s.image_channels();
+    for (int32_t st : s.strides) {
+      if (h < 3 || w < 3 || st < 1) return 0;
+      h = (h - 3) / st + 1, w = (w - 3) / st + 1;
+      n += lin(9 * c, s.filters) + 2 * int64_t(s.filters);  // conv, LayerNorm over channels
+      c = s.filters;
+    }
+    n += lin(h * w * c, L) + lin(L, E) + lin(E, L);  // flatten -> latent, fuse
+  }
+  if (P > 0) n += lin(P, E) + lin(E, L);
+  n += lin(L + A, M) + lin(M, M) + lin(M, L);                  // dynamics
+  n += lin(L + A, M) + lin(M, M) + lin(M, 1);                  // reward
+  n += 2 * (lin(L + A, M) + 2 * M + lin(M, M) + lin(M, 1));    // Q1, Q2
+  n += lin(L, M) + lin(M, M) + lin(M, A);                      // pi
+  return n;
+}
+
+std::vector<uint8_t> encode_tdmpc_model(const TdmpcSpec& t, TdmpcModel<float>& m) {
+  if (!(t == m.spec())) throw std::invalid_argument("encode_tdmpc_model: the spec is not the model's");
+  const PolicySpec& s = t.obs;
+  std::vector<uint8_t> out;
+  put(out, kModelMagic);
+  put(out, kTdmpcModelFormatVersion);
+  for (int32_t v : {s.n_cameras, s.height, s.width, s.proprio_dim, s.action_dim, s.filters, s.feature_dim,
+                    s.hidden, s.hidden_layers, int32_t(s.strides.size())})
+    put(out, v);
+  for (int32_t st : s.strides) put(out, st);
+  for (float f : {s.log_std_min, s.log_std_max, s.pixel_scale, s.pixel_offset}) put(out, f);
+  for (int32_t v : {t.latent_dim, t.enc_dim, t.mlp_dim}) put(out, v);
+  const std::vector<uint8_t> params = nn::serialize_params(m.params());
+  put(out, uint64_t(params.size()));
+  out.insert(out.end(), params.begin(), params.end());
+  return out;
+}
+
+TdmpcModel<float> decode_tdmpc_model(const uint8_t* data, size_t size) {
+  Reader r{data, size};
+  if (r.get<uint32_t>() != kModelMagic) throw nn::FormatError("tdmpc model: bad magic (not an LNTM payload)");
+  const uint32_t version = r.get<uint32_t>();
+  if (version != kTdmpcModelFormatVersion)
+    throw nn::FormatError("tdmpc model: format version " + std::to_string(version) + ", this build reads " +
+                          std::to_string(kTdmpcModelFormatVersion));
+  TdmpcSpec t;
+  PolicySpec& s = t.obs;
+  for (int32_t* v : {&s.n_cameras, &s.height, &s.width, &s.proprio_dim, &s.action_dim, &s.filters, &s.feature_dim,
+                     &s.hidden, &s.hidden_layers})
+    *v = r.get<int32_t>();
+  const int32_t n_strides = r.get<int32_t>();
+  if (n_strides < 0 || n_strides > 16) bad_spec("stride count " + std::to_string(n_strides) + " not in [0, 16]");
+  s.strides.resize(size_t(n_strides));
+  for (auto& st : s.strides) st = r.get<int32_t>();
+  for (float* f : {&s.log_std_min, &s.log_std_max, &s.pixel_scale, &s.pixel_offset}) *f = r.get<float>();
+  for (int32_t* v : {&t.latent_dim, &t.enc_dim, &t.mlp_dim}) *v = r.get<int32_t>();
+  check_spec(t);
+  if (s.pixels()) {  // the widest conv's output and patch buffers, per observation
+    int64_t h = s.height, w = s.width, c = s.image_channels();
+    for (int32_t st : s.strides) {
+      h = (h - 3) / st + 1, w = (w - 3) / st + 1;
+      if (h * w * std::max<int64_t>(s.filters, 9 * c) > kMaxConvBuffer) bad_spec("conv buffers too large");
+      c = s.filters;
+    }
+    if (s.strides.empty() && int64_t(s.height) * s.width * c > kMaxConvBuffer) bad_spec("image too large");
+  }
+  const uint64_t n = r.get<uint64_t>();
+  if (n != size - r.at)
+    throw nn::FormatError("tdmpc model: parameter blob of " + std::to_string(n) + " bytes, " +
+                          std::to_string(size - r.at) + " present");
+  // Every float takes 4 bytes of the blob: a spec whose parameters cannot be in the bytes that
+  // came with it is refused before the model is built (so before anything is allocated for it).
+  const int64_t count = tdmpc_param_count(t);
+  if (uint64_t(count) > n / 4)
+    throw nn::FormatError("tdmpc model: the spec needs " + std::to_string(count) + " floats, the blob has " +
+                          std::to_string(n) + " bytes");
+  TdmpcModel<float> m(t);
+  nn::deserialize_params(data + r.at, size_t(n), m.params());
+  return m;
 }
 
 // ---- planning adapter

@@ -12,6 +12,7 @@
 // the caller's workspace), backward passes accumulate gradients; not thread-safe for backward.
 #pragma once
 
+#include <cstdint>
 #include <random>
 #include <string>
 #include <vector>
@@ -104,6 +105,24 @@ class TdmpcPlanningModel : public PlanningModel {
   nn::Matf za_, eps_, a_;
   nn::Sequential<float>::Workspace ws_d_, ws_r_, ws_q1_, ws_q2_, ws_pi_;
 };
+
+// The online model as bytes (what the learner publishes to planning actors; not the EMA target).
+// Layout (little-endian): "LNTM" | u32 version (=1) | every TdmpcSpec field: i32 n_cameras,
+// height, width, proprio_dim, action_dim, filters, feature_dim, hidden, hidden_layers, n_strides,
+// n_strides x i32 stride, f32 log_std_min, log_std_max, pixel_scale, pixel_offset, i32 latent_dim,
+// enc_dim, mlp_dim | u64 n | n bytes of nn::serialize_params(model.params()) (a model built with
+// the default prefix ""). Throws std::invalid_argument when spec != model.spec().
+constexpr uint32_t kTdmpcModelFormatVersion = 1;
+std::vector<uint8_t> encode_tdmpc_model(const TdmpcSpec& spec, TdmpcModel<float>& model);
+// Builds the model from the spec in the bytes and loads its parameters. Hostile bytes are
+// expected: every length and field is bounded (image side <= 1024, widths <= 16384, ...) and the
+// spec's parameter count must fit in the bytes that came with it before anything is allocated, so
+// a forged spec cannot allocate more than the message's own size. Throws nn::FormatError (one
+// line) on anything inconsistent; nothing half-loaded is returned.
+TdmpcModel<float> decode_tdmpc_model(const uint8_t* data, size_t size);
+inline TdmpcModel<float> decode_tdmpc_model(const std::vector<uint8_t>& b) { return decode_tdmpc_model(b.data(), b.size()); }
+// The number of floats in a TdmpcModel of this spec (0 when the spec's convs do not fit the image).
+int64_t tdmpc_param_count(const TdmpcSpec& s);
 
 extern template class TdmpcModel<float>;
 extern template class TdmpcModel<double>;

@@ -70,6 +70,27 @@ void EmbedModel<T>::decode(const MatT& z, MatT& w_hat) const {
 }
 
 template <class T>
+void EmbedModel<T>::predict_mean(const MatT& z, const MatT& a, MatT& z_next, EncodeWorkspace& ws) const {
+  const Eigen::Index k = spec_.latent_dim, na = spec_.action_dim, n = z.cols();
+  if (z.rows() != k || a.rows() != na || a.cols() != n) throw nn::ShapeError("EmbedModel::predict_mean: shapes");
+  const bool ll = spec_.dynamics == Dynamics::kLocallyLinear;
+  MatT zin;
+  if (!ll) nn::concat_features<T>(z, a, zin);
+  const MatT& mout = trans_.forward(ll ? z : zin, ws.ws);
+  z_next.resize(k, n);
+  for (Eigen::Index b = 0; b < n; ++b) {
+    if (!ll) {
+      z_next.col(b) = z.col(b) + mout.col(b);
+      continue;
+    }
+    // A z = z + u (v . z), without forming A.
+    const auto u = mout.col(b).segment(0, k), v = mout.col(b).segment(k, k);
+    const Eigen::Map<const KMat<T>> bm(mout.col(b).data() + 2 * k, k, na);
+    z_next.col(b) = z.col(b) + u * v.dot(z.col(b)) + bm * a.col(b) + mout.col(b).segment(2 * k + k * na, k);
+  }
+}
+
+template <class T>
 LossTerms EmbedModel<T>::loss(const MatT& w, const MatT& a, const MatT& w_next, const MatT& eps,
                               const LossWeights& lw, bool backward) {
   const Eigen::Index k = spec_.latent_dim, na = spec_.action_dim, n = w.cols();

@@ -67,6 +67,10 @@ class EmbedModel {
   void encode(nn::CMap<T> w, MatT& mu, MatT& log_std, EncodeWorkspace& ws) const;
   // Decoder on a latent batch.
   void decode(const MatT& z, MatT& w_hat) const;
+  // The transition's mean prediction for latent points z (latent_dim, B) and actions a: Eq. 4-5's
+  // A z + B a + c with (A, B, c) = M(z), A = I + u v^T (the non-linear ablation: z + f(z, a)).
+  // For planning in the latent space (the E2C baseline, embedder/e2c.h).
+  void predict_mean(const MatT& z, const MatT& a, MatT& z_next, EncodeWorkspace& ws) const;
 
   // Loss of Eq. 9 on a batch of transitions (w, a, w'), with the reparameterization noise eps
   // (latent_dim, B) for z = mu + sigma * eps. With backward, accumulates dL/dparams (call

@@ -1,5 +1,6 @@
 lane_add_test(lane_embedder_test
   SOURCES test_kl.cc test_model.cc test_features.cc test_relabel.cc test_service.cc test_collapse_guard.cc test_tools.cc
+          test_e2c.cc
   DEPS lane_embedder lane_replay TIMEOUT 240)
 # The point-maze acceptance check trains two models (~3 min on one core): its own ctest entry, so
 # it runs beside the rest of the suite.
