@@ -64,25 +64,6 @@ namespace {
 
 constexpr uint32_t kMagic = 0x4c504e4cu;  // "LNPL"
 
-template <class T>
-void put(std::vector<uint8_t>& out, T v) {
-  size_t at = out.size();
-  out.resize(at + sizeof v);
-  std::memcpy(out.data() + at, &v, sizeof v);
-}
-
-struct Reader {
-  const uint8_t* p;
-  size_t n, at = 0;
-  template <class T>
-  T get() {
-    T v;
-    if (sizeof v > n - at) throw nn::FormatError("policy: truncated payload");
-    std::memcpy(&v, p + at, sizeof v);
-    at += sizeof v;
-    return v;
-  }
-};
 
 void check_spec(const PolicySpec& s) {
   auto bad = [](const std::string& what) { throw nn::FormatError("policy: bad spec: " + what); };
@@ -100,17 +81,36 @@ void check_spec(const PolicySpec& s) {
 
 }  // namespace
 
-std::vector<uint8_t> encode_policy(const PolicySpec& s, const nn::ParamList<float>& ps) {
-  std::vector<uint8_t> out;
-  put(out, kMagic);
-  put(out, kPolicyFormatVersion);
+void write_policy_spec(std::vector<uint8_t>& out, const PolicySpec& s) {
   for (int32_t v : {s.n_cameras, s.height, s.width, s.proprio_dim, s.action_dim, s.filters, s.feature_dim,
                     s.hidden, s.hidden_layers, int32_t(s.strides.size())})
-    put(out, v);
-  for (int32_t st : s.strides) put(out, st);
-  for (float f : {s.log_std_min, s.log_std_max, s.pixel_scale, s.pixel_offset}) put(out, f);
+    put_pod(out, v);
+  for (int32_t st : s.strides) put_pod(out, st);
+  for (float f : {s.log_std_min, s.log_std_max, s.pixel_scale, s.pixel_offset}) put_pod(out, f);
+}
+
+PolicySpec read_policy_spec(ByteReader& r) {
+  PolicySpec s;
+  for (int32_t* v : {&s.n_cameras, &s.height, &s.width, &s.proprio_dim, &s.action_dim, &s.filters, &s.feature_dim,
+                     &s.hidden, &s.hidden_layers})
+    *v = r.get<int32_t>();
+  const int32_t n_strides = r.get<int32_t>();
+  if (n_strides < 0 || n_strides > 16)
+    throw nn::FormatError(std::string(r.what) + ": bad spec: stride count " + std::to_string(n_strides) +
+                          " not in [0, 16]");
+  s.strides.resize(size_t(n_strides));
+  for (auto& st : s.strides) st = r.get<int32_t>();
+  for (float* f : {&s.log_std_min, &s.log_std_max, &s.pixel_scale, &s.pixel_offset}) *f = r.get<float>();
+  return s;
+}
+
+std::vector<uint8_t> encode_policy(const PolicySpec& s, const nn::ParamList<float>& ps) {
+  std::vector<uint8_t> out;
+  put_pod(out, kMagic);
+  put_pod(out, kPolicyFormatVersion);
+  write_policy_spec(out, s);
   std::vector<uint8_t> params = nn::serialize_params(ps);
-  put(out, uint64_t(params.size()));
+  put_pod(out, uint64_t(params.size()));
   out.insert(out.end(), params.begin(), params.end());
   return out;
 }
@@ -122,30 +122,13 @@ Policy::Policy(const PolicySpec& s)
 }
 
 Policy Policy::from_bytes(const uint8_t* data, size_t size) {
-  Reader r{data, size};
+  ByteReader r{data, size, "policy"};
   if (r.get<uint32_t>() != kMagic) throw nn::FormatError("policy: bad magic");
   uint32_t version = r.get<uint32_t>();
   if (version != kPolicyFormatVersion)
     throw nn::FormatError("policy: format version " + std::to_string(version) + ", expected " +
                           std::to_string(kPolicyFormatVersion));
-  PolicySpec s;
-  s.n_cameras = r.get<int32_t>();
-  s.height = r.get<int32_t>();
-  s.width = r.get<int32_t>();
-  s.proprio_dim = r.get<int32_t>();
-  s.action_dim = r.get<int32_t>();
-  s.filters = r.get<int32_t>();
-  s.feature_dim = r.get<int32_t>();
-  s.hidden = r.get<int32_t>();
-  s.hidden_layers = r.get<int32_t>();
-  int32_t n_strides = r.get<int32_t>();
-  if (n_strides < 0 || n_strides > 16) throw nn::FormatError("policy: bad stride count");
-  s.strides.resize(size_t(n_strides));
-  for (auto& st : s.strides) st = r.get<int32_t>();
-  s.log_std_min = r.get<float>();
-  s.log_std_max = r.get<float>();
-  s.pixel_scale = r.get<float>();
-  s.pixel_offset = r.get<float>();
+  PolicySpec s = read_policy_spec(r);
   check_spec(s);
   uint64_t n = r.get<uint64_t>();
   if (n != size - r.at) throw nn::FormatError("policy: parameter blob size mismatch");

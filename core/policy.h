@@ -9,6 +9,7 @@
 #include <random>
 #include <vector>
 
+#include "core/byte_io.h"
 #include "core/nn/sequential.h"
 #include "core/nn/serialize.h"
 
@@ -51,6 +52,12 @@ nn::Sequential<float> make_policy_actor(const PolicySpec& s, const std::string& 
 
 // cams: n_cameras x H x W x 3 (camera-major, as transition_t / Batch) -> out: H x W x 3n (HWC).
 void stack_cameras(const uint8_t* cams, int n_cameras, int height, int width, uint8_t* out);
+
+// The spec's fields as the network payloads carry them, after their magic and version (LNPL
+// here, TD-MPC's LNTM): the i32 fields, the stride count and strides, the four floats.
+// read_policy_spec bounds the stride count (<= 16); the caller checks the rest.
+void write_policy_spec(std::vector<uint8_t>& out, const PolicySpec& s);
+PolicySpec read_policy_spec(ByteReader& r);
 
 // Payload layout (little-endian): "LNPL" | u32 version (=1) | spec fields | u64 n | n bytes of
 // nn::serialize_params(encoder params ++ actor params). Throws nn::FormatError on bad bytes.

@@ -180,25 +180,6 @@ constexpr uint32_t kModelMagic = 0x4d544e4cu;  // "LNTM"
 // conv layer's buffers (its output, or its 3x3 patches) per observation, in floats.
 constexpr int64_t kMaxConvBuffer = int64_t(1) << 26;
 
-template <class V>
-void put(std::vector<uint8_t>& out, V v) {
-  const size_t at = out.size();
-  out.resize(at + sizeof v);
-  std::memcpy(out.data() + at, &v, sizeof v);
-}
-
-struct Reader {
-  const uint8_t* p;
-  size_t n, at = 0;
-  template <class V>
-  V get() {
-    V v;
-    if (sizeof v > n - at) throw nn::FormatError("tdmpc model: truncated payload at byte " + std::to_string(at));
-    std::memcpy(&v, p + at, sizeof v);
-    at += sizeof v;
-    return v;
-  }
-};
 
 [[noreturn]] void bad_spec(const std::string& what) { throw nn::FormatError("tdmpc model: bad spec: " + what); }
 
@@ -253,37 +234,26 @@ std::vector<uint8_t> encode_tdmpc_model(const TdmpcSpec& t, TdmpcModel<float>& m
   if (!(t == m.spec())) throw std::invalid_argument("encode_tdmpc_model: the spec is not the model's");
   const PolicySpec& s = t.obs;
   std::vector<uint8_t> out;
-  put(out, kModelMagic);
-  put(out, kTdmpcModelFormatVersion);
-  for (int32_t v : {s.n_cameras, s.height, s.width, s.proprio_dim, s.action_dim, s.filters, s.feature_dim,
-                    s.hidden, s.hidden_layers, int32_t(s.strides.size())})
-    put(out, v);
-  for (int32_t st : s.strides) put(out, st);
-  for (float f : {s.log_std_min, s.log_std_max, s.pixel_scale, s.pixel_offset}) put(out, f);
-  for (int32_t v : {t.latent_dim, t.enc_dim, t.mlp_dim}) put(out, v);
+  put_pod(out, kModelMagic);
+  put_pod(out, kTdmpcModelFormatVersion);
+  write_policy_spec(out, s);
+  for (int32_t v : {t.latent_dim, t.enc_dim, t.mlp_dim}) put_pod(out, v);
   const std::vector<uint8_t> params = nn::serialize_params(m.params());
-  put(out, uint64_t(params.size()));
+  put_pod(out, uint64_t(params.size()));
   out.insert(out.end(), params.begin(), params.end());
   return out;
 }
 
 TdmpcModel<float> decode_tdmpc_model(const uint8_t* data, size_t size) {
-  Reader r{data, size};
+  ByteReader r{data, size, "tdmpc model"};
   if (r.get<uint32_t>() != kModelMagic) throw nn::FormatError("tdmpc model: bad magic (not an LNTM payload)");
   const uint32_t version = r.get<uint32_t>();
   if (version != kTdmpcModelFormatVersion)
     throw nn::FormatError("tdmpc model: format version " + std::to_string(version) + ", this build reads " +
                           std::to_string(kTdmpcModelFormatVersion));
   TdmpcSpec t;
-  PolicySpec& s = t.obs;
-  for (int32_t* v : {&s.n_cameras, &s.height, &s.width, &s.proprio_dim, &s.action_dim, &s.filters, &s.feature_dim,
-                     &s.hidden, &s.hidden_layers})
-    *v = r.get<int32_t>();
-  const int32_t n_strides = r.get<int32_t>();
-  if (n_strides < 0 || n_strides > 16) bad_spec("stride count " + std::to_string(n_strides) + " not in [0, 16]");
-  s.strides.resize(size_t(n_strides));
-  for (auto& st : s.strides) st = r.get<int32_t>();
-  for (float* f : {&s.log_std_min, &s.log_std_max, &s.pixel_scale, &s.pixel_offset}) *f = r.get<float>();
+  t.obs = read_policy_spec(r);
+  const PolicySpec& s = t.obs;
   for (int32_t* v : {&t.latent_dim, &t.enc_dim, &t.mlp_dim}) *v = r.get<int32_t>();
   check_spec(t);
   if (s.pixels()) {  // the widest conv's output and patch buffers, per observation
