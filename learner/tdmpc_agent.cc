@@ -63,10 +63,16 @@ TdmpcUpdateInfo TdmpcAgent::update(const SeqBatch& b) {
   const TdmpcSpec& s = c_.spec;
   const int n = b.size, H = b.horizon();
   const bool px = s.pixels();
-  if (H < 1 || b.obs.size() != size_t(px ? H + 1 : 0) || b.proprio.size() != size_t(H + 1) ||
-      b.reward.size() != size_t(H) || b.not_done.size() != size_t(H) || b.weight.cols() != n)
-    throw std::invalid_argument("tdmpc update: inconsistent sequence batch");
   const int A = s.action_dim(), P = s.obs.proprio_dim;
+  bool ok = H >= 1 && n >= 1 && b.obs.size() == size_t(px ? H + 1 : 0) && b.proprio.size() == size_t(H + 1) &&
+            b.reward.size() == size_t(H) && b.not_done.size() == size_t(H) && b.weight.rows() == 1 &&
+            b.weight.cols() == n;
+  for (size_t t = 0; ok && t < b.obs.size(); ++t) ok = b.obs[t].size() == size_t(n) * size_t(s.obs.image_bytes());
+  for (size_t t = 0; ok && t < b.proprio.size(); ++t) ok = b.proprio[t].rows() == P && b.proprio[t].cols() == n;
+  for (size_t t = 0; ok && t < size_t(H); ++t)
+    ok = b.action[t].rows() == A && b.action[t].cols() == n && b.reward[t].rows() == 1 && b.reward[t].cols() == n &&
+         b.not_done[t].rows() == 1 && b.not_done[t].cols() == n;
+  if (!ok) throw std::invalid_argument("tdmpc update: inconsistent sequence batch");
 
   // --- targets from s_1..s_H, all H n observations in one pass (no gradient): the EMA encoder's
   // latents for the consistency loss and y_t = r_t + gamma (1 - terminal_t) min Qbar(z', pi(z')).
@@ -129,8 +135,10 @@ TdmpcUpdateInfo TdmpcAgent::update(const SeqBatch& b) {
 float TdmpcAgent::bc_update(const SeqBatch& b) {
   const TdmpcSpec& s = c_.spec;
   const int n = b.size, A = s.action_dim();
-  if (b.horizon() < 1 || b.proprio.empty() || (s.pixels() && b.obs.empty()))
-    throw std::invalid_argument("tdmpc bc_update: needs the first observation and action");
+  if (n < 1 || b.horizon() < 1 || b.proprio.empty() || b.proprio[0].rows() != s.obs.proprio_dim ||
+      b.proprio[0].cols() != n || b.action[0].rows() != A || b.action[0].cols() != n ||
+      (s.pixels() && (b.obs.empty() || b.obs[0].size() != size_t(n) * size_t(s.obs.image_bytes()))))
+    throw std::invalid_argument("tdmpc bc_update: needs the first observation and action of every sequence");
   if (s.pixels()) augment_to_pixels(b.obs[0], n, in_.pixels0);
   const nn::Matf& z = m_.encode(in_.pixels0, b.proprio[0], enc_ws_);
   const nn::Matf out = m_.pi().forward(z, ws_pi_);

@@ -296,6 +296,14 @@ TEST(Tdmpc, AgentUpdatesFromPixelsAndRestoresItsState) {
   TdmpcAgent d(other);
   EXPECT_THROW(d.load_state(a.save_state()), nn::FormatError);
   EXPECT_EQ(a.update(random_seq_batch(c, 21)).loss, b.update(random_seq_batch(c, 21)).loss);
+  // Inconsistent sequences are refused before anything is read out of bounds.
+  SeqBatch bad = random_seq_batch(c, 22);
+  bad.action[1] = Matf::Zero(1, c.batch_size);
+  EXPECT_THROW(a.update(bad), std::invalid_argument);
+  bad = random_seq_batch(c, 22);
+  bad.obs[2].resize(10);
+  EXPECT_THROW(a.update(bad), std::invalid_argument);
+  EXPECT_THROW(a.bc_update(bad = SeqBatch()), std::invalid_argument);
 }
 
 // Two windows of H = 2 from the replay's window-major layout, with two 2 x 2 cameras: s_t is
