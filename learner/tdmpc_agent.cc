@@ -2,7 +2,6 @@
 
 #include <cmath>
 #include <cstring>
-#include <sstream>
 
 #include "core/nn/augment.h"
 #include "core/nn/optim.h"
@@ -170,50 +169,23 @@ void TdmpcAgent::encode(const uint8_t* images, const float* proprio, nn::Matf& z
 }
 
 std::vector<uint8_t> TdmpcAgent::save_state() {
-  std::vector<uint8_t> out(8);
-  std::memcpy(out.data(), &kStateMagic, 4);
-  std::memcpy(out.data() + 4, &kStateVersion, 4);
-  put_block(out, nn::serialize_params(all_params()));
-  for (auto* o : {opt_.get(), pi_opt_.get(), bc_opt_.get()}) put_block(out, save_adam(*o));
-  std::vector<uint8_t> counters(16);
-  std::memcpy(counters.data(), &updates_, 8);
-  std::memcpy(counters.data() + 8, &bc_updates_, 8);
-  put_block(out, counters);
-  std::ostringstream rs;
-  rs << rng_;
-  const std::string r = rs.str();
-  put_block(out, std::vector<uint8_t>(r.begin(), r.end()));
-  return out;
+  AgentState st;
+  st.params = nn::serialize_params(all_params());
+  for (auto* o : {opt_.get(), pi_opt_.get(), bc_opt_.get()}) st.adams.push_back(save_adam(*o));
+  st.updates = updates_, st.bc_updates = bc_updates_, st.rng = rng_;
+  return encode_agent_state(kStateMagic, kStateVersion, st);
 }
 
 void TdmpcAgent::load_state(const std::vector<uint8_t>& in) {
-  const char* what = "tdmpc learner state";
-  uint32_t magic = 0, version = 0;
-  if (in.size() < 8) throw nn::FormatError(std::string(what) + ": truncated");
-  std::memcpy(&magic, in.data(), 4);
-  std::memcpy(&version, in.data() + 4, 4);
-  if (magic != kStateMagic || version != kStateVersion)
-    throw nn::FormatError(std::string(what) + ": bad magic or version");
-  size_t at = 8;
-  std::vector<std::vector<uint8_t>> blocks;
-  for (int i = 0; i < 6; ++i) blocks.push_back(get_block(in, at, what));
-  if (blocks[4].size() != 16) throw nn::FormatError(std::string(what) + ": bad counters");
-  std::istringstream rs(std::string(blocks[5].begin(), blocks[5].end()));
-  std::mt19937 rng;
-  rs >> rng;
-  if (rs.fail()) throw nn::FormatError(std::string(what) + ": bad RNG state");
+  const AgentState st = decode_agent_state(in, kStateMagic, kStateVersion, 3, "tdmpc learner state");
   TdmpcAgent check(c_);  // validate on a scratch agent first: this one stays intact on error
-  nn::deserialize_params(blocks[0], check.all_params());
-  load_adam(*check.opt_, blocks[1]);
-  load_adam(*check.pi_opt_, blocks[2]);
-  load_adam(*check.bc_opt_, blocks[3]);
-  nn::deserialize_params(blocks[0], all_params());
-  load_adam(*opt_, blocks[1]);
-  load_adam(*pi_opt_, blocks[2]);
-  load_adam(*bc_opt_, blocks[3]);
-  std::memcpy(&updates_, blocks[4].data(), 8);
-  std::memcpy(&bc_updates_, blocks[4].data() + 8, 8);
-  rng_ = rng;
+  for (TdmpcAgent* a : {&check, this}) {
+    nn::deserialize_params(st.params, a->all_params());
+    load_adam(*a->opt_, st.adams[0]);
+    load_adam(*a->pi_opt_, st.adams[1]);
+    load_adam(*a->bc_opt_, st.adams[2]);
+  }
+  updates_ = st.updates, bc_updates_ = st.bc_updates, rng_ = st.rng;
 }
 
 }  // namespace lane::learner
