@@ -28,8 +28,17 @@ void register_actor_config(Config& cfg, ActorConfig* c) {
   cfg.add("actor.sync_with_learner", &c->sync_with_learner, "pace env steps to the learner's updates");
   cfg.add("actor.max_lead_steps", &c->max_lead_steps, 1, int64_t(1) << 40, "steps an actor may run ahead of the learner");
   cfg.add("actor.seed_steps", &c->seed_steps, 0, int64_t(1) << 40,
-          "MoDem seeding phase: steps acting with the (BC) policy's mean + Gaussian noise (0 = off)");
-  cfg.add("actor.seed_noise", &c->seed_noise, 0.0, 10.0, "std of the seeding-phase action noise");
+          "MoDem seeding: the run's first env steps act with the (BC) policy's mean + Gaussian noise (0 = off)");
+  cfg.add("actor.seed_noise", &c->seed_noise, 0.0, 10.0, "std of the seeding-phase action noise (MoDem 0.05)");
+  MppiOptions& p = c->planner;
+  cfg.add("planner.horizon", &c->plan.horizon, 1, 64, "MPPI: steps planned (MoDem 5)");
+  cfg.add("planner.samples", &p.samples, 1, 1 << 16, "MPPI: Gaussian action sequences per iteration (MoDem 512)");
+  cfg.add("planner.elites", &p.elites, 1, 1 << 16, "MPPI: elites the mean and std are refit to (MoDem 64)");
+  cfg.add("planner.iterations", &p.iterations, 1, 64, "MPPI: refits per action (MoDem 4 on Meta-World)");
+  cfg.add("planner.policy_fraction", &p.policy_fraction, 0.0, 1.0, "MPPI: extra sequences from pi (MoDem 0.05)");
+  cfg.add("planner.temperature", &p.temperature, 0.0, 1e6, "MPPI: elite weight exp(temperature (G - max G)) (0.5)");
+  cfg.add("planner.momentum", &p.momentum, 0.0, 1.0, "MPPI: share of the old mean in the refit mean (0.1)");
+  cfg.add("planner.min_std", &c->plan.min_std, 0.0, 2.0, "MPPI: lower clamp of the refit std (MoDem 0.05)");
   cfg.add("actor.video_dir", &c->video_dir, "directory for evaluation videos (empty = none)");
   cfg.add("actor.eval_video_every", &c->eval_video_every, 0, int64_t(1) << 40,
           "env steps between evaluation videos (the first evaluation round has one; 0 = none)");
@@ -54,12 +63,15 @@ ActorService::ActorService(Node& node, std::unique_ptr<Env> env, const ActorConf
       heartbeat_(node, "actor"),
       policies_(node),
       share_(actor_step_share(cfg.run_steps, cfg.count, cfg.id)),
+      seed_share_(actor_step_share(cfg.seed_steps, cfg.count, cfg.id)),
       next_eval_at_(cfg.eval_every > 0 ? (cfg.start_steps / cfg.eval_every + 1) * cfg.eval_every : -1),
       episode_counter_(cfg.start_steps),  // episode seeds of a restarted actor differ from its first ones
       epoch_(cfg.epoch),
       start_s_(mono_s()),
       rng_(static_cast<uint32_t>(cfg.seed * 1000003 + cfg.id * 7919 + 17)) {
   if (cfg.epoch < 1) throw std::invalid_argument("actor epoch must be >= 1");
+  cfg_.planner.horizon = cfg.plan.horizon;
+  MppiPlanner check(7, cfg_.planner);  // std::invalid_argument on inconsistent planner.* settings
   node_.subscribe<ack_t>(channel::kAck, [this](const ack_t& a) { on_ack(a); }, channel::kSmallQueue);
   node_.subscribe<heartbeat_t>(channel::kHeartbeat, [this](const heartbeat_t& h) { on_heartbeat(h); },
                                channel::kSmallQueue);
@@ -71,17 +83,24 @@ ActorService::ActorService(Node& node, std::unique_ptr<Env> env, const ActorConf
 
 void ActorService::install_policy(int64_t version, const std::vector<uint8_t>& bytes) {
   try {
-    Policy p = Policy::from_bytes(bytes);
-    const std::string why = policy_fits_env(p.spec(), *env_);
+    std::string why;
+    if (is_tdmpc_model(bytes)) {
+      TdmpcPolicy m = TdmpcPolicy::from_bytes(bytes, cfg_.planner);
+      why = policy_fits_env(m.spec().obs, *env_);
+      if (why.empty()) model_.emplace(std::move(m)), policy_.reset();
+    } else {
+      Policy p = Policy::from_bytes(bytes);
+      why = policy_fits_env(p.spec(), *env_);
+      if (why.empty()) policy_.emplace(std::move(p)), model_.reset();
+    }
     if (!why.empty()) {
       ++n_.policies_refused;
       spdlog::warn("refused policy v{}: {}; keeping v{}", version, why, policy_version_);
       return;
     }
-    policy_.emplace(std::move(p));
     policy_version_ = version;
     ++n_.policies_accepted;
-    spdlog::info("policy v{} accepted ({} bytes)", version, bytes.size());
+    spdlog::info("{} v{} accepted ({} bytes)", model_ ? "TD-MPC model" : "policy", version, bytes.size());
   } catch (const std::exception& ex) {
     ++n_.policies_refused;
     spdlog::warn("refused policy v{}: {}; keeping v{}", version, ex.what(), policy_version_);
@@ -140,6 +159,7 @@ void ActorService::publish_stats() {
                  {"resends", double(outbox_.resends())},
                  {"bad_acks", double(outbox_.bad_acks())},
                  {"clamped_actions", double(env_->stats().clamped_actions)},
+                 {"plan_ms", n_.planned_steps > 0 ? 1e3 * n_.plan_s / double(n_.planned_steps) : 0.0},
                  {"throttled_s", n_.throttled_s_x1000 / 1000.0}});
   heartbeat_.set_detail("steps " + std::to_string(n_.env_steps) + " policy v" + std::to_string(policy_version_) +
                         " outbox " + std::to_string(outbox_.pending()));
@@ -164,7 +184,9 @@ void ActorService::wait_for_learner() {
       double allowed = (cfg_.warmup_steps + learner_updates_ / cfg_.utd) / cfg_.count + cfg_.max_lead_steps;
       ahead = n_.env_steps >= allowed;
     }
-    if (!full && !ahead && !paused_) break;
+    // MoDem's seeding is acted by the (BC) policy only: no training step before one arrives.
+    const bool no_policy = cfg_.seed_steps > 0 && !has_policy();
+    if (!full && !ahead && !paused_ && !no_policy) break;
     pump(20);
   }
   n_.throttled_s_x1000 += static_cast<int64_t>((mono_s() - t0) * 1000);
@@ -182,11 +204,23 @@ void ActorService::publish_record(int32_t step, const Observation& obs, const Ac
   send_due();
 }
 
-Action ActorService::choose_action(const Observation& obs, bool eval) {
+Action ActorService::choose_action(const Observation& obs, bool eval, bool first_step) {
   Action a{};
-  if (policy_) {
+  const bool seeding = !eval && n_.env_steps < seed_share_;
+  if (model_) {
+    const float* proprio = model_->spec().obs.proprio_dim > 0 ? obs.proprio.data() : nullptr;
+    if (seeding) {  // MoDem phase 2: pi(z) + noise, no planning
+      model_->act_policy(obs.images.data(), proprio, float(cfg_.seed_noise), rng_, a.data());
+    } else {
+      const double t0 = mono_s();
+      PlanOptions o = cfg_.plan;
+      o.explore = !eval;
+      model_->act(obs.images.data(), proprio, o, first_step, rng_, a.data());
+      n_.plan_s += mono_s() - t0;
+      ++n_.planned_steps;
+    }
+  } else if (policy_) {
     const float* proprio = policy_->spec().proprio_dim > 0 ? obs.proprio.data() : nullptr;
-    const bool seeding = !eval && n_.env_steps < cfg_.seed_steps;
     policy_->act(obs.images.data(), proprio, eval || seeding, rng_, a.data());
     if (seeding) {  // MoDem: BC policy + Gaussian noise
       std::normal_distribution<float> noise(0.f, static_cast<float>(cfg_.seed_noise));
@@ -221,7 +255,7 @@ void ActorService::run_episode(bool eval, FrameWriter* video) {
     if (!eval) wait_for_learner();
     if (stop_requested() || shutdown_) return;
     if (!eval && at_share()) return;  // the budget ends mid-episode: no LANE_EPISODE for the cut one
-    Action a = choose_action(obs, eval);
+    Action a = choose_action(obs, eval, len == 0);
     StepResult r = env_->step(a);
     ++len;
     ret += r.reward;
@@ -282,7 +316,7 @@ int ActorService::run() {
   while (!stop_requested() && !shutdown_) {
     if (cfg_.max_steps > 0 && n_.env_steps >= cfg_.max_steps) break;
     bool scheduled = next_eval_at_ > 0 && n_.env_steps >= next_eval_at_;
-    if ((scheduled || eval_requested_) && policy_) {
+    if ((scheduled || eval_requested_) && has_policy()) {
       eval_requested_ = false;
       if (scheduled) next_eval_at_ += cfg_.eval_every;
       heartbeat_.set_state("evaluating");

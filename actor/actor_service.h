@@ -1,5 +1,5 @@
 // lane-actor's loop (DESIGN.md 1, 4): steps one task, acts with the newest accepted LANE_POLICY
-// (random until the first one), publishes every training step as a LANE_TRANSITION through the
+// (random until the first one; a TD-MPC model is planned with, MoDem appendix B), publishes every training step as a LANE_TRANSITION through the
 // Outbox (resent until LANE_ACK covers it; a full outbox pauses acting, never drops), one
 // LANE_EPISODE per episode, and runs deterministic evaluation episodes every `eval_every` env
 // steps or on a LANE_CONTROL "evaluate". Owns the env and the policy; borrows the Node.
@@ -18,6 +18,7 @@
 #include "core/outbox.h"
 #include "core/policy.h"
 #include "core/policy_transfer.h"
+#include "core/tdmpc_policy.h"
 #include "lane/ack_t.hpp"
 #include "lane/control_t.hpp"
 #include "lane/heartbeat_t.hpp"
@@ -45,8 +46,13 @@ struct ActorConfig {
   double utd = 1.0;              // learner updates per env step (learner.utd)
   int64_t warmup_steps = 0;      // learner.learning_starts: run steps before the first update
   int64_t max_lead_steps = 200;  // steps this actor may run ahead of the learner's pace
-  int64_t seed_steps = 0;        // MoDem seeding: first steps act deterministic policy + noise
-  double seed_noise = 0.3;       // std of that Gaussian noise (actions clamped to [-1, 1])
+  int64_t seed_steps = 0;        // MoDem seeding: the run's first env steps (this actor takes its
+                                 // actor_step_share) act with the policy's mean + noise, and no
+                                 // training step is taken before a policy arrives
+  double seed_noise = 0.3;       // std of that Gaussian noise (actions clamped to [-1, 1]; for a
+                                 // TD-MPC model clipped to +-0.3 first, as TD-MPC's pi(z, std))
+  MppiOptions planner;           // planner.*: MPPI at each step with a TD-MPC model
+  PlanOptions plan;
   int64_t epoch = 1;             // record epoch of this process (claim_actor_id), >= 1
   std::string video_dir;         // evaluation videos go here ("" = none; lane train: runs/<name>/videos)
   int64_t eval_video_every = 5000;  // env steps of this actor between them (the first round has one)
@@ -66,6 +72,8 @@ struct ActorCounters {
   int64_t policies_accepted = 0;
   int64_t policies_refused = 0;  // bad bytes or wrong shapes
   int64_t throttled_s_x1000 = 0; // time spent waiting for the learner, ms
+  int64_t planned_steps = 0;     // actions planned with a TD-MPC model
+  double plan_s = 0;             // time they took
 };
 
 class ActorService {
@@ -95,7 +103,8 @@ class ActorService {
   void wait_for_learner();
   void send_due();
   void publish_record(int32_t step, const Observation& obs, const Action* a, const StepResult* r);
-  Action choose_action(const Observation& obs, bool eval);
+  Action choose_action(const Observation& obs, bool eval, bool first_step);
+  bool has_policy() const { return policy_.has_value() || model_.has_value(); }
   void install_policy(int64_t version, const std::vector<uint8_t>& bytes);
   void on_ack(const ack_t& a);
   void on_heartbeat(const heartbeat_t& h);
@@ -109,7 +118,8 @@ class ActorService {
   Outbox outbox_;
   Heartbeat heartbeat_;
   PolicyReceiver policies_;
-  std::optional<Policy> policy_;
+  std::optional<Policy> policy_;       // a SAC policy, or
+  std::optional<TdmpcPolicy> model_;   // a TD-MPC model (planned with), never both
   int64_t policy_version_ = -1;
   int64_t learner_updates_ = 0;
   bool learner_seen_ = false;
@@ -117,6 +127,7 @@ class ActorService {
   bool paused_ = false;
   bool shutdown_ = false;
   int64_t share_;                       // training steps this actor id takes in the run (0 = no limit)
+  int64_t seed_share_;                  // of them the first seeding steps
   int64_t next_eval_at_;
   int64_t next_video_at_ = 0;  // env steps: the next evaluation round from then records a video
   int64_t episode_counter_ = 0;

@@ -176,6 +176,7 @@ void TdmpcModel<T>::encode_backward(const nn::Mat<T>& dz, EncodeWs& ws) {
 namespace {
 
 constexpr uint32_t kModelMagic = 0x4d544e4cu;  // "LNTM"
+
 // Bounds that keep a forged spec from asking for gigabytes of scratch at act() time: the widest
 // conv layer's buffers (its output, or its 3x3 patches) per observation, in floats.
 constexpr int64_t kMaxConvBuffer = int64_t(1) << 26;
@@ -228,6 +229,13 @@ int64_t tdmpc_param_count(const TdmpcSpec& t) {
   n += 2 * (lin(L + A, M) + 2 * M + lin(M, M) + lin(M, 1));    // Q1, Q2
   n += lin(L, M) + lin(M, M) + lin(M, A);                      // pi
   return n;
+}
+
+bool is_tdmpc_model(const std::vector<uint8_t>& b) {
+  uint32_t m = 0;
+  if (b.size() < sizeof m) return false;
+  std::memcpy(&m, b.data(), sizeof m);
+  return m == kModelMagic;
 }
 
 std::vector<uint8_t> encode_tdmpc_model(const TdmpcSpec& t, TdmpcModel<float>& m) {

@@ -121,6 +121,9 @@ std::vector<uint8_t> encode_tdmpc_model(const TdmpcSpec& spec, TdmpcModel<float>
 // line) on anything inconsistent; nothing half-loaded is returned.
 TdmpcModel<float> decode_tdmpc_model(const uint8_t* data, size_t size);
 inline TdmpcModel<float> decode_tdmpc_model(const std::vector<uint8_t>& b) { return decode_tdmpc_model(b.data(), b.size()); }
+// True when the bytes start with LNTM's magic (a TD-MPC model, not a policy): what a receiver
+// of LANE_POLICY payloads decodes them as. Says nothing about the rest of the bytes.
+bool is_tdmpc_model(const std::vector<uint8_t>& b);
 // The number of floats in a TdmpcModel of this spec (0 when the spec's convs do not fit the image).
 int64_t tdmpc_param_count(const TdmpcSpec& s);
 

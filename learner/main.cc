@@ -1,4 +1,4 @@
-// lane-learner: SAC from pixels for LaNE (docs/LEARNER.md).
+// lane-learner: SAC from pixels for LaNE, or TD-MPC for the MoDem baseline (docs/LEARNER.md).
 #include <spdlog/spdlog.h>
 
 #include "core/bus_security.h"
@@ -13,8 +13,9 @@
 namespace {
 
 void register_options(lane::Config& cfg, lane::learner::LearnerOptions& o, std::string* db, lane::BusSecurity* security,
-                      int* threads, int64_t* run_steps) {
+                      int* threads, int64_t* run_steps, std::string* algorithm) {
   cfg.add("learner.db", db, "run database (checkpoints, metrics); --db overrides");
+  cfg.add("learner.algorithm", algorithm, "sac (LaNE, RAD) or tdmpc (TD-MPC / MoDem: a world model the actors plan with)");
   cfg.add("learner.utd", &o.utd, 0.0, 1000.0, "max updates per online env step (paper 1; 0: unlimited)");
   cfg.add("learner.learning_starts", &o.learning_starts, 0, INT64_MAX, "online env steps before SAC updates");
   cfg.add("learner.publish_every", &o.publish_every, 0, 1 << 30, "updates between LANE_POLICY versions");
@@ -29,6 +30,10 @@ void register_options(lane::Config& cfg, lane::learner::LearnerOptions& o, std::
   cfg.add("learner.stats_period_s", &o.stats_period_s, 0.01, 3600.0, "LANE_STATS / metrics period");
   cfg.add("learner.prefetch", &o.prefetch, 1, 64, "batch requests kept in flight");
   cfg.add("learner.threads", threads, 1, 64, "threads of the numeric kernels");
+  cfg.set_borrowing(true);
+  cfg.add("actor.seed_steps", &o.seed_steps, 0, INT64_MAX,
+          "MoDem seeding: the run's first env steps; no policy but the BC one is published before them");
+  cfg.set_borrowing(false);
   // The learner owns security.* and run.* (run.seed: sac_config.cc): every service reads them, one checks them.
   cfg.add("run.steps", run_steps, 0, INT64_MAX, "env-step budget of the run (0 = none; the actors take shares)");
   lane::register_bus_security(cfg, security, /*owner=*/true);
@@ -37,7 +42,8 @@ void register_options(lane::Config& cfg, lane::learner::LearnerOptions& o, std::
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"lane-learner: SAC from pixels (LaNE), batches from lane-replay, weights on LANE_POLICY",
+  CLI::App app{"lane-learner: SAC from pixels (LaNE) or TD-MPC (MoDem), batches from lane-replay, weights on "
+               "LANE_POLICY",
                "lane-learner"};
   lane::CommonOptions common;
   lane::add_common_options(app, common);
@@ -46,6 +52,8 @@ int main(int argc, char** argv) {
   return lane::run_cli(app, argc, argv, [&] {
     lane::Config cfg;
     lane::learner::SacConfig sac;
+    lane::learner::TdmpcConfig tdmpc;
+    std::string algorithm = "sac";
     lane::learner::LearnerOptions o;
     int64_t seed = 1;
     std::string db = "lane.db";
@@ -54,10 +62,14 @@ int main(int argc, char** argv) {
     int64_t run_steps = 0;
     bool render = true;
     lane::learner::register_sac_config(cfg, sac, &seed, &render);
-    register_options(cfg, o, &db, &security, &threads, &run_steps);
+    lane::learner::register_tdmpc_config(cfg, tdmpc);
+    register_options(cfg, o, &db, &security, &threads, &run_steps, &algorithm);
     lane::apply_config(cfg, common);
     lane::learner::finish_sac_config(sac, render);
     sac.seed = uint64_t(seed);
+    lane::learner::finish_tdmpc_config(tdmpc, sac);
+    if (algorithm != "sac" && algorithm != "tdmpc")
+      throw lane::ConfigError("learner.algorithm: '" + algorithm + "' is neither sac nor tdmpc");
     if (!db_flag.empty()) db = db_flag;
     lane::init_logging("learner", common.log_level);
     lane::install_stop_handlers();
@@ -67,10 +79,11 @@ int main(int argc, char** argv) {
     lane::Db database(db);
     auto transport = lane::make_lcm_transport(lane::lcm_url(common));
     lane::Node node(*transport, "learner", key, security.max_clock_skew_s);
-    lane::learner::LearnerService service(node, database, sac, o);
-    spdlog::info("learner: {} cameras {}x{}, proprio {}, hidden {}, batch {}, utd {}, policy {}", sac.spec.n_cameras,
-                 sac.spec.height, sac.spec.width, sac.spec.proprio_dim, sac.spec.hidden, sac.batch_size, o.utd,
-                 node.signing() ? "signed" : "unsigned");
+    auto trainer = algorithm == "tdmpc" ? lane::learner::make_tdmpc_trainer(tdmpc) : lane::learner::make_sac_trainer(sac);
+    const std::string what = trainer->describe();
+    lane::learner::LearnerService service(node, database, std::move(trainer), o);
+    spdlog::info("learner: {}; {} cameras {}x{}, proprio {}, utd {}, policy {}", what, sac.spec.n_cameras,
+                 sac.spec.height, sac.spec.width, sac.spec.proprio_dim, o.utd, node.signing() ? "signed" : "unsigned");
     return service.run();
   });
 }

@@ -16,7 +16,7 @@ namespace lane::learner {
 
 struct CheckpointRow {
   int64_t id = 0, utime = 0, updates = 0, env_steps = 0, policy_version = 0;
-  std::vector<uint8_t> state;  // SacAgent::save_state()
+  std::vector<uint8_t> state;  // Trainer::save_state()
 };
 
 class RunDb {
@@ -29,6 +29,7 @@ class RunDb {
   // Every published policy (core/policy_store.h): the newest `keep` and the best are kept.
   void save_policy(const PolicyRow& row, int keep) { lane::save_policy(db_, row, keep); }
   int64_t newest_policy_version() { return lane::newest_policy_version(db_); }
+  std::optional<PolicyRow> newest_policy() { return lane::load_policy(db_, -1); }
   int64_t checkpoint_count();
   void write_metrics(int64_t utime, int64_t updates, const std::vector<std::pair<std::string, double>>& values);
 

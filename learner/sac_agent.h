@@ -17,14 +17,12 @@
 #include "core/nn/losses.h"
 #include "core/nn/sequential.h"
 #include "learner/adam.h"
+#include "learner/diverged.h"
 #include "learner/sac_config.h"
 #include "learner/train_batch.h"
 
 namespace lane::learner {
 
-struct DivergedError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
 
 struct UpdateInfo {
   float critic_loss = 0, actor_loss = 0, alpha_loss = 0;

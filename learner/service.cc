@@ -13,18 +13,18 @@
 
 namespace lane::learner {
 
-LearnerService::LearnerService(Node& node, Db& db, const SacConfig& sac, const LearnerOptions& o)
+LearnerService::LearnerService(Node& node, Db& db, std::unique_ptr<Trainer> trainer, const LearnerOptions& o)
     : node_(node),
       db_(db),
-      sac_(sac),
       o_(o),
-      agent_(std::make_unique<SacAgent>(sac)),
+      trainer_(std::move(trainer)),
       publisher_(node),
-      heartbeat_(node, "learner") {
+      heartbeat_(node, "learner"),
+      m_(trainer_->metric_names()) {
   gate_.utd = o.utd;
   gate_.learning_starts = o.learning_starts;
   if (auto row = db_.latest_checkpoint()) {
-    agent_->load_state(row->state);  // nn::FormatError: config does not match the checkpoint
+    trainer_->load_state(row->state);  // nn::FormatError: config does not match the checkpoint
     env_steps_ = row->env_steps;
     // Versions never repeat: a checkpoint older than the newest stored policy continues after it.
     policy_version_ = std::max(row->policy_version, db_.newest_policy_version());
@@ -34,15 +34,36 @@ LearnerService::LearnerService(Node& node, Db& db, const SacConfig& sac, const L
   }
   BatchClientOptions bo;
   bo.client = node.sender();
-  bo.batch_size = sac.batch_size;
+  bo.batch_size = trainer_->batch_size();
+  bo.seq_len = trainer_->seq_len();
   bo.prefetch = o.prefetch;
   bo.mode = o.prioritized ? batch_request_t::MODE_PRIORITIZED : batch_request_t::MODE_UNIFORM;
-  bo.demo_fraction = agent_->bc_updates() < o.bc_steps ? 1.f : o.demo_fraction;
+  bo.demo_fraction = trainer_->bc_updates() < o.bc_steps ? 1.f : o.demo_fraction;
   client_ = std::make_unique<BatchClient>(node, bo);
   node.subscribe<stats_t>(channel::kStats, [this](const stats_t& s) { on_stats(s); }, channel::kSmallQueue);
   node.subscribe<control_t>(channel::kControl, [this](const control_t& c) { on_control(c); }, channel::kSmallQueue);
   last_report_s_ = mono_s();
-  publish_policy();  // on start: actors get the current (initial, pretrained or resumed) policy
+  publish_at_start();
+}
+
+// What the actors get on start: nothing before BC is done (the BC policy comes when it is); during
+// seeding the policy the seeding acts with again (stored in the run DB: never a newer one);
+// otherwise the current one.
+void LearnerService::publish_at_start() {
+  if (trainer_->bc_updates() < o_.bc_steps) return;
+  if (seeding()) {
+    if (auto row = db_.newest_policy()) {
+      ++policy_version_;
+      db_.save_policy({policy_version_, now_us(), trainer_->updates(), env_steps_, row->payload}, o_.keep_policies);
+      publisher_.publish(policy_version_, row->payload);
+      spdlog::info("seeding: the actors act with the stored policy v{} again (as v{})", row->policy_version,
+                   policy_version_);
+      return;
+    }
+  } else {
+    seeding_done_published_ = true;
+  }
+  publish_policy();
 }
 
 void LearnerService::on_stats(const stats_t& s) {
@@ -67,9 +88,9 @@ void LearnerService::on_control(const control_t& c) {
 
 void LearnerService::publish_policy() {
   ++policy_version_;
-  published_ = agent_->policy_bytes();
-  db_.save_policy({policy_version_, now_us(), agent_->updates(), env_steps_, published_}, o_.keep_policies);
-  int chunks = publisher_.publish(policy_version_, published_);
+  const std::vector<uint8_t> bytes = trainer_->policy_bytes();
+  db_.save_policy({policy_version_, now_us(), trainer_->updates(), env_steps_, bytes}, o_.keep_policies);
+  int chunks = publisher_.publish(policy_version_, bytes);
   spdlog::debug("published policy v{} ({} chunks)", policy_version_, chunks);
 }
 
@@ -77,37 +98,31 @@ void LearnerService::checkpoint() {
   if (diverged_) return;  // keep the last good one
   CheckpointRow r;
   r.utime = now_us();
-  r.updates = agent_->updates();
+  r.updates = trainer_->updates();
   r.env_steps = env_steps_;
   r.policy_version = policy_version_;
-  r.state = agent_->save_state();
+  r.state = trainer_->save_state();
   db_.save_checkpoint(r, o_.keep_checkpoints);
   spdlog::info("checkpoint at update {} ({} bytes)", r.updates, r.state.size());
 }
 
-bool LearnerService::bc_phase(int timeout_ms) {
+void LearnerService::bc_phase() {
   auto b = client_->try_take();
-  if (!b) return true;
+  if (!b) return;
   std::string why;
-  if (!from_batch(*b, sac_.spec, tb_, &why)) {
+  if (!trainer_->bc_update(*b, m_, step_, &why)) {
     ++bad_batches_;
     last_bad_reason_ = why;
-    return true;
+    return;
   }
-  if (tb_.demos < tb_.size) {
-    ++demo_short_;  // BC needs demo-only batches (requested demo fraction 1)
-    if (tb_.demos == 0) return true;
-  }
-  float loss = agent_->bc_update(tb_);
-  w_.bc_loss += loss;
-  ++w_.bc_n;
-  if (agent_->bc_updates() >= o_.bc_steps) {
-    spdlog::info("BC pretraining done after {} updates (loss {:.4f})", agent_->bc_updates(), loss);
+  if (step_.demos < step_.size) ++demo_short_;  // BC needs demo-only batches (requested demo fraction 1)
+  if (trainer_->bc_updates() >= o_.bc_steps) {
+    spdlog::info("BC pretraining done after {} updates", trainer_->bc_updates());
     client_->set_demo_fraction(o_.demo_fraction);
+    seeding_done_published_ = !seeding();
     publish_policy();
     checkpoint();
   }
-  return true;
 }
 
 bool LearnerService::iterate(int timeout_ms) {
@@ -125,12 +140,17 @@ bool LearnerService::iterate(int timeout_ms) {
     return true;
   }
   try {
-    if (agent_->bc_updates() < o_.bc_steps) {
-      bc_phase(timeout_ms);
+    if (trainer_->bc_updates() < o_.bc_steps) {
+      bc_phase();
       node_.spin_once(0);
       return true;
     }
-    if (!gate_.allows(agent_->updates(), env_steps_)) {  // wait for data: no over-fitting
+    if (!seeding_done_published_ && !seeding()) {  // phase 3: the model trained on seeding data goes out
+      seeding_done_published_ = true;
+      spdlog::info("seeding done at {} env steps ({} updates): interactive learning", env_steps_, trainer_->updates());
+      publish_policy();
+    }
+    if (!gate_.allows(trainer_->updates(), env_steps_)) {  // wait for data: no over-fitting
       wait_start_s_ = -1;
       node_.spin_once(timeout_ms);
       return true;
@@ -145,34 +165,23 @@ bool LearnerService::iterate(int timeout_ms) {
     if (wait_start_s_ >= 0) w_.wait_s += t0 - wait_start_s_;
     wait_start_s_ = -1;
     std::string why;
-    if (!from_batch(*b, sac_.spec, tb_, &why)) {
+    if (!trainer_->update(*b, m_, step_, &why)) {
       ++bad_batches_;
       if (why != last_bad_reason_) spdlog::warn("dropped a batch: {}", why);
       last_bad_reason_ = why;
       return true;
     }
     // The replay promises demo_count(B, p_d) demos per batch; count batches that fall short.
-    const float pd = b->demo_fraction;
-    if (tb_.demos < demo_count(tb_.size, pd)) ++demo_short_;
-    UpdateInfo info = agent_->update(tb_);
-    if (o_.prioritized) client_->update_priorities(tb_.ids, info.td_error);
+    if (step_.demos < demo_count(step_.size, b->demo_fraction)) ++demo_short_;
+    if (o_.prioritized) client_->update_priorities(step_.ids, step_.priority);
     w_.update_s += mono_s() - t0;
     ++w_.n;
-    w_.critic += info.critic_loss;
-    w_.q1 += info.q1_mean;
-    w_.q2 += info.q2_mean;
-    w_.target += info.target_mean;
-    w_.clipped += info.clipped_fraction;
-    w_.demo_frac += double(tb_.demos) / tb_.size;
-    w_.bonus += tb_.mean_bonus;
-    if (info.actor_updated) {
-      ++w_.actor_n;
-      w_.actor += info.actor_loss;
-      w_.alpha += info.alpha_loss;
-      w_.entropy += info.entropy;
-    }
-    const int64_t u = agent_->updates();
-    if (o_.publish_every > 0 && u % o_.publish_every == 0) publish_policy();
+    w_.demo_frac += double(step_.demos) / step_.size;
+    double bonus = 0;
+    for (float x : b->bonus) bonus += x;
+    w_.bonus += b->bonus.empty() ? 0.0 : bonus / double(b->bonus.size());
+    const int64_t u = trainer_->updates();
+    if (o_.publish_every > 0 && u % o_.publish_every == 0 && !seeding()) publish_policy();
     if (o_.checkpoint_every > 0 && u % o_.checkpoint_every == 0) checkpoint();
   } catch (const DivergedError& e) {
     diverged_ = true;
@@ -187,26 +196,17 @@ std::vector<std::pair<std::string, double>> LearnerService::stats_snapshot(doubl
   const double dt = std::max(1e-9, now_s - last_report_s_);
   auto avg = [](double s, int n) { return n > 0 ? s / n : std::nan(""); };
   const BatchClientStats& bs = client_->stats();
-  return {
-      {"updates", double(agent_->updates())},
-      {"bc_updates", double(agent_->bc_updates())},
+  std::vector<std::pair<std::string, double>> out = {
+      {"updates", double(trainer_->updates())},
+      {"bc_updates", double(trainer_->bc_updates())},
       {"env_steps", double(env_steps_)},
       {"policy_version", double(policy_version_)},
+      {"seeding", seeding() ? 1.0 : 0.0},
       {"updates_per_s", w_.n / dt},
       {"update_ms", avg(w_.update_s * 1e3, w_.n)},
       {"batch_wait_ms", avg(w_.wait_s * 1e3, w_.n)},
-      {"critic_loss", avg(w_.critic, w_.n)},
-      {"actor_loss", avg(w_.actor, w_.actor_n)},
-      {"alpha_loss", avg(w_.alpha, w_.actor_n)},
-      {"q1_mean", avg(w_.q1, w_.n)},
-      {"q2_mean", avg(w_.q2, w_.n)},
-      {"target_mean", avg(w_.target, w_.n)},
-      {"clipped_fraction", avg(w_.clipped, w_.n)},
-      {"entropy", avg(w_.entropy, w_.actor_n)},
-      {"temperature", double(agent_->temperature())},
       {"demo_fraction_seen", avg(w_.demo_frac, w_.n)},
       {"mean_bonus", avg(w_.bonus, w_.n)},
-      {"bc_loss", avg(w_.bc_loss, w_.bc_n)},
       {"bad_batches", double(bad_batches_)},
       {"demo_short_batches", double(demo_short_)},
       {"batches_completed", double(bs.completed)},
@@ -214,11 +214,13 @@ std::vector<std::pair<std::string, double>> LearnerService::stats_snapshot(doubl
       {"batch_rerequests", double(bs.rerequests)},
       {"diverged", diverged_ ? 1.0 : 0.0},
   };
+  for (auto& kv : m_.averages()) out.push_back(kv);
+  return out;
 }
 
 void LearnerService::report(double now_s, bool force) {
   heartbeat_.set_state(diverged_ ? "stopping" : paused_ ? "paused" : "running");
-  heartbeat_.set_detail("updates " + std::to_string(agent_->updates()) + " env " + std::to_string(env_steps_) +
+  heartbeat_.set_detail("updates " + std::to_string(trainer_->updates()) + " env " + std::to_string(env_steps_) +
                         " policy v" + std::to_string(policy_version_));
   heartbeat_.tick();
   if (!force && now_s - last_report_s_ < o_.stats_period_s) return;
@@ -227,8 +229,9 @@ void LearnerService::report(double now_s, bool force) {
   std::vector<std::pair<std::string, double>> finite;
   for (auto& kv : values)
     if (std::isfinite(kv.second)) finite.push_back(kv);
-  db_.write_metrics(now_us(), agent_->updates(), finite);
+  db_.write_metrics(now_us(), trainer_->updates(), finite);
   w_ = Window();
+  m_.clear();
   last_report_s_ = now_s;
 }
 

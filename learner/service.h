@@ -1,8 +1,15 @@
-// lane-learner's service loop: pulls batches from the replay through BatchClient, gates updates
-// by the update-to-data ratio (env steps from the replay's LANE_STATS: online_tuples +
-// evicted_tuples), runs SAC (optionally MoDem BC first), sends PER priorities, publishes the actor
-// on LANE_POLICY, checkpoints and logs metrics to the run DB, and reports on LANE_STATS /
-// LANE_HEARTBEAT. Borrows Node and Db; owns the agent. Single-threaded (the Node's thread).
+// lane-learner's service loop: pulls batches (single tuples, or windows for TD-MPC) from the
+// replay through BatchClient, gates updates by the update-to-data ratio (env steps from the
+// replay's LANE_STATS: online_tuples + evicted_tuples), runs its Trainer (SAC or TD-MPC) through
+// MoDem's phases when configured, sends PER priorities, publishes what the actors run on
+// LANE_POLICY, checkpoints and logs metrics to the run DB, and reports on LANE_STATS /
+// LANE_HEARTBEAT. Borrows Node and Db; owns the trainer. Single-threaded (the Node's thread).
+//
+// MoDem's phases (each off when its count is 0): (1) bc_steps BC updates on demo-only batches,
+// nothing published before them; (2) seeding: until the replay holds seed_steps online steps the
+// actors act with the policy published after BC (or the initial one without BC) plus noise, and
+// no other policy is published while the trainer already updates on demos + seeding data;
+// (3) interactive: a new version every publish_every updates.
 #pragma once
 
 #include <cstdint>
@@ -17,7 +24,8 @@
 #include "core/policy_transfer.h"
 #include "core/sqlite.h"
 #include "learner/run_db.h"
-#include "learner/sac_agent.h"
+#include "learner/diverged.h"
+#include "learner/trainer.h"
 #include "learner/utd.h"
 #include "lane/control_t.hpp"
 #include "lane/stats_t.hpp"
@@ -34,14 +42,16 @@ struct LearnerOptions {
   float demo_fraction = -1;        // requested p_d; < 0: the replay's configured / annealed one
   bool prioritized = false;        // PER batches + |TD| priorities back to the replay
   int bc_steps = 0;                // MoDem BC pretraining updates on demo-only batches (0: off)
+  int64_t seed_steps = 0;          // MoDem seeding: online env steps before the first post-BC policy
   double stats_period_s = 1.0;     // LANE_STATS + metrics rows
   int prefetch = 2;
 };
 
 class LearnerService {
  public:
-  // Resumes from the newest checkpoint in db when there is one.
-  LearnerService(Node& node, Db& db, const SacConfig& sac, const LearnerOptions& o);
+  // Resumes from the newest checkpoint in db when there is one (nn::FormatError when it is not a
+  // state of this trainer).
+  LearnerService(Node& node, Db& db, std::unique_ptr<Trainer> trainer, const LearnerOptions& o);
 
   // Runs until stop_requested(), a shutdown command or divergence. Returns the exit code:
   // 0 after a final checkpoint, 1 when updates diverged (last good checkpoint kept).
@@ -52,7 +62,7 @@ class LearnerService {
   void checkpoint();
   void publish_policy();
 
-  const SacAgent& agent() const { return *agent_; }
+  const Trainer& trainer() const { return *trainer_; }
   int64_t env_steps() const { return env_steps_; }
   int64_t policy_version() const { return policy_version_; }
   bool diverged() const { return diverged_; }
@@ -65,30 +75,30 @@ class LearnerService {
  private:
   void on_stats(const stats_t& s);
   void on_control(const control_t& c);
-  bool bc_phase(int timeout_ms);
+  void bc_phase();
+  bool seeding() const { return env_steps_ < o_.seed_steps; }
+  void publish_at_start();
   void report(double now_s, bool force);
 
   Node& node_;
   RunDb db_;
-  SacConfig sac_;
   LearnerOptions o_;
-  std::unique_ptr<SacAgent> agent_;
+  std::unique_ptr<Trainer> trainer_;
   std::unique_ptr<BatchClient> client_;
   PolicyPublisher publisher_;
   Heartbeat heartbeat_;
   UtdGate gate_;
-  TrainBatch tb_;
+  TrainStep step_;
+  MetricWindow m_;
 
   int64_t env_steps_ = 0, policy_version_ = -1;
-  std::vector<uint8_t> published_;  // payload of policy_version_, stored with each checkpoint
+  bool seeding_done_published_ = false;  // the first policy after seeding went out
   bool resumed_ = false, diverged_ = false, paused_ = false, shutdown_ = false, checkpoint_req_ = false;
   uint64_t bad_batches_ = 0, demo_short_ = 0;
-  // Metrics accumulated since the last report.
+  // Service metrics accumulated since the last report (the trainer's are in m_).
   struct Window {
-    int n = 0, actor_n = 0;
-    double critic = 0, actor = 0, alpha = 0, q1 = 0, q2 = 0, target = 0, clipped = 0, entropy = 0;
-    double demo_frac = 0, bonus = 0, update_s = 0, wait_s = 0, bc_loss = 0;
-    int bc_n = 0;
+    int n = 0;
+    double demo_frac = 0, bonus = 0, update_s = 0, wait_s = 0;
   } w_;
   double last_report_s_ = 0;
   double wait_start_s_ = -1;

@@ -13,26 +13,12 @@
 
 #include "core/tdmpc_model.h"
 #include "learner/adam.h"
-#include "learner/sac_agent.h"
+#include "learner/diverged.h"
+#include "learner/tdmpc_config.h"
 #include "learner/tdmpc_losses.h"
 
 namespace lane::learner {
 
-struct TdmpcConfig {
-  TdmpcSpec spec;
-  int batch_size = 256;       // sequences per update (MoDem 256)
-  int horizon = 5;            // H: steps per sequence (MoDem 5)
-  float gamma = 0.99f;
-  float lr = 3e-4f;           // model, pi and BC Adam (MoDem 3e-4)
-  float grad_clip = 10.f;     // global gradient norm (TD-MPC 10)
-  TdmpcCoefs<float> coefs;    // c_cons 2, c_rew 0.5, c_val 0.1, rho 0.5, clamp 1e4
-  float tau = 0.01f;          // EMA rate of the target model
-  int update_freq = 2;        // EMA every this many updates
-  float min_std = 0.05f;      // policy noise in the TD target and the policy loss
-  bool augment = true;
-  int aug_pad = 4;            // random shift in pixels (MoDem: 10 at 224 px, the same ratio as 4 at 84)
-  uint64_t seed = 1;
-};
 
 // B sequences of H steps (window-major from the replay). obs: H + 1 arrays (t = 0..H) of
 // B x image_bytes (cameras stacked HWC; empty from state); proprio: H + 1 of (P, B); action,
@@ -70,6 +56,7 @@ class TdmpcAgent {
   TdmpcModel<float>& model() { return m_; }
   const TdmpcConfig& config() const { return c_; }
   int64_t updates() const { return updates_; }
+  int64_t bc_updates() const { return bc_updates_; }
 
   std::vector<uint8_t> save_state();
   // Throws nn::FormatError when the bytes are not a state of an agent with this config.

@@ -10,6 +10,7 @@
 #include "core/policy.h"
 #include "core/policy_store.h"
 #include "core/policy_transfer.h"
+#include "core/tdmpc_policy.h"
 #include "core/transport.h"
 #include "learner/service.h"
 #include "lane/priority_update_t.hpp"
@@ -25,13 +26,18 @@ struct FakeReplay {
   void on(const batch_request_t& q) {
     if (q.n_missing > 0) return;
     requests.push_back(q);
-    Batch b = testing::random_batch(spec, q.size, uint32_t(q.request_id));
+    const int L = std::max(1, int(q.seq_len));  // windows of L tuples, window-major
+    Batch b = testing::random_batch(spec, q.size * L, uint32_t(q.request_id));
+    b.seq_len = L;
+    b.mode = q.mode;
     b.request_id = q.request_id;
     b.demo_fraction = q.demo_fraction >= 1.f ? 1.f : 0.25f;
     const int demos = q.demo_fraction >= 1.f ? q.size : short_demos ? 1 : q.size / 4;
-    for (int i = 0; i < q.size; ++i) {
-      b.is_demo[size_t(i)] = i < demos;
+    for (int i = 0; i < q.size * L; ++i) {
+      b.is_demo[size_t(i)] = i / L < demos;
       b.ids[size_t(i)] = q.request_id * 1000 + i;
+      b.episode_id[size_t(i)] = i / L;  // window i / L: consecutive steps of one episode
+      b.step[size_t(i)] = i % L + 1;
     }
     served_ids.insert(b.ids.begin(), b.ids.end());
     if (poison_next) b.reward_dense[0] = std::nanf(""), poison_next = false;
@@ -88,23 +94,23 @@ TEST(LearnerService, UtdGateBadBatchesPolicyAndResume) {
   std::vector<uint8_t> last_published;
   {
     Db db(path);
-    LearnerService s(ln, db, c, o);
+    LearnerService s(ln, db, make_sac_trainer(c), o);
     EXPECT_FALSE(s.resumed());
     an.spin_once(0);
     auto first = receiver.take();  // published on start
     ASSERT_TRUE(first.has_value());
     EXPECT_EQ(first->first, 0);
     spin(s, 50);
-    EXPECT_EQ(s.agent().updates(), 0);  // no env steps yet: waits for data
+    EXPECT_EQ(s.trainer().updates(), 0);  // no env steps yet: waits for data
     publish_stats(rn, "replay", {{"online_tuples", 3}, {"evicted_tuples", 2}});
     spin(s, 50);
     EXPECT_EQ(s.env_steps(), 5);
-    EXPECT_EQ(s.agent().updates(), 5);  // UTD 1: exactly one update per env step
+    EXPECT_EQ(s.trainer().updates(), 5);  // UTD 1: exactly one update per env step
     replay.poison_next = true;
     publish_stats(rn, "replay", {{"online_tuples", 8}, {"evicted_tuples", 2}});
     spin(s, 80);
     EXPECT_EQ(s.bad_batches(), 1u);  // the NaN batch was dropped, not trained on
-    EXPECT_EQ(s.agent().updates(), 10);
+    EXPECT_EQ(s.trainer().updates(), 10);
     EXPECT_EQ(s.demo_short_batches(), 0u);
     an.spin_once(0);
     auto latest = receiver.take();
@@ -124,15 +130,15 @@ TEST(LearnerService, UtdGateBadBatchesPolicyAndResume) {
     replay.short_demos = true;
     MemoryTransport tl2(bus);  // a restarted process: new transport, new subscriptions
     Node ln2(tl2, "learner");
-    LearnerService s(ln2, db, c, o);
+    LearnerService s(ln2, db, make_sac_trainer(c), o);
     EXPECT_TRUE(s.resumed());
-    EXPECT_EQ(s.agent().updates(), 10);
+    EXPECT_EQ(s.trainer().updates(), 10);
     EXPECT_EQ(s.env_steps(), 10);
     spin(s, 30);
-    EXPECT_EQ(s.agent().updates(), 10);  // budget used up: nothing to replay after a restart
+    EXPECT_EQ(s.trainer().updates(), 10);  // budget used up: nothing to replay after a restart
     publish_stats(rn, "replay", {{"online_tuples", 9}, {"evicted_tuples", 2}});
     spin(s, 30);
-    EXPECT_EQ(s.agent().updates(), 11);
+    EXPECT_EQ(s.trainer().updates(), 11);
     EXPECT_GE(s.demo_short_batches(), 1u);  // 1 demo < ceil(16 * 0.25) = 4
     Db check(path);
     RunDb rdb(check);
@@ -152,8 +158,9 @@ TEST(LearnerService, UtdGateBadBatchesPolicyAndResume) {
 }
 
 
-// MoDem's BC pretraining (demo-only batches first, then the policy is published) followed by SAC
-// with prioritized replay: PER requests, and |TD error| priorities sent back for the served tuples.
+// MoDem's BC pretraining (demo-only batches first, nothing published before them, then the BC
+// policy) followed by SAC with prioritized replay: PER requests, and |TD error| priorities sent
+// back for the served tuples.
 TEST(LearnerService, BcPretrainingThenPrioritizedSacSendsPriorities) {
   const std::string path = ::testing::TempDir() + "/learner_service_bc_per.db";
   std::remove(path.c_str());
@@ -168,22 +175,24 @@ TEST(LearnerService, BcPretrainingThenPrioritizedSacSendsPriorities) {
   std::vector<priority_update_t> prios;
   rn.subscribe<priority_update_t>(channel::kPriority, [&](const priority_update_t& m) { prios.push_back(m); }, 64);
   Db db(path);
-  LearnerService s(ln, db, c, o);
+  LearnerService s(ln, db, make_sac_trainer(c), o);
+  an.spin_once(0);
+  EXPECT_FALSE(receiver.take().has_value());  // no random policy before BC: the actors wait
   auto spin = [&](int n) { w.spin(s, n); };
   spin(40);  // BC needs no env steps
-  EXPECT_EQ(s.agent().bc_updates(), 3);
-  EXPECT_EQ(s.agent().updates(), 0);
+  EXPECT_EQ(s.trainer().bc_updates(), 3);
+  EXPECT_EQ(s.trainer().updates(), 0);
   EXPECT_EQ(s.demo_short_batches(), 0u);
   ASSERT_FALSE(replay.requests.empty());
   EXPECT_FLOAT_EQ(replay.requests.front().demo_fraction, 1.f);  // demo-only batches for BC
   an.spin_once(0);
   auto after_bc = receiver.take();
   ASSERT_TRUE(after_bc.has_value());
-  EXPECT_EQ(after_bc->first, 1);  // v0 on start, v1 = the BC policy
+  EXPECT_EQ(after_bc->first, 0);  // v0 = the BC policy
   EXPECT_TRUE(prios.empty());     // BC sends no priorities
   publish_stats(rn, "replay", {{"online_tuples", 4}, {"evicted_tuples", 0}});
   spin(60);
-  EXPECT_EQ(s.agent().updates(), 4);
+  EXPECT_EQ(s.trainer().updates(), 4);
   EXPECT_EQ(int(replay.requests.back().mode), int(batch_request_t::MODE_PRIORITIZED));
   EXPECT_LT(replay.requests.back().demo_fraction, 0.f);  // back to the replay's fraction
   ASSERT_EQ(prios.size(), 4u);  // one message per SAC update
@@ -194,6 +203,91 @@ TEST(LearnerService, BcPretrainingThenPrioritizedSacSendsPriorities) {
       EXPECT_TRUE(std::isfinite(m.priority[size_t(i)]));
       EXPECT_GE(m.priority[size_t(i)], 0.f);
     }
+  }
+}
+
+// TD-MPC through MoDem's three phases: BC on demo windows with nothing published before it, the
+// BC model as v0, seeding (updates on windows, no other version published) until the replay holds
+// seed_steps online steps, then the trained model at once; PER priorities for every tuple of every
+// window; a restart during seeding publishes the stored BC model again, never the newer one.
+TEST(LearnerService, TdmpcModemPhasesWindowsAndPriorities) {
+  const std::string path = ::testing::TempDir() + "/learner_service_tdmpc.db";
+  std::remove(path.c_str());
+  TdmpcConfig c;
+  c.spec.obs = testing::pixel_config().spec;
+  c.spec.latent_dim = 8, c.spec.enc_dim = 16, c.spec.mlp_dim = 16;
+  c.batch_size = 4;
+  c.horizon = 3;
+  c.aug_pad = 2;
+  LearnerOptions o;
+  o.bc_steps = 2;
+  o.seed_steps = 6;
+  o.prioritized = true;
+  o.publish_every = 2;
+  o.checkpoint_every = 0;
+  Bus w(c.spec.obs);
+  auto& [bus, tl, tr, ta, ln, rn, an, replay, receiver] = w;
+  std::vector<priority_update_t> prios;
+  rn.subscribe<priority_update_t>(channel::kPriority, [&](const priority_update_t& m) { prios.push_back(m); }, 64);
+  std::vector<uint8_t> bc_model;
+  {
+    Db db(path);
+    LearnerService s(ln, db, make_tdmpc_trainer(c), o);
+    an.spin_once(0);
+    EXPECT_FALSE(receiver.take().has_value());
+    w.spin(s, 40);
+    EXPECT_EQ(s.bad_batches(), 0u);
+    EXPECT_EQ(s.trainer().bc_updates(), 2);
+    ASSERT_FALSE(replay.requests.empty());
+    EXPECT_EQ(replay.requests.front().seq_len, 3);  // windows of H tuples
+    EXPECT_FLOAT_EQ(replay.requests.front().demo_fraction, 1.f);
+    an.spin_once(0);
+    auto v0 = receiver.take();
+    ASSERT_TRUE(v0.has_value());
+    EXPECT_EQ(v0->first, 0);
+    ASSERT_TRUE(is_tdmpc_model(v0->second));
+    bc_model = v0->second;
+    TdmpcPolicy planner = TdmpcPolicy::from_bytes(v0->second);  // what an actor plans with
+    EXPECT_TRUE(planner.spec() == c.spec);
+    // Seeding: 4 of 6 online steps, 4 updates, publish_every 2, yet nothing new is published.
+    publish_stats(rn, "replay", {{"online_tuples", 4}, {"evicted_tuples", 0}});
+    w.spin(s, 60);
+    EXPECT_EQ(s.trainer().updates(), 4);
+    an.spin_once(0);
+    EXPECT_FALSE(receiver.take().has_value());
+    ASSERT_EQ(prios.size(), 4u);
+    for (const auto& m : prios) {
+      ASSERT_EQ(m.n, c.batch_size * c.horizon);  // every tuple of every window
+      for (int i = 0; i < m.n; ++i) {
+        EXPECT_TRUE(replay.served_ids.count(m.tuple_id[size_t(i)]));
+        EXPECT_TRUE(std::isfinite(m.priority[size_t(i)]));
+        EXPECT_EQ(m.priority[size_t(i)], m.priority[size_t(i / c.horizon * c.horizon)]);  // the window's
+      }
+    }
+    s.checkpoint();
+  }
+  {
+    Db db(path);
+    MemoryTransport tl2(bus);
+    Node ln2(tl2, "learner");
+    LearnerService s(ln2, db, make_tdmpc_trainer(c), o);
+    EXPECT_TRUE(s.resumed());
+    EXPECT_EQ(s.trainer().updates(), 4);
+    an.spin_once(0);
+    auto again = receiver.take();
+    ASSERT_TRUE(again.has_value());
+    EXPECT_EQ(again->first, 1);
+    EXPECT_EQ(again->second, bc_model);  // the seeding goes on with the BC model
+    // Seeding ends: the model trained so far is published at once.
+    publish_stats(rn, "replay", {{"online_tuples", 7}, {"evicted_tuples", 0}});
+    w.spin(s, 60);
+    EXPECT_EQ(s.trainer().updates(), 7);
+    an.spin_once(0);
+    auto after = receiver.take();
+    ASSERT_TRUE(after.has_value());
+    EXPECT_GE(after->first, 2);
+    EXPECT_TRUE(is_tdmpc_model(after->second));
+    EXPECT_NE(after->second, bc_model);
   }
 }
 
