@@ -21,6 +21,7 @@
 #include "core/policy_transfer.h"
 #include "core/control.h"
 #include "core/policy_store.h"
+#include "core/tdmpc_model.h"
 #include "core/signals.h"
 #include "lane/episode_t.hpp"
 #include "lane/transition_t.hpp"
@@ -169,6 +170,75 @@ TEST(ActorService, RefusesBadPoliciesKeepsTheLastGoodOne) {
   actor.pump(0);
   EXPECT_EQ(actor.policy_version(), 5);
   EXPECT_EQ(actor.counters().policies_accepted, 2);
+}
+
+// A small random TD-MPC model from state (LNTM bytes, as the learner publishes it).
+std::vector<uint8_t> tdmpc_model_bytes(int proprio_dim) {
+  TdmpcSpec s;
+  s.obs.n_cameras = 0;
+  s.obs.proprio_dim = proprio_dim;
+  s.obs.action_dim = 7;
+  s.latent_dim = 8, s.enc_dim = 16, s.mlp_dim = 16;
+  TdmpcModel<float> m(s);
+  std::mt19937 rng(3);
+  m.init(rng);
+  return encode_tdmpc_model(s, m);
+}
+
+// MoDem at the actor: with seeding configured no training step is taken before a policy arrives;
+// a TD-MPC model (LNTM) is accepted when it fits the env, refused when it does not or its bytes are
+// damaged; the run's seeding share acts with pi + noise, then every step is planned (MPPI).
+TEST(ActorService, SeedsWithTheModelsPolicyThenPlans) {
+  auto env0 = make_env(state_env());
+  const int proprio = env0->proprio_dim();
+  ActorConfig cfg = quick_actor();
+  cfg.count = 2;
+  cfg.seed_steps = 60;  // the run's; this actor (id 1 of 2) seeds for 30 = one reach episode
+  cfg.seed_noise = 0.05;
+  cfg.planner.samples = 16, cfg.planner.elites = 4, cfg.planner.iterations = 2;
+  cfg.plan.horizon = 2;
+  {  // no policy yet: the actor waits (stopped here by a shutdown), it takes no training step
+    Peer peer;
+    MemoryTransport t(peer.bus);
+    Node node(t, "actor-1", peer.key);
+    ActorService actor(node, std::move(env0), cfg);
+    publish_control(peer.node, "shutdown", "actor");
+    actor.run_episode(false);
+    peer.node.spin_once(0);
+    EXPECT_EQ(actor.counters().env_steps, 0);
+    for (auto& r : peer.records) EXPECT_EQ(r.step, 0);  // at most the reset record
+  }
+  Peer peer;
+  MemoryTransport t(peer.bus);
+  Node node(t, "actor-1", peer.key);
+  ActorService actor(node, make_env(state_env()), cfg);
+  peer.publish_policy(1, tdmpc_model_bytes(proprio + 2));  // reads 10 proprio values: refused
+  actor.pump(0);
+  auto damaged = tdmpc_model_bytes(proprio);
+  damaged.resize(damaged.size() - 5);
+  peer.publish_policy(2, damaged);
+  actor.pump(0);
+  EXPECT_EQ(actor.policy_version(), -1);
+  EXPECT_EQ(actor.counters().policies_refused, 2);
+  peer.publish_policy(3, tdmpc_model_bytes(proprio));
+  actor.pump(0);
+  EXPECT_EQ(actor.policy_version(), 3);
+  actor.run_episode(false);  // the seeding share: pi(z) + noise, nothing planned
+  EXPECT_EQ(actor.counters().env_steps, 30);
+  EXPECT_EQ(actor.counters().planned_steps, 0);
+  actor.run_episode(false);  // interactive: every step planned
+  EXPECT_EQ(actor.counters().env_steps, 60);
+  EXPECT_EQ(actor.counters().planned_steps, 30);
+  peer.node.spin_once(0);
+  for (auto& r : peer.records) {
+    EXPECT_EQ(r.policy_version, 3);
+    for (float a : r.action) EXPECT_LE(std::abs(a), 1.f);
+  }
+  peer.publish_policy(4, policy_bytes(proprio));  // a SAC policy replaces the model
+  actor.pump(0);
+  EXPECT_EQ(actor.policy_version(), 4);
+  actor.run_episode(false);
+  EXPECT_EQ(actor.counters().planned_steps, 30);
 }
 
 TEST(ActorService, EvaluateRunsDeterministicEpisodesWithoutTransitions) {
