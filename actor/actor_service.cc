@@ -10,6 +10,7 @@
 #include "actor/demo_recorder.h"
 #include "actor/frame_writer.h"
 #include "actor/learned_policy.h"
+#include "actor/planner_config.h"
 #include "core/channels.h"
 #include "core/clock.h"
 #include "core/control.h"
@@ -30,15 +31,7 @@ void register_actor_config(Config& cfg, ActorConfig* c) {
   cfg.add("actor.seed_steps", &c->seed_steps, 0, int64_t(1) << 40,
           "MoDem seeding: the run's first env steps act with the (BC) policy's mean + Gaussian noise (0 = off)");
   cfg.add("actor.seed_noise", &c->seed_noise, 0.0, 10.0, "std of the seeding-phase action noise (MoDem 0.05)");
-  MppiOptions& p = c->planner;
-  cfg.add("planner.horizon", &c->plan.horizon, 1, 64, "MPPI: steps planned (MoDem 5)");
-  cfg.add("planner.samples", &p.samples, 1, 1 << 16, "MPPI: Gaussian action sequences per iteration (MoDem 512)");
-  cfg.add("planner.elites", &p.elites, 1, 1 << 16, "MPPI: elites the mean and std are refit to (MoDem 64)");
-  cfg.add("planner.iterations", &p.iterations, 1, 64, "MPPI: refits per action (MoDem 4 on Meta-World)");
-  cfg.add("planner.policy_fraction", &p.policy_fraction, 0.0, 1.0, "MPPI: extra sequences from pi (MoDem 0.05)");
-  cfg.add("planner.temperature", &p.temperature, 0.0, 1e6, "MPPI: elite weight exp(temperature (G - max G)) (0.5)");
-  cfg.add("planner.momentum", &p.momentum, 0.0, 1.0, "MPPI: share of the old mean in the refit mean (0.1)");
-  cfg.add("planner.min_std", &c->plan.min_std, 0.0, 2.0, "MPPI: lower clamp of the refit std (MoDem 0.05)");
+  register_planner_config(cfg, &c->planner, &c->plan, /*owner=*/true);
   cfg.add("actor.video_dir", &c->video_dir, "directory for evaluation videos (empty = none)");
   cfg.add("actor.eval_video_every", &c->eval_video_every, 0, int64_t(1) << 40,
           "env steps between evaluation videos (the first evaluation round has one; 0 = none)");
@@ -339,6 +332,9 @@ int ActorService::run() {
     }
     run_episode(false);
   }
+  if (n_.planned_steps > 0)
+    spdlog::info("planned {} actions with TD-MPC models, {:.1f} ms each", n_.planned_steps,
+                 1e3 * n_.plan_s / double(n_.planned_steps));
   // Give the replay a moment to ack what is still in the outbox.
   heartbeat_.set_state("stopping");
   if (!drain(3.0)) spdlog::warn("stopping with {} un-acked records", outbox_.pending());

@@ -9,6 +9,7 @@
 #include "actor/env_config.h"
 #include "actor/frame_writer.h"
 #include "actor/learned_policy.h"
+#include "actor/planner_config.h"
 #include "actor/policies.h"
 #include "actor/step_response.h"
 #include "core/cli.h"
@@ -69,6 +70,9 @@ int main(int argc, char** argv) {
     lane::Config cfg;
     lane::EnvConfig ec;
     lane::register_env_config(cfg, &ec);
+    lane::MppiOptions planner;
+    lane::PlanOptions plan;
+    lane::register_planner_config(cfg, &planner, &plan, /*owner=*/false);  // a run's TD-MPC model plans as its actors did
     lane::apply_config(cfg, common);
     if (!task.empty()) cfg.set("env.task=" + task);  // validated against the task list
     if (lane::config_check_only(common, "lane-env")) return 0;
@@ -109,7 +113,7 @@ int main(int argc, char** argv) {
     std::unique_ptr<lane::EnvPolicy> pol;
     if (policy == "learned") {
       if (run_db.empty()) throw lane::ConfigError("--policy learned needs --run-db runs/<name>/lane.db");
-      auto lp = lane::LearnedPolicy::from_db(run_db, policy_version, *env, !stochastic);
+      auto lp = lane::LearnedPolicy::from_db(run_db, policy_version, *env, !stochastic, planner, plan);
       spdlog::info("policy v{} from {} (stored at env step {})", lp->version(), run_db, lp->env_steps);
       pol = std::move(lp);
     } else {

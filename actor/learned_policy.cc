@@ -23,7 +23,8 @@ std::string policy_fits_env(const PolicySpec& s, const Env& env) {
 }
 
 std::unique_ptr<LearnedPolicy> LearnedPolicy::from_db(const std::string& db_path, int64_t version, const Env& env,
-                                                      bool deterministic) {
+                                                      bool deterministic, const MppiOptions& planner,
+                                                      const PlanOptions& plan) {
   if (!std::filesystem::exists(db_path)) throw std::runtime_error("no run database at " + db_path);
   Db db(db_path);
   const auto row = load_policy(db, version);
@@ -31,10 +32,20 @@ std::unique_ptr<LearnedPolicy> LearnedPolicy::from_db(const std::string& db_path
     throw std::runtime_error(db_path + " holds no stored policy" +
                              (version >= 0 ? " v" + std::to_string(version) : std::string()) +
                              " (the learner stores one with every checkpoint)");
-  Policy p = Policy::from_bytes(row->payload);  // nn::FormatError on damaged bytes
-  const std::string why = policy_fits_env(p.spec(), env);
+  std::unique_ptr<LearnedPolicy> lp;
+  std::string why;
+  if (is_tdmpc_model(row->payload)) {  // nn::FormatError on damaged bytes
+    MppiOptions o = planner;
+    o.horizon = plan.horizon;
+    TdmpcPolicy m = TdmpcPolicy::from_bytes(row->payload, o);
+    why = policy_fits_env(m.spec().obs, env);
+    if (why.empty()) lp = std::make_unique<LearnedPolicy>(std::move(m), plan, row->policy_version, deterministic);
+  } else {
+    Policy p = Policy::from_bytes(row->payload);
+    why = policy_fits_env(p.spec(), env);
+    if (why.empty()) lp = std::make_unique<LearnedPolicy>(std::move(p), row->policy_version, deterministic);
+  }
   if (!why.empty()) throw std::runtime_error("policy v" + std::to_string(row->policy_version) + ": " + why);
-  auto lp = std::make_unique<LearnedPolicy>(std::move(p), row->policy_version, deterministic);
   lp->env_steps = row->env_steps;
   return lp;
 }
@@ -42,10 +53,21 @@ std::unique_ptr<LearnedPolicy> LearnedPolicy::from_db(const std::string& db_path
 LearnedPolicy::LearnedPolicy(Policy p, int64_t version, bool deterministic)
     : policy_(std::move(p)), version_(version), deterministic_(deterministic) {}
 
+LearnedPolicy::LearnedPolicy(TdmpcPolicy m, const PlanOptions& plan, int64_t version, bool deterministic)
+    : model_(std::move(m)), plan_(plan), version_(version), deterministic_(deterministic) {
+  plan_.explore = !deterministic;
+}
+
 Action LearnedPolicy::act(const Env&, const Observation& obs) {
   Action a{};
-  const float* proprio = policy_.spec().proprio_dim > 0 ? obs.proprio.data() : nullptr;
-  policy_.act(obs.images.data(), proprio, deterministic_, rng_, a.data());
+  if (model_) {
+    const float* proprio = model_->spec().obs.proprio_dim > 0 ? obs.proprio.data() : nullptr;
+    model_->act(obs.images.data(), proprio, plan_, first_step_, rng_, a.data());
+    first_step_ = false;
+    return a;
+  }
+  const float* proprio = policy_->spec().proprio_dim > 0 ? obs.proprio.data() : nullptr;
+  policy_->act(obs.images.data(), proprio, deterministic_, rng_, a.data());
   return a;
 }
 

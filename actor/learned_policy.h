@@ -1,15 +1,18 @@
 // A trained policy on an Env: policy_fits_env() is the shape check every consumer applies (the
 // actor refuses a policy that fails it), and LearnedPolicy runs a policy the learner stored in a
-// run database (core/policy_store.h) as an EnvPolicy — `lane-env --policy learned`, `lane watch`.
+// run database (core/policy_store.h) as an EnvPolicy — `lane-env --policy learned`, `lane watch`:
+// a SAC policy, or a TD-MPC model planned with (MPPI, the planner.* settings given).
 #pragma once
 
 #include <memory>
+#include <optional>
 #include <random>
 #include <string>
 
 #include "actor/env.h"
 #include "actor/policies.h"
 #include "core/policy.h"
+#include "core/tdmpc_policy.h"
 
 namespace lane {
 
@@ -22,17 +25,26 @@ class LearnedPolicy : public EnvPolicy {
   // The stored policy of `version` (newest when < 0) in the run database at db_path. Throws
   // std::runtime_error (one line) when the file has no such policy or it does not fit env.
   static std::unique_ptr<LearnedPolicy> from_db(const std::string& db_path, int64_t version, const Env& env,
-                                                bool deterministic);
+                                                bool deterministic, const MppiOptions& planner = {},
+                                                const PlanOptions& plan = {});
   LearnedPolicy(Policy p, int64_t version, bool deterministic);
+  LearnedPolicy(TdmpcPolicy m, const PlanOptions& plan, int64_t version, bool deterministic);
 
-  void reset(uint64_t seed) override { rng_.seed(uint32_t(seed)); }
-  // tanh(mu) when deterministic (as evaluation episodes), else a sample.
+  void reset(uint64_t seed) override {
+    rng_.seed(uint32_t(seed));
+    first_step_ = true;
+  }
+  // SAC: tanh(mu) when deterministic (as evaluation episodes), else a sample. TD-MPC: the planned
+  // action, with the planner's exploration noise unless deterministic.
   Action act(const Env& env, const Observation& obs) override;
   int64_t version() const { return version_; }
   int64_t env_steps = 0;  // of the run when the policy was stored (0 when unknown)
 
  private:
-  Policy policy_;
+  std::optional<Policy> policy_;
+  std::optional<TdmpcPolicy> model_;
+  PlanOptions plan_;
+  bool first_step_ = true;
   int64_t version_;
   bool deterministic_;
   std::mt19937 rng_{0};

@@ -12,8 +12,8 @@
 namespace lane {
 
 const std::vector<std::string>& known_config_sections() {
-  static const std::vector<std::string> s = {"run",     "lcm",    "env",     "actor",
-                                             "replay",  "learner", "embedder", "security"};
+  static const std::vector<std::string> s = {"run",     "lcm",     "env",      "actor",   "planner",
+                                             "replay",  "learner", "tdmpc",    "embedder", "security"};
   return s;
 }
 

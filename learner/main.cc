@@ -19,6 +19,8 @@ void register_options(lane::Config& cfg, lane::learner::LearnerOptions& o, std::
   cfg.add("learner.utd", &o.utd, 0.0, 1000.0, "max updates per online env step (paper 1; 0: unlimited)");
   cfg.add("learner.learning_starts", &o.learning_starts, 0, INT64_MAX, "online env steps before SAC updates");
   cfg.add("learner.publish_every", &o.publish_every, 0, 1 << 30, "updates between LANE_POLICY versions");
+  cfg.add("learner.republish_s", &o.republish_s, 0.0, 3600.0,
+          "send the newest policy again after this long without a new one (late actors; 0: never)");
   cfg.add("learner.checkpoint_every", &o.checkpoint_every, 0, 1 << 30, "updates between checkpoints");
   cfg.add("learner.keep_checkpoints", &o.keep_checkpoints, 1, 1000, "checkpoints kept in the run DB");
   cfg.add("learner.keep_policies", &o.keep_policies, 1, 100000,

@@ -55,7 +55,9 @@ void LearnerService::publish_at_start() {
     if (auto row = db_.newest_policy()) {
       ++policy_version_;
       db_.save_policy({policy_version_, now_us(), trainer_->updates(), env_steps_, row->payload}, o_.keep_policies);
-      publisher_.publish(policy_version_, row->payload);
+      published_ = row->payload;
+      published_s_ = mono_s();
+      publisher_.publish(policy_version_, published_);
       spdlog::info("seeding: the actors act with the stored policy v{} again (as v{})", row->policy_version,
                    policy_version_);
       return;
@@ -88,9 +90,10 @@ void LearnerService::on_control(const control_t& c) {
 
 void LearnerService::publish_policy() {
   ++policy_version_;
-  const std::vector<uint8_t> bytes = trainer_->policy_bytes();
-  db_.save_policy({policy_version_, now_us(), trainer_->updates(), env_steps_, bytes}, o_.keep_policies);
-  int chunks = publisher_.publish(policy_version_, bytes);
+  published_ = trainer_->policy_bytes();
+  published_s_ = mono_s();
+  db_.save_policy({policy_version_, now_us(), trainer_->updates(), env_steps_, published_}, o_.keep_policies);
+  int chunks = publisher_.publish(policy_version_, published_);
   spdlog::debug("published policy v{} ({} chunks)", policy_version_, chunks);
 }
 
@@ -135,6 +138,10 @@ bool LearnerService::iterate(int timeout_ms) {
     checkpoint();
   }
   report(now, false);
+  if (o_.republish_s > 0 && !published_.empty() && now - published_s_ >= o_.republish_s) {
+    published_s_ = now;  // the same version again: actors holding it drop it as stale
+    publisher_.publish(policy_version_, published_);
+  }
   if (paused_) {
     node_.spin_once(timeout_ms);
     return true;

@@ -36,6 +36,8 @@ struct LearnerOptions {
   double utd = 1.0;                // updates per env step (0: unlimited)
   int64_t learning_starts = 0;     // env steps before SAC updates start
   int publish_every = 100;         // updates between LANE_POLICY versions
+  double republish_s = 5.0;        // the newest version is sent again after this long without a new
+                                   // one (an actor that started later gets it; 0: never)
   int checkpoint_every = 1000;     // updates between checkpoints
   int keep_checkpoints = 3;
   int keep_policies = 10;          // published policies kept in the run DB (besides the best)
@@ -93,6 +95,8 @@ class LearnerService {
 
   int64_t env_steps_ = 0, policy_version_ = -1;
   bool seeding_done_published_ = false;  // the first policy after seeding went out
+  std::vector<uint8_t> published_;        // payload of policy_version_ (republish_s)
+  double published_s_ = 0;
   bool resumed_ = false, diverged_ = false, paused_ = false, shutdown_ = false, checkpoint_req_ = false;
   uint64_t bad_batches_ = 0, demo_short_ = 0;
   // Service metrics accumulated since the last report (the trainer's are in m_).

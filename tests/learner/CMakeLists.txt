@@ -14,3 +14,4 @@ lane_add_test(lane_tdmpc_test SOURCES mppi_test.cc tdmpc_test.cc tdmpc_point_rea
 # Planning cost per action at the actors (TdmpcPolicy::act) at MoDem's and smaller sizes, against
 # the SAC actor's Policy::act in the same run.
 lane_add_executable(lane-bench-planning SOURCES bench_planning.cc DEPS lane_tdmpc lane_core)
+lane_add_executable(lane-bench-tdmpc SOURCES bench_tdmpc_update.cc DEPS lane_learner_tdmpc lane_core)

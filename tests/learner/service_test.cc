@@ -3,7 +3,9 @@
 
 #include <cmath>
 #include <cstdio>
+#include <chrono>
 #include <set>
+#include <thread>
 
 #include "core/channels.h"
 #include "core/heartbeat.h"
@@ -222,6 +224,7 @@ TEST(LearnerService, TdmpcModemPhasesWindowsAndPriorities) {
   LearnerOptions o;
   o.bc_steps = 2;
   o.seed_steps = 6;
+  o.republish_s = 0.02;
   o.prioritized = true;
   o.publish_every = 2;
   o.checkpoint_every = 0;
@@ -249,6 +252,20 @@ TEST(LearnerService, TdmpcModemPhasesWindowsAndPriorities) {
     bc_model = v0->second;
     TdmpcPolicy planner = TdmpcPolicy::from_bytes(v0->second);  // what an actor plans with
     EXPECT_TRUE(planner.spec() == c.spec);
+    {  // an actor that starts after v0 went out gets it again (republish_s), the same version
+      MemoryTransport tl(bus);
+      Node late(tl, "actor-1");
+      PolicyReceiver late_rx(late);
+      std::this_thread::sleep_for(std::chrono::milliseconds(30));
+      w.spin(s, 2);
+      late.spin_once(0);
+      auto got = late_rx.take();
+      ASSERT_TRUE(got.has_value());
+      EXPECT_EQ(got->first, 0);
+      EXPECT_EQ(got->second, v0->second);
+      an.spin_once(0);
+      EXPECT_FALSE(receiver.take().has_value());  // stale for an actor that has it
+    }
     // Seeding: 4 of 6 online steps, 4 updates, publish_every 2, yet nothing new is published.
     publish_stats(rn, "replay", {{"online_tuples", 4}, {"evicted_tuples", 0}});
     w.spin(s, 60);

@@ -1,0 +1,18 @@
+#include "actor/planner_config.h"
+
+namespace lane {
+
+void register_planner_config(Config& cfg, MppiOptions* p, PlanOptions* o, bool owner) {
+  if (!owner) cfg.set_borrowing(true);
+  cfg.add("planner.horizon", &o->horizon, 1, 64, "MPPI: steps planned (MoDem 5)");
+  cfg.add("planner.samples", &p->samples, 1, 1 << 16, "MPPI: Gaussian action sequences per iteration (MoDem 512)");
+  cfg.add("planner.elites", &p->elites, 1, 1 << 16, "MPPI: elites the mean and std are refit to (MoDem 64)");
+  cfg.add("planner.iterations", &p->iterations, 1, 64, "MPPI: refits per action (MoDem 4 on Meta-World)");
+  cfg.add("planner.policy_fraction", &p->policy_fraction, 0.0, 1.0, "MPPI: extra sequences from pi (MoDem 0.05)");
+  cfg.add("planner.temperature", &p->temperature, 0.0, 1e6, "MPPI: elite weight exp(temperature (G - max G)) (0.5)");
+  cfg.add("planner.momentum", &p->momentum, 0.0, 1.0, "MPPI: share of the old mean in the refit mean (0.1)");
+  cfg.add("planner.min_std", &o->min_std, 0.0, 2.0, "MPPI: lower clamp of the refit std (MoDem 0.05)");
+  if (!owner) cfg.set_borrowing(false);
+}
+
+}  // namespace lane
