@@ -70,7 +70,7 @@ class BatchClient {
   int64_t request_scan(int64_t after_id, int max_tuples);
   std::optional<Batch> take_scan(int64_t request_id);
   // PER: new priorities |TD error| for the given tuple ids (best effort, one message). For
-  // windows, send the window's priority for its first tuple (ids[w * seq_len]).
+  // windows, send the window's priority for each of its tuples (docs/REPLAY.md, windows).
   void update_priorities(const std::vector<int64_t>& tuple_ids, const std::vector<float>& priorities);
 
   // Takes effect for requests sent from now on (e.g. an annealed demo fraction).

@@ -11,6 +11,7 @@
 #include "core/cli.h"
 #include "core/policy_onnx.h"
 #include "core/policy_store.h"
+#include "core/tdmpc_model.h"
 
 namespace lane {
 namespace {
@@ -105,6 +106,9 @@ int run(const Args& a) {
                                                  : ": no policy version " + std::to_string(version) +
                                                        " (newest " + std::to_string(newest_policy_version(db)) + ")"));
   }
+  if (is_tdmpc_model(row->payload))
+    throw std::runtime_error(a.db + ": policy v" + std::to_string(row->policy_version) +
+                             " is a TD-MPC model (a modem / tdmpc run, planned with); ONNX export covers SAC policies");
   Policy p = Policy::from_bytes(row->payload);
   const PolicySpec& s = p.spec();
 

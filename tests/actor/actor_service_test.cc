@@ -340,6 +340,43 @@ TEST(LearnedPolicy, RunsAStoredPolicyAndRefusesWhatDoesNotFit) {
   }
 }
 
+// A stored TD-MPC model (a modem run's) is planned with, as its actors did: planner.* applied,
+// the same reset seed gives the same plan, actions in [-1, 1]; one that does not fit is refused.
+TEST(LearnedPolicy, PlansWithAStoredTdmpcModel) {
+  const std::string path = ::testing::TempDir() + "/learned_tdmpc_test.db";
+  std::remove(path.c_str());
+  auto env = make_env(state_env());
+  const int proprio = env->proprio_dim();
+  {
+    Db db(path);
+    save_policy(db, {5, 1, 30, 60, tdmpc_model_bytes(proprio)}, 5);
+    save_policy(db, {6, 2, 40, 80, tdmpc_model_bytes(proprio + 2)}, 5);
+  }
+  try {
+    LearnedPolicy::from_db(path, 6, *env, true);
+    ADD_FAILURE() << "v6 does not fit the env";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("proprio"), std::string::npos) << e.what();
+  }
+  MppiOptions planner;
+  planner.samples = 16, planner.elites = 4, planner.iterations = 2;
+  PlanOptions plan;
+  plan.horizon = 2;
+  auto a1 = LearnedPolicy::from_db(path, 5, *env, true, planner, plan);
+  auto a2 = LearnedPolicy::from_db(path, 5, *env, true, planner, plan);
+  EXPECT_EQ(a1->version(), 5);
+  Observation obs = env->reset(2);
+  a1->reset(9), a2->reset(9);
+  for (int k = 0; k < 4; ++k) {
+    const Action x = a1->act(*env, obs), y = a2->act(*env, obs);
+    for (int i = 0; i < 7; ++i) {
+      EXPECT_EQ(x[size_t(i)], y[size_t(i)]);
+      EXPECT_LE(std::abs(x[size_t(i)]), 1.f);
+    }
+    obs = env->step(x).obs;
+  }
+}
+
 ack_t ack_of(int32_t actor, int64_t epoch, int64_t seq) {
   ack_t a;
   a.n = 1;
