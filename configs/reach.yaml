@@ -28,3 +28,7 @@ embedder:
   embed_iters: 1000
   alpha: 0.98
   r_e: 1.0                # |r_e| <= |r_live|
+tdmpc:                    # only read by learner.algorithm: tdmpc (variants modem, tdmpc)
+  horizon: 3              # MoDem 5: reach's scripted demo is 4 steps, and windows never cross an episode's end
+planner:
+  horizon: 3              # plan as far as the model was trained to roll out

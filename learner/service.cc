@@ -109,13 +109,15 @@ void LearnerService::checkpoint() {
   spdlog::info("checkpoint at update {} ({} bytes)", r.updates, r.state.size());
 }
 
-void LearnerService::bc_phase() {
-  auto b = client_->try_take();
-  if (!b) return;
+void LearnerService::bc_phase(int timeout_ms) {
+  auto b = mono_s() >= next_take_s_ ? client_->try_take() : std::nullopt;
+  if (!b) {
+    node_.spin_once(timeout_ms);
+    return;
+  }
   std::string why;
   if (!trainer_->bc_update(*b, m_, step_, &why)) {
-    ++bad_batches_;
-    last_bad_reason_ = why;
+    drop_batch(why);
     return;
   }
   if (step_.demos < step_.size) ++demo_short_;  // BC needs demo-only batches (requested demo fraction 1)
@@ -126,6 +128,16 @@ void LearnerService::bc_phase() {
     publish_policy();
     checkpoint();
   }
+}
+
+// A batch the trainer refused: counted, its reason logged when it changes, and no batch taken
+// for bad_batch_pause_s, so a replay that can only serve unusable batches (no run long enough for
+// a window yet) is asked at most a few times a second, not in a busy loop.
+void LearnerService::drop_batch(const std::string& why) {
+  ++bad_batches_;
+  if (why != last_bad_reason_) spdlog::warn("dropped a batch: {}", why);
+  last_bad_reason_ = why;
+  next_take_s_ = mono_s() + o_.bad_batch_pause_s;
 }
 
 bool LearnerService::iterate(int timeout_ms) {
@@ -148,8 +160,7 @@ bool LearnerService::iterate(int timeout_ms) {
   }
   try {
     if (trainer_->bc_updates() < o_.bc_steps) {
-      bc_phase();
-      node_.spin_once(0);
+      bc_phase(timeout_ms);
       return true;
     }
     if (!seeding_done_published_ && !seeding()) {  // phase 3: the model trained on seeding data goes out
@@ -162,7 +173,7 @@ bool LearnerService::iterate(int timeout_ms) {
       node_.spin_once(timeout_ms);
       return true;
     }
-    auto b = client_->try_take();
+    auto b = now >= next_take_s_ ? client_->try_take() : std::nullopt;
     if (!b) {
       if (wait_start_s_ < 0) wait_start_s_ = now;
       node_.spin_once(timeout_ms);
@@ -173,9 +184,7 @@ bool LearnerService::iterate(int timeout_ms) {
     wait_start_s_ = -1;
     std::string why;
     if (!trainer_->update(*b, m_, step_, &why)) {
-      ++bad_batches_;
-      if (why != last_bad_reason_) spdlog::warn("dropped a batch: {}", why);
-      last_bad_reason_ = why;
+      drop_batch(why);
       return true;
     }
     // The replay promises demo_count(B, p_d) demos per batch; count batches that fall short.

@@ -46,6 +46,7 @@ struct LearnerOptions {
   int bc_steps = 0;                // MoDem BC pretraining updates on demo-only batches (0: off)
   int64_t seed_steps = 0;          // MoDem seeding: online env steps before the first post-BC policy
   double stats_period_s = 1.0;     // LANE_STATS + metrics rows
+  double bad_batch_pause_s = 0.2;  // no batch taken this long after one the trainer refused
   int prefetch = 2;
 };
 
@@ -77,7 +78,8 @@ class LearnerService {
  private:
   void on_stats(const stats_t& s);
   void on_control(const control_t& c);
-  void bc_phase();
+  void bc_phase(int timeout_ms);
+  void drop_batch(const std::string& why);
   bool seeding() const { return env_steps_ < o_.seed_steps; }
   void publish_at_start();
   void report(double now_s, bool force);
@@ -106,6 +108,7 @@ class LearnerService {
   } w_;
   double last_report_s_ = 0;
   double wait_start_s_ = -1;
+  double next_take_s_ = 0;  // bad_batch_pause_s
   std::string last_bad_reason_;
 };
 

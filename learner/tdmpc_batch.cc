@@ -14,7 +14,10 @@ bool from_window_batch(const Batch& b, const TdmpcSpec& spec, int horizon, SeqBa
   if (horizon < 1 || b.seq_len != horizon)
     return fail("windows of " + std::to_string(b.seq_len) + " tuples, expected " + std::to_string(horizon));
   const size_t H = size_t(horizon);
-  if (b.size() == 0 || b.size() % H != 0) return fail("no whole window in the batch");
+  if (b.size() == 0)
+    return fail("no window in the batch: no run in the replay is " + std::to_string(H) +
+                " tuples long yet (episodes shorter than tdmpc.horizon are never served)");
+  if (b.size() % H != 0) return fail("no whole window in the batch");
   TrainBatch tb;  // the single-tuple checks and the camera stacking, once per tuple
   if (!from_batch(b, spec.obs, tb, why)) return false;
   const Eigen::Index W = Eigen::Index(b.size() / H);

@@ -43,6 +43,7 @@ struct FakeReplay {
     }
     served_ids.insert(b.ids.begin(), b.ids.end());
     if (poison_next) b.reward_dense[0] = std::nanf(""), poison_next = false;
+    if (empty_next) b.resize(0), empty_next = false;  // no run long enough for a window
     auto bytes = encode_batch(b);
     batch_chunk_t c;
     c.client = q.client;
@@ -59,7 +60,7 @@ struct FakeReplay {
   }
   Node& node;
   PolicySpec spec;
-  bool poison_next = false, short_demos = false;
+  bool poison_next = false, short_demos = false, empty_next = false;
   std::vector<batch_request_t> requests;
   std::set<int64_t> served_ids;
 };
@@ -90,6 +91,7 @@ TEST(LearnerService, UtdGateBadBatchesPolicyAndResume) {
   o.publish_every = 2;
   o.keep_policies = 3;
   o.checkpoint_every = 0;
+  o.bad_batch_pause_s = 0;
   Bus w(c.spec);
   auto& [bus, tl, tr, ta, ln, rn, an, replay, receiver] = w;
   auto spin = [&](LearnerService& s, int n) { w.spin(s, n); };
@@ -238,8 +240,13 @@ TEST(LearnerService, TdmpcModemPhasesWindowsAndPriorities) {
     LearnerService s(ln, db, make_tdmpc_trainer(c), o);
     an.spin_once(0);
     EXPECT_FALSE(receiver.take().has_value());
+    replay.empty_next = true;  // refused, then no batch is taken for bad_batch_pause_s
     w.spin(s, 40);
-    EXPECT_EQ(s.bad_batches(), 0u);
+    EXPECT_EQ(s.bad_batches(), 1u);
+    EXPECT_EQ(s.trainer().bc_updates(), 0);
+    std::this_thread::sleep_for(std::chrono::duration<double>(o.bad_batch_pause_s + 0.02));
+    w.spin(s, 40);
+    EXPECT_EQ(s.bad_batches(), 1u);
     EXPECT_EQ(s.trainer().bc_updates(), 2);
     ASSERT_FALSE(replay.requests.empty());
     EXPECT_EQ(replay.requests.front().seq_len, 3);  // windows of H tuples
