@@ -34,7 +34,7 @@ namespace lane::learner {
 
 struct LearnerOptions {
   double utd = 1.0;                // updates per env step (0: unlimited)
-  int64_t learning_starts = 0;     // env steps before SAC updates start
+  int64_t learning_starts = 0;     // env steps before the first update
   int publish_every = 100;         // updates between LANE_POLICY versions
   double republish_s = 5.0;        // the newest version is sent again after this long without a new
                                    // one (an actor that started later gets it; 0: never)
