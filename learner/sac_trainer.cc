@@ -12,7 +12,6 @@ namespace {
 class SacTrainer final : public Trainer {
  public:
   explicit SacTrainer(const SacConfig& c) : agent_(c) {}
-  const char* name() const override { return "sac"; }
   int batch_size() const override { return agent_.config().batch_size; }
   int seq_len() const override { return 1; }
   int64_t updates() const override { return agent_.updates(); }

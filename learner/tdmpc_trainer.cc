@@ -14,7 +14,6 @@ namespace {
 class TdmpcTrainer final : public Trainer {
  public:
   explicit TdmpcTrainer(const TdmpcConfig& c) : agent_(c) {}
-  const char* name() const override { return "tdmpc"; }
   int batch_size() const override { return agent_.config().batch_size; }
   int seq_len() const override { return agent_.config().horizon; }
   int64_t updates() const override { return agent_.updates(); }

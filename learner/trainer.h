@@ -44,7 +44,6 @@ struct TrainStep {
 class Trainer {
  public:
   virtual ~Trainer() = default;
-  virtual const char* name() const = 0;  // "sac", "tdmpc"
   virtual int batch_size() const = 0;    // tuples, or windows
   virtual int seq_len() const = 0;       // 1: single tuples; H: windows of H tuples
   virtual int64_t updates() const = 0;
