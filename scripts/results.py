@@ -1,13 +1,22 @@
 #!/usr/bin/python3
-"""Writes one task's section of docs/RESULTS.md from the run databases of `lane bench-learning`:
-a table (first success step, step at which eval success >= 80%, final success, training-episode
-success, wall time; per seed and mean per variant) and the mean learning curves per variant as a PNG.
+"""Writes one block of docs/RESULTS.md from the run databases of `lane bench-learning`: a table
+(first success step, step at which eval success >= 80%, final success, training-episode success,
+wall time; per seed and mean per variant) and the mean learning curves per variant as a PNG.
 Every run's summary and evaluation curve is also kept in docs/results/<task>_runs.jsonl (one JSON
 object per run, replaced when the run is given again), and the section is written from that
 record: variants and seeds of earlier benches stay in the table when their run directories are
 gone (runs/ is not in git) or were not rerun. Rows carried over from tables written before the
 record existed have no curve and no rounds_to_80pct (null).
-Usage: results.py --task T --demos N --steps S --out docs [--command TEXT] [runs/bench-T-<variant>-s<seed> ...]
+The block lies between the markers <!-- results.py NAME N demos S steps begin --> and <!-- ...
+end -->; only that text is replaced, so prose around it stays. A section with the block's heading
+but without the markers (written by hand) is never overwritten: the block then goes to
+docs/results/NAME_section.md. The PNG is not overwritten when a variant of the table has no curve
+(a row carried over from before the record), since that would drop the curves drawn when its
+runs still existed; the new plot then goes to results/NAME_curves_new.png.
+Usage: results.py --task T --demos N --steps S --out docs [--variants A,B] [--name NAME]
+                  [--command TEXT] [runs/bench-T-<variant>-s<seed> ...]
+--variants: only these variants in the block (default: every variant recorded at these demos/steps).
+--name: the block's and the PNG's name (default: the task).
 --command: how the runs were made (default: the `lane bench-learning` command of these arguments)."""
 import argparse
 import datetime
@@ -95,9 +104,15 @@ def main():
     ap.add_argument("--demos", type=int, required=True)
     ap.add_argument("--steps", type=int, required=True)
     ap.add_argument("--out", required=True)
+    ap.add_argument("--variants", help="comma-separated variants of the block (default: all recorded)")
+    ap.add_argument("--name", help="name of the block and its PNG (default: the task)")
     ap.add_argument("--command", help="how the runs were made (markdown)")
     ap.add_argument("runs", nargs="*")
     a = ap.parse_args()
+    block_name = a.name or a.task
+    if not re.fullmatch(r"[A-Za-z0-9_.-]+", block_name):
+        sys.exit(f"results.py: --name '{block_name}' must be letters, digits, '_', '.', '-'")
+    wanted = set(a.variants.split(",")) if a.variants else None
     os.makedirs(os.path.join(a.out, "results"), exist_ok=True)
     record = os.path.join(a.out, "results", f"{a.task}_runs.jsonl")
     entries = {}
@@ -119,17 +134,22 @@ def main():
             f.write(json.dumps(e, sort_keys=True) + "\n")
     by_variant = {}
     for e in entries.values():
-        if e["demos"] == a.demos and e["steps"] == a.steps:
+        if e["demos"] == a.demos and e["steps"] == a.steps and (wanted is None or e["variant"] in wanted):
             by_variant.setdefault(e["variant"], []).append((e["seed"], e["curve"], e["summary"]))
     # LaNE first, then LaNE with changes, then ablations and baselines.
     order = lambda v: (0 if v == "lane" else 1 if v.startswith("lane_") else 2, v)
     by_variant = {v: by_variant[v] for v in sorted(by_variant, key=order)}
-    png = f"results/{a.task}_curves.png"
+    png = f"results/{block_name}_curves.png"
+    missing_curves = [v for v, rs in by_variant.items() if all(c is None for _, c, _ in rs)]
+    if missing_curves and os.path.exists(os.path.join(a.out, png)):
+        png = f"results/{block_name}_curves_new.png"
     fig, ax = plt.subplots(figsize=(7, 4))
-    lines = [f"## {a.task}: {a.demos} demo(s), {a.steps} env steps",
+    heading = f"## {a.task}" if block_name == a.task else f"### {a.task} ({block_name})"
+    variants_arg = f" --variants {a.variants}" if a.variants else ""
+    lines = [f"{heading}: {a.demos} demo(s), {a.steps} env steps",
              "",
              "Produced by " + (a.command or f"`scripts/netns scripts/lane bench-learning --task {a.task} "
-                               f"--demos {a.demos} --steps {a.steps}`") +
+                               f"--demos {a.demos} --steps {a.steps}{variants_arg}`") +
              f" on {datetime.date.today().isoformat()} (this 2-core machine, all processes included). Steps "
              "are env steps of the whole run (2 actors); -1 = never. Train success: the fraction of training "
              "episodes (exploring policy) that reached the goal over the whole run.",
@@ -175,18 +195,34 @@ def main():
     fig.tight_layout()
     fig.savefig(os.path.join(a.out, png), dpi=100)
     lines += comparison(by_variant)
-    lines += ["", f"![{a.task} curves]({png})", ""]
-    section = "\n".join(lines) + "\n"
+    if missing_curves:
+        lines += ["", "No curve recorded for " + ", ".join(missing_curves) + " (rows from before the record): "
+                  "not in the plot."]
+    lines += ["", f"![{block_name} curves]({png})", ""]
+    key = f"{block_name} {a.demos} demos {a.steps} steps"
+    begin, end = f"<!-- results.py {key} begin -->", f"<!-- results.py {key} end -->"
+    block = begin + "\n" + "\n".join(lines) + "\n" + end + "\n"
     path = os.path.join(a.out, "RESULTS.md")
     text = open(path).read() if os.path.exists(path) else "# Results\n\n"
-    start = text.find(f"## {a.task}:")
-    if start >= 0:
-        end = text.find("\n## ", start + 1)
-        text = text[:start] + section + (text[end + 1:] if end >= 0 else "")
-    else:
-        text = text.rstrip("\n") + "\n\n" + section
-    open(path, "w").write(text)
-    print(section)
+    i, j = text.find(begin), text.find(end)
+    if i >= 0 and j > i:
+        text = text[:i] + block + text[j + len(end) + 1:]
+    elif re.search(rf"^{re.escape(lines[0])}$", text, re.M):
+        aside = os.path.join(a.out, "results", f"{block_name}_section.md")
+        open(aside, "w").write(block)
+        print(f"results.py: {path} has a hand-written section '{lines[0]}'; not overwritten. "
+              f"The generated block is in {aside} (add it with its markers to have it replaced next time).")
+        text = None
+    else:  # a new block: after its task's section when there is one, else at the end
+        m = re.search(rf"^## {re.escape(a.task)}:", text, re.M)
+        k = text.find("\n## ", m.end()) + 1 if m else 0
+        if k > 0:
+            text = text[:k] + block + "\n" + text[k:]
+        else:
+            text = text.rstrip("\n") + "\n\n" + block
+    if text is not None:
+        open(path, "w").write(text)
+    print(block)
 
 
 if __name__ == "__main__":

@@ -132,4 +132,27 @@ with tempfile.TemporaryDirectory() as tmp:
                     "--steps", "2000", "--out", out], check=True, stdout=subprocess.DEVNULL)
     assert len(open(record).read().splitlines()) == 5
     assert "| other |" not in open(os.path.join(out, "RESULTS.md")).read().split("## toy: 1 demo(s), 2000")[1]
+    # Text around a generated block stays when the block is regenerated; a block for a variant list
+    # of its own shows only those variants, with its own PNG, and leaves the task's block alone.
+    results_md = os.path.join(out, "RESULTS.md")
+    open(results_md, "a").write("\nProse written by hand after the blocks.\n")
+    subprocess.run([sys.executable, os.path.join(root, "scripts", "results.py"), "--task", "toy", "--demos", "1",
+                    "--steps", "1000", "--out", out, "--variants", "lane,lane_x", "--name", "toy_x"], check=True,
+                   stdout=subprocess.DEVNULL)
+    subprocess.run([sys.executable, os.path.join(root, "scripts", "results.py"), "--task", "toy", "--demos", "1",
+                    "--steps", "1000", "--out", out], check=True, stdout=subprocess.DEVNULL)
+    text = open(results_md).read()
+    assert "Prose written by hand after the blocks." in text, text
+    assert text.count("<!-- results.py toy 1 demos 1000 steps begin -->") == 1, text
+    block = text.split("<!-- results.py toy_x 1 demos 1000 steps begin -->")[1].split("end -->")[0]
+    assert "### toy (toy_x): 1 demo(s), 1000 env steps" in block and "| **lane_x mean**" in block, block
+    assert "| other |" not in block, block
+    assert os.path.exists(os.path.join(out, "results", "toy_x_curves.png"))
+    # A section with the block's heading but no markers was written by hand: never overwritten.
+    hand = "# Results\n\n## toy: 1 demo(s), 1000 env steps\n\nA table edited by hand.\n"
+    open(results_md, "w").write(hand)
+    subprocess.run([sys.executable, os.path.join(root, "scripts", "results.py"), "--task", "toy", "--demos", "1",
+                    "--steps", "1000", "--out", out], check=True, stdout=subprocess.DEVNULL)
+    assert open(results_md).read() == hand
+    assert "| **lane mean** |" in open(os.path.join(out, "results", "toy_section.md")).read()
 print("run summary and results table: ok")
