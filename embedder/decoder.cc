@@ -50,20 +50,30 @@ const nn::Linear<T>& FeatureDecoder<T>::first_layer() const {
 // The first layer of the per-pixel net on [z_b; coords_p] is W_z z_b + (W_c coords_p + bias): one
 // product per sample and one per pixel, summed, instead of a product per (sample, pixel).
 template <class T>
+void FeatureDecoder<T>::first_layer_terms(const MatT& z, Workspace& ws) const {
+  const nn::Linear<T>& first = first_layer();
+  const MatT& w = first.weight().value;
+  ws.z = z;
+  ws.hz.noalias() = w.leftCols(latent_dim_) * z;
+  ws.hc.noalias() = w.rightCols(coords_.rows()) * coords_;
+  ws.hc.colwise() += first.bias().value.col(0);
+}
+
+// Sample b's per-pixel net output (channels, pixels), owned by ws.
+template <class T>
+const typename FeatureDecoder<T>::MatT& FeatureDecoder<T>::pixel_net_forward(Eigen::Index b, Workspace& ws) const {
+  ws.pre = ws.hc.colwise() + ws.hz.col(b);
+  return net_.size() > 1 ? net_.forward(ws.pre, ws.net, 1) : ws.pre;
+}
+
+template <class T>
 nn::CMap<T> FeatureDecoder<T>::forward(const MatT& z, Workspace& ws) const {
   if (z.rows() != latent_dim_) throw nn::ShapeError("FeatureDecoder: latent size mismatch");
   if (!broadcast()) return nn::cmap(net_.forward(z, ws.net));
-  const Eigen::Index n = z.cols(), pixels = coords_.cols(), k = latent_dim_;
-  const nn::Linear<T>& first = first_layer();
-  const MatT& w = first.weight().value;
-  const MatT hz = w.leftCols(k) * z;
-  MatT hc = w.rightCols(coords_.rows()) * coords_;
-  hc.colwise() += first.bias().value.col(0);
-  ws.z = z;
-  ws.pre.resize(w.rows(), n * pixels);
-  for (Eigen::Index b = 0; b < n; ++b) ws.pre.middleCols(b * pixels, pixels) = hc.colwise() + hz.col(b);
-  const MatT& out = net_.size() > 1 ? net_.forward(ws.pre, ws.net, 1) : ws.pre;  // (channels, n * pixels)
-  ws.out = nn::CMap<T>(out.data(), feature_dim_, n).colwise() + background_.value.col(0);
+  first_layer_terms(z, ws);
+  ws.out.resize(feature_dim_, z.cols());
+  for (Eigen::Index b = 0; b < z.cols(); ++b)
+    ws.out.col(b) = nn::CMap<T>(pixel_net_forward(b, ws).data(), feature_dim_, 1) + background_.value;
   return nn::cmap(ws.out);
 }
 
@@ -76,13 +86,16 @@ const typename FeatureDecoder<T>::MatT& FeatureDecoder<T>::backward(const MatT& 
   const Eigen::Index n = dw.cols(), pixels = coords_.cols(), k = latent_dim_;
   if (ws.z.cols() != n || dw.rows() != feature_dim_) throw nn::ShapeError("FeatureDecoder: backward without its forward");
   background_.grad += dw.rowwise().sum();
-  const MatT dy = nn::CMap<T>(dw.data(), grid_.channels, n * pixels);
-  const MatT& dpre = net_.size() > 1 ? *net_.backward(dy, ws.net, true, 1) : dy;
-  MatT per_sample(dpre.rows(), n), per_pixel = MatT::Zero(dpre.rows(), pixels);
+  MatT per_sample(ws.hz.rows(), n), per_pixel = MatT::Zero(ws.hz.rows(), pixels);
   for (Eigen::Index b = 0; b < n; ++b) {
-    const auto block = dpre.middleCols(b * pixels, pixels);
-    per_sample.col(b) = block.rowwise().sum();
-    per_pixel += block;
+    ws.dy = nn::CMap<T>(dw.col(b).data(), grid_.channels, pixels);
+    const MatT* dpre = &ws.dy;
+    if (net_.size() > 1) {
+      pixel_net_forward(b, ws);  // the same sums as forward's, so the same activations
+      dpre = net_.backward(ws.dy, ws.net, true, 1);
+    }
+    per_sample.col(b) = dpre->rowwise().sum();
+    per_pixel += *dpre;
   }
   nn::Linear<T>& first = first_layer();
   first.weight().grad.leftCols(k).noalias() += per_sample * ws.z.transpose();

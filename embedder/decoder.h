@@ -25,10 +25,16 @@ template <class T>
 class FeatureDecoder {
  public:
   using MatT = nn::Mat<T>;
+  // broadcast: the per-pixel net runs one sample at a time (its activations, a few hundred KB,
+  // stay in cache), and backward recomputes that sample's forward pass instead of keeping the
+  // whole batch's activations (8 MB a layer at lift's 128 x 512 pixels): less memory traffic
+  // than one pass per layer over the batch, for one more forward pass of the small net.
   struct Workspace {
-    MatT z;    // broadcast: the input latents
-    MatT pre;  // broadcast: first-layer pre-activations, (width, B * pixels)
-    MatT out;  // broadcast: background + per-pixel net
+    MatT z;       // broadcast: the input latents
+    MatT hz, hc;  // broadcast: the first layer's per-sample (W_z z) and per-pixel (W_c coords + bias) terms
+    MatT pre;     // broadcast: one sample's first-layer pre-activations, (width, pixels)
+    MatT dy;      // broadcast: one sample's dL/d(net output), (channels, pixels)
+    MatT out;     // broadcast: background + per-pixel net
     typename nn::Sequential<T>::Workspace net;
     MatT dz;
   };
@@ -47,6 +53,8 @@ class FeatureDecoder {
  private:
   nn::Linear<T>& first_layer();
   const nn::Linear<T>& first_layer() const;
+  void first_layer_terms(const MatT& z, Workspace& ws) const;
+  const MatT& pixel_net_forward(Eigen::Index b, Workspace& ws) const;
   int latent_dim_, feature_dim_;
   PixelGrid grid_;
   nn::Sequential<T> net_;
