@@ -139,21 +139,26 @@ void backward_weights_v(const ConvGeom& g, const float* x, const float* dy, floa
   for (int v = 0; v < V; ++v) _mm256_storeu_ps(db + 8 * v, bacc[v]);
 }
 
-// dx, one kernel tap (ky, kx) at a time: dx(oy*s + ky, ox*s + kx, 0..C) += wt[tap] (Co x C)^T
-// dy(oy, ox) for NP output pixels of a row at once (distinct input pixels for any stride, so their
-// accumulators never alias); the taps run one after another, so overlapping patches add up.
+// dx by gathering: each input pixel's C channels are summed in registers over every tap that
+// reaches it, sum_{taps} wt[tap] (Co x C)^T dy(oy, ox), and stored once (no zero fill, no
+// read-modify-write per tap). NP input pixels of one row with the same x parity (ix, ix + s, ...)
+// see the same taps at NP consecutive output pixels, so their dy is read as one run.
 template <int VC, int NP>
-inline void dx_block(const float* d, Idx dstride, const float* wk, int Co, float* t, Idx tstride, bool first) {
+inline void dx_gather_block(const float* const* wk, const float* const* dr, int taps, int Co, float* t, Idx tstride) {
   constexpr int C = 8 * VC;
   __m256 acc[NP][VC];
   for (int p = 0; p < NP; ++p)
-    for (int v = 0; v < VC; ++v) acc[p][v] = first ? _mm256_setzero_ps() : _mm256_loadu_ps(t + p * tstride + 8 * v);
-  for (int co = 0; co < Co; ++co) {
-    __m256 wv[VC];
-    for (int v = 0; v < VC; ++v) wv[v] = _mm256_loadu_ps(wk + Idx(co) * C + 8 * v);
-    for (int p = 0; p < NP; ++p) {
-      const __m256 ds = _mm256_broadcast_ss(d + p * dstride + co);
-      for (int v = 0; v < VC; ++v) acc[p][v] = _mm256_fmadd_ps(ds, wv[v], acc[p][v]);
+    for (int v = 0; v < VC; ++v) acc[p][v] = _mm256_setzero_ps();
+  for (int i = 0; i < taps; ++i) {
+    const float* w = wk[i];
+    const float* d = dr[i];
+    for (int co = 0; co < Co; ++co) {
+      __m256 wv[VC];
+      for (int v = 0; v < VC; ++v) wv[v] = _mm256_loadu_ps(w + Idx(co) * C + 8 * v);
+      for (int p = 0; p < NP; ++p) {
+        const __m256 ds = _mm256_broadcast_ss(d + p * Co + co);
+        for (int v = 0; v < VC; ++v) acc[p][v] = _mm256_fmadd_ps(ds, wv[v], acc[p][v]);
+      }
     }
   }
   for (int p = 0; p < NP; ++p)
@@ -163,23 +168,47 @@ inline void dx_block(const float* d, Idx dstride, const float* wk, int Co, float
 template <int VC>
 void backward_input_v(const ConvGeom& g, const float* dy, const float* wt, float* dx, Idx b0, Idx b1) {
   constexpr int C = 8 * VC, NP = VC >= 4 ? 3 : 12 / VC;
-  const int Co = g.Co;
-  const Idx tstride = Idx(g.stride) * C;  // input pixels between adjacent output pixels' taps
+  const int s = g.stride, k = g.k, Co = g.Co;
+  const Idx tstride = Idx(s) * C;  // between input pixels ix and ix + s
+  std::vector<const float*> wk(size_t(k) * k), dr(size_t(k) * k);
   for (Idx b = b0; b < b1; ++b) {
     float* dxb = dx + b * g.in_size();
     const float* dyb = dy + b * g.out_size();
-    // A 1 x 1 stride-1 conv (a Linear layer) writes every input pixel once: no zero fill.
-    const bool once = g.k == 1 && g.stride == 1;
-    if (!once) std::memset(dxb, 0, sizeof(float) * size_t(g.in_size()));
-    for (int ky = 0; ky < g.k; ++ky)
-      for (int kx = 0; kx < g.k; ++kx) {
-        const float* wk = wt + Idx(ky * g.k + kx) * Co * C;
-        for (int oy = 0; oy < g.Ho; ++oy) {
-          const float* dr = dyb + Idx(oy) * g.Wo * Co;
-          float* tr = dxb + ((Idx(oy) * g.stride + ky) * g.W + kx) * C;
-          int ox = 0;
-          for (; ox + NP <= g.Wo; ox += NP) dx_block<VC, NP>(dr + Idx(ox) * Co, Co, wk, Co, tr + ox * tstride, tstride, once);
-          for (; ox < g.Wo; ++ox) dx_block<VC, 1>(dr + Idx(ox) * Co, Co, wk, Co, tr + ox * tstride, tstride, once);
+    for (int iy = 0; iy < g.H; ++iy)
+      for (int px = 0; px < std::min(s, g.W); ++px) {
+        // Input pixels ix = px + s m of this row; tap (ky, kx) reaches them from output pixel
+        // (oy, ox) = ((iy - ky) / s, m - (kx - px) / s) when ky = iy, kx = px (mod s).
+        const int M = (g.W - px + s - 1) / s;
+        float* trow = dxb + (Idx(iy) * g.W + px) * C;
+        // Taps valid for pixels [m0, m0 + n); false when some tap reaches only part of them.
+        auto gather_taps = [&](int m0, int n, int& taps) {
+          taps = 0;
+          for (int ky = iy % s; ky < k; ky += s) {
+            const int oy = (iy - ky) / s;
+            if (iy < ky || oy >= g.Ho) continue;
+            for (int kx = px; kx < k; kx += s) {
+              const int ox0 = m0 - (kx - px) / s;
+              if (ox0 >= 0 && ox0 + n <= g.Wo) {
+                wk[size_t(taps)] = wt + Idx(ky * k + kx) * Co * C;
+                dr[size_t(taps)] = dyb + (Idx(oy) * g.Wo + ox0) * Co;
+                ++taps;
+              } else if (ox0 + n > 0 && ox0 < g.Wo) {
+                return false;
+              }
+            }
+          }
+          return true;
+        };
+        int taps = 0;
+        for (int m0 = 0; m0 < M;) {
+          if (m0 + NP <= M && gather_taps(m0, NP, taps)) {
+            dx_gather_block<VC, NP>(wk.data(), dr.data(), taps, Co, trow + Idx(m0) * tstride, tstride);
+            m0 += NP;
+          } else {
+            gather_taps(m0, 1, taps);  // one pixel: every tap is wholly valid or not
+            dx_gather_block<VC, 1>(wk.data(), dr.data(), taps, Co, trow + Idx(m0) * tstride, tstride);
+            m0 += 1;
+          }
         }
       }
   }

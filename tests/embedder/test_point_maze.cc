@@ -79,7 +79,7 @@ TEST(PointMaze, LatentDistanceOrdersByGeodesicFarBetterThanPixels) {
   EXPECT_GT(r.scores.latent, 2.0 * r.scores.pixels);
   EXPECT_GT(r.scores.local_latent, 0.5);
   EXPECT_NEAR(r.pixels.ratio(), 1.0, 0.05) << "the disks of b and c do not overlap a's: pixels cannot tell them";
-  EXPECT_GT(r.latent.ratio(), r.pixels.ratio() + 0.25);  // 1.53 vs 1.03 measured (docs/EMBEDDER.md)
+  EXPECT_GT(r.latent.ratio(), r.pixels.ratio() + 0.25);  // 2.07 vs 1.03 measured (docs/EMBEDDER.md)
 }
 
 // The paper's MLP decoder on the S-shaped corridor: better than pixels, not far better (ratio

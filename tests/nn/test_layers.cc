@@ -262,7 +262,7 @@ TEST(Conv2d, DirectKernelsMatchIm2colGemm) {
   };
   const G cases[] = {{{64, 64, 6}, 32, 3, 2}, {{31, 31, 32}, 32, 3, 2}, {{15, 15, 32}, 32, 3, 2},
                      {{7, 7, 32}, 32, 3, 2},  {{12, 11, 8}, 16, 3, 1},  {{9, 10, 16}, 8, 2, 3},
-                     {{13, 9, 3}, 32, 5, 1}};
+                     {{13, 9, 3}, 32, 5, 1},  {{8, 8, 32}, 32, 3, 2}};  // 8x8: the last row and column get no tap
   std::mt19937 rng(12);
   for (int threads : {1, 2}) {
     set_num_threads(threads);
@@ -332,7 +332,9 @@ TEST(Linear, DirectKernelsMatchEigen) {
         EXPECT_TRUE(close(y[1], y[0])) << what;
         EXPECT_TRUE(close(dw[1], dw[0])) << what;
         EXPECT_TRUE(close(db[1], db[0])) << what;
-        if (want_dx) EXPECT_TRUE(close(dx[1], dx[0])) << what;
+        if (want_dx) {
+          EXPECT_TRUE(close(dx[1], dx[0])) << what;
+        }
       }
     }
   }
