@@ -58,7 +58,7 @@ add_subdirectory(lcmtypes)
 # Components in dependency order; each folder is one library plus thin main(s).
 # -DLANE_ONLY="core;tools" configures a subset (for working on one part while another is broken).
 set(LANE_ONLY "" CACHE STRING "configure only these folders (empty = all)")
-foreach(dir core controller actor replay embedder learner tools python)
+foreach(dir core controller embedder actor replay learner tools python)
   if(LANE_ONLY AND NOT dir IN_LIST LANE_ONLY)
     continue()
   endif()

@@ -18,6 +18,6 @@ lane_add_executable(lane-bench-env SOURCES bench_env_main.cc DEPS lane_env)
 # lane-actor: the actor service (env + cameras + policy inference + outbox over LCM).
 # (frame_writer: the evaluation videos; lane-env's --frames / --video.)
 lane_add_library(lane_actor SOURCES actor_service.cc actor_claim.cc learned_policy.cc planner_config.cc frame_writer.cc
-  DEPS lane_env lane_policy lane_tdmpc lane_core ${OpenCV_LIBS})
+  DEPS lane_env lane_policy lane_tdmpc lane_embedder lane_core ${OpenCV_LIBS})
 target_include_directories(lane_actor PRIVATE ${OpenCV_INCLUDE_DIRS})
 lane_add_executable(lane-actor SOURCES actor_main.cc DEPS lane_actor)

@@ -77,14 +77,21 @@ ActorService::ActorService(Node& node, std::unique_ptr<Env> env, const ActorConf
 void ActorService::install_policy(int64_t version, const std::vector<uint8_t>& bytes) {
   try {
     std::string why;
+    const char* kind = "policy";
     if (is_tdmpc_model(bytes)) {
       TdmpcPolicy m = TdmpcPolicy::from_bytes(bytes, cfg_.planner);
       why = policy_fits_env(m.spec().obs, *env_);
-      if (why.empty()) model_.emplace(std::move(m)), policy_.reset();
+      if (why.empty()) model_.emplace(std::move(m)), policy_.reset(), e2c_.reset();
+      kind = "TD-MPC model";
+    } else if (embedder::is_e2c_model(bytes)) {
+      embedder::E2cPolicy m = embedder::E2cPolicy::from_bytes(bytes, cfg_.planner);
+      why = e2c_fits_env(m, *env_);
+      if (why.empty()) e2c_.emplace(std::move(m)), policy_.reset(), model_.reset();
+      kind = "E2C planner";
     } else {
       Policy p = Policy::from_bytes(bytes);
       why = policy_fits_env(p.spec(), *env_);
-      if (why.empty()) policy_.emplace(std::move(p)), model_.reset();
+      if (why.empty()) policy_.emplace(std::move(p)), model_.reset(), e2c_.reset();
     }
     if (!why.empty()) {
       ++n_.policies_refused;
@@ -93,7 +100,7 @@ void ActorService::install_policy(int64_t version, const std::vector<uint8_t>& b
     }
     policy_version_ = version;
     ++n_.policies_accepted;
-    spdlog::info("{} v{} accepted ({} bytes)", model_ ? "TD-MPC model" : "policy", version, bytes.size());
+    spdlog::info("{} v{} accepted ({} bytes)", kind, version, bytes.size());
   } catch (const std::exception& ex) {
     ++n_.policies_refused;
     spdlog::warn("refused policy v{}: {}; keeping v{}", version, ex.what(), policy_version_);
@@ -212,6 +219,13 @@ Action ActorService::choose_action(const Observation& obs, bool eval, bool first
       n_.plan_s += mono_s() - t0;
       ++n_.planned_steps;
     }
+  } else if (e2c_) {  // E2C: MPC toward the demos' goal latent from the first step (no seeding phase)
+    const double t0 = mono_s();
+    PlanOptions o = cfg_.plan;
+    o.explore = !eval;
+    e2c_->act(observation_view(obs), o, first_step, rng_, a.data());
+    n_.plan_s += mono_s() - t0;
+    ++n_.planned_steps;
   } else if (policy_) {
     const float* proprio = policy_->spec().proprio_dim > 0 ? obs.proprio.data() : nullptr;
     policy_->act(obs.images.data(), proprio, eval || seeding, rng_, a.data());
@@ -333,7 +347,7 @@ int ActorService::run() {
     run_episode(false);
   }
   if (n_.planned_steps > 0)
-    spdlog::info("planned {} actions with TD-MPC models, {:.1f} ms each", n_.planned_steps,
+    spdlog::info("planned {} actions ({}), {:.1f} ms each", n_.planned_steps, e2c_ ? "E2C planner" : "TD-MPC models",
                  1e3 * n_.plan_s / double(n_.planned_steps));
   // Give the replay a moment to ack what is still in the outbox.
   heartbeat_.set_state("stopping");

@@ -19,6 +19,7 @@
 #include "core/policy.h"
 #include "core/policy_transfer.h"
 #include "core/tdmpc_policy.h"
+#include "embedder/e2c.h"
 #include "lane/ack_t.hpp"
 #include "lane/control_t.hpp"
 #include "lane/heartbeat_t.hpp"
@@ -72,7 +73,7 @@ struct ActorCounters {
   int64_t policies_accepted = 0;
   int64_t policies_refused = 0;  // bad bytes or wrong shapes
   int64_t throttled_s_x1000 = 0; // time spent waiting for the learner, ms
-  int64_t planned_steps = 0;     // actions planned with a TD-MPC model
+  int64_t planned_steps = 0;     // actions planned (a TD-MPC model or the E2C planner)
   double plan_s = 0;             // time they took
 };
 
@@ -104,7 +105,7 @@ class ActorService {
   void send_due();
   void publish_record(int32_t step, const Observation& obs, const Action* a, const StepResult* r);
   Action choose_action(const Observation& obs, bool eval, bool first_step);
-  bool has_policy() const { return policy_.has_value() || model_.has_value(); }
+  bool has_policy() const { return policy_.has_value() || model_.has_value() || e2c_.has_value(); }
   void install_policy(int64_t version, const std::vector<uint8_t>& bytes);
   void on_ack(const ack_t& a);
   void on_heartbeat(const heartbeat_t& h);
@@ -120,6 +121,7 @@ class ActorService {
   PolicyReceiver policies_;
   std::optional<Policy> policy_;       // a SAC policy, or
   std::optional<TdmpcPolicy> model_;   // a TD-MPC model (planned with), never both
+  std::optional<embedder::E2cPolicy> e2c_;  // or the embedder's E2C planner (variant e2c)
   int64_t policy_version_ = -1;
   int64_t learner_updates_ = 0;
   bool learner_seen_ = false;

@@ -22,6 +22,28 @@ std::string policy_fits_env(const PolicySpec& s, const Env& env) {
   return "";
 }
 
+std::string e2c_fits_env(const embedder::E2cPolicy& p, const Env& env) {
+  const EnvConfig& e = env.config();
+  const embedder::FeatureSpec& f = p.feature_spec();
+  if (p.model_spec().action_dim != 7)
+    return "e2c model has " + std::to_string(p.model_spec().action_dim) + " actions, the env 7";
+  if (f.kind == "state") {
+    if (f.state_dim != env.proprio_dim())
+      return "e2c model reads " + std::to_string(f.state_dim) + " state values, the env gives " +
+             std::to_string(env.proprio_dim()) + " (env.proprio)";
+    return "";
+  }
+  const int cams = e.render ? 2 : 0;
+  if (f.cameras != cams)
+    return "e2c model reads " + std::to_string(f.cameras) + " cameras, the env renders " + std::to_string(cams);
+  return "";
+}
+
+embedder::ObservationView observation_view(const Observation& obs) {
+  return {obs.n_cameras, obs.height, obs.width, obs.images.empty() ? nullptr : obs.images.data(),
+          obs.proprio.empty() ? nullptr : obs.proprio.data(), int(obs.proprio.size())};
+}
+
 std::unique_ptr<LearnedPolicy> LearnedPolicy::from_db(const std::string& db_path, int64_t version, const Env& env,
                                                       bool deterministic, const MppiOptions& planner,
                                                       const PlanOptions& plan) {

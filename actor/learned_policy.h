@@ -13,12 +13,17 @@
 #include "actor/policies.h"
 #include "core/policy.h"
 #include "core/tdmpc_policy.h"
+#include "embedder/e2c.h"
 
 namespace lane {
 
 // "" when the policy's inputs and outputs fit env (cameras and their size, proprio, 7 actions);
 // otherwise one line saying what differs.
 std::string policy_fits_env(const PolicySpec& s, const Env& env);
+// The same check for the E2C planner (embedder/e2c.h): its features' cameras or state, 7 actions.
+std::string e2c_fits_env(const embedder::E2cPolicy& p, const Env& env);
+// An observation as the embedder's features read it.
+embedder::ObservationView observation_view(const Observation& obs);
 
 class LearnedPolicy : public EnvPolicy {
  public:

@@ -89,6 +89,8 @@ class Embedder {
   std::vector<BonusEntry> relabel();
 
   const EmbedderStatus& status() const { return status_; }
+  // The demo states' latents under the serving model, as of the last relabel().
+  const DemoLatents& demo_latents() const { return demo_; }
   int64_t env_steps() const { return env_steps_; }
   bool training() const { return trainer_.active(); }
 

@@ -55,6 +55,11 @@ void register_config(Config& cfg, EmbedderConfig& c) {
   cfg.add("embedder.db", &c.db, "SQLite file of the embedder's checkpoints");
   cfg.add("embedder.demo_db", &c.demo_db, "optional RecordDb file with demonstrations");
   cfg.add("embedder.scan_on_start", &c.scan_on_start, "fill the cache from the replay's scan mode at start");
+  cfg.add("embedder.publish_planner", &c.publish_planner,
+          "E2C baseline (variant e2c): after every round publish the model and the demos' goal latent on "
+          "LANE_POLICY for the actors to plan with (the learner must not publish: learner.algorithm=none)");
+  cfg.add("embedder.planner_republish_s", &c.planner_republish_s, 0.1, 3600.0,
+          "publish_planner: seconds between re-sends of the newest model (actors that started later)");
   cfg.add("embedder.rescan_s", &c.rescan_s, 0.0, 86400.0,
           "seconds between asking the replay for tuples without a current bonus (records or bonuses the bus "
           "lost), which are fetched and re-bonused; 0: never");

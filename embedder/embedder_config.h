@@ -36,6 +36,8 @@ struct EmbedderConfig {
   std::string demo_db;             // optional RecordDb with demonstrations (lane-env demos --out)
   bool scan_on_start = true;       // fill the cache from the replay's scan mode at start
   double rescan_s = 30;            // re-bonus what the bus lost every this many seconds (0: never)
+  bool publish_planner = false;    // E2C (variant e2c): publish the model + goal latent on LANE_POLICY
+  double planner_republish_s = 5;  // ... and again this often, for actors that started later
 };
 
 void register_config(Config& cfg, EmbedderConfig& c);

@@ -10,6 +10,7 @@
 #include "core/nn/serialize.h"
 #include "core/record_db.h"
 #include "core/signals.h"
+#include "embedder/e2c.h"
 #include "lane/bonus_t.hpp"
 #include "lane/embedder_status_t.hpp"
 
@@ -89,8 +90,22 @@ void EmbedderService::start(bool scan_replay) {
   if (emb_->status().model_version > 0) {
     publish_bonuses(emb_->relabel());
     publish_status();
+    publish_planner(true);
   }
   next_rescan_s_ = mono_s() + cfg_.rescan_s;
+}
+
+void EmbedderService::publish_planner(bool force) {
+  if (!cfg_.publish_planner || emb_->status().model_version == 0 || emb_->demo_latents().size() == 0) return;
+  if (!force && mono_s() < next_planner_s_) return;
+  if (!planner_pub_) planner_pub_ = std::make_unique<PolicyPublisher>(node_);
+  const std::vector<uint8_t> bytes =
+      encode_e2c_model(emb_->model(), emb_->options().features, demo_goal_latent(emb_->demo_latents()));
+  const int chunks = planner_pub_->publish(emb_->status().model_version, bytes);
+  if (force)
+    spdlog::info("published the E2C planner v{} ({} bytes, {} chunks)", emb_->status().model_version, bytes.size(),
+                 chunks);
+  next_planner_s_ = mono_s() + cfg_.planner_republish_s;
 }
 
 int64_t EmbedderService::rescan() {
@@ -167,6 +182,7 @@ void EmbedderService::step(int timeout_ms) {
                         std::to_string(emb_->status().epsilon));
   heartbeat_.tick();
   ingest_pending();
+  publish_planner(false);
   if (cfg_.rescan_s > 0 && emb_->status().model_version > 0 && mono_s() >= next_rescan_s_) {
     rescan();
     next_rescan_s_ = mono_s() + cfg_.rescan_s;
@@ -187,6 +203,7 @@ void EmbedderService::step(int timeout_ms) {
     publish_bonuses(all);
     publish_status();
     save_checkpoint();
+    publish_planner(true);
     next_rescan_s_ = mono_s() + cfg_.rescan_s;  // give the relabelled bonuses time to arrive
     const auto& s = emb_->status();
     spdlog::info("model {}: {} iters, recon mse {:.5f}, epsilon {:.4f}, near {:.3f}, spread {:.3f}, {} transitions, "

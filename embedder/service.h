@@ -11,6 +11,7 @@
 
 #include "core/heartbeat.h"
 #include "core/node.h"
+#include "core/policy_transfer.h"
 #include "embedder/checkpoint.h"
 #include "embedder/embedder.h"
 #include "embedder/embedder_config.h"
@@ -50,6 +51,9 @@ class EmbedderService {
   void publish_bonuses(const std::vector<BonusEntry>& b);
   void publish_status();
   void save_checkpoint();
+  // publish_planner: the serving model + goal latent (embedder/e2c.h) when there is a trained
+  // model and demos; `force` sends it now, else only when planner_republish_s has passed.
+  void publish_planner(bool force);
   Node& node_;
   Heartbeat heartbeat_;
   EmbedderConfig cfg_;
@@ -58,6 +62,8 @@ class EmbedderService {
   std::vector<transition_t> pending_;
   ServiceStats stats_;
   double next_rescan_s_ = 0;
+  std::unique_ptr<PolicyPublisher> planner_pub_;
+  double next_planner_s_ = 0;
 };
 
 }  // namespace lane::embedder

@@ -3,6 +3,7 @@
 
 #include "core/bus_security.h"
 #include "core/cli.h"
+#include "core/heartbeat.h"
 #include "core/log.h"
 #include "core/nn/optim.h"
 #include "core/node.h"
@@ -15,7 +16,9 @@ namespace {
 void register_options(lane::Config& cfg, lane::learner::LearnerOptions& o, std::string* db, lane::BusSecurity* security,
                       int* threads, int64_t* run_steps, std::string* algorithm) {
   cfg.add("learner.db", db, "run database (checkpoints, metrics); --db overrides");
-  cfg.add("learner.algorithm", algorithm, "sac (LaNE, RAD) or tdmpc (TD-MPC / MoDem: a world model the actors plan with)");
+  cfg.add("learner.algorithm", algorithm,
+          "sac (LaNE, RAD), tdmpc (TD-MPC / MoDem: a world model the actors plan with) or none (E2C: the "
+          "actors plan with the embedder's model, embedder.publish_planner)");
   cfg.add("learner.utd", &o.utd, 0.0, 1000.0, "max updates per online env step (paper 1; 0: unlimited)");
   cfg.add("learner.learning_starts", &o.learning_starts, 0, INT64_MAX, "online env steps before SAC updates");
   cfg.add("learner.publish_every", &o.publish_every, 0, 1 << 30, "updates between LANE_POLICY versions");
@@ -70,8 +73,8 @@ int main(int argc, char** argv) {
     lane::learner::finish_sac_config(sac, render);
     sac.seed = uint64_t(seed);
     lane::learner::finish_tdmpc_config(tdmpc, sac);
-    if (algorithm != "sac" && algorithm != "tdmpc")
-      throw lane::ConfigError("learner.algorithm: '" + algorithm + "' is neither sac nor tdmpc");
+    if (algorithm != "sac" && algorithm != "tdmpc" && algorithm != "none")
+      throw lane::ConfigError("learner.algorithm: '" + algorithm + "' is not sac, tdmpc or none");
     if (!db_flag.empty()) db = db_flag;
     lane::init_logging("learner", common.log_level);
     lane::install_stop_handlers();
@@ -81,6 +84,17 @@ int main(int argc, char** argv) {
     lane::Db database(db);
     auto transport = lane::make_lcm_transport(lane::lcm_url(common));
     lane::Node node(*transport, "learner", key, security.max_clock_skew_s);
+    if (algorithm == "none") {  // E2C: the actors plan with the embedder's model; no policy to train
+      spdlog::info("learner.algorithm none: no policy is trained or published (the E2C baseline's actors plan "
+                   "with the embedder's model); sending heartbeats until stopped");
+      lane::Heartbeat heartbeat(node, "learner");
+      heartbeat.set_state("idle");
+      while (!lane::stop_requested()) {
+        node.spin_once(200);
+        heartbeat.tick();
+      }
+      return 0;
+    }
     auto trainer = algorithm == "tdmpc" ? lane::learner::make_tdmpc_trainer(tdmpc) : lane::learner::make_sac_trainer(sac);
     const std::string what = trainer->describe();
     lane::learner::LearnerService service(node, database, std::move(trainer), o);

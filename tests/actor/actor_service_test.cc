@@ -22,6 +22,7 @@
 #include "core/control.h"
 #include "core/policy_store.h"
 #include "core/tdmpc_model.h"
+#include "embedder/e2c.h"
 #include "core/signals.h"
 #include "lane/episode_t.hpp"
 #include "lane/transition_t.hpp"
@@ -235,6 +236,56 @@ TEST(ActorService, SeedsWithTheModelsPolicyThenPlans) {
     for (float a : r.action) EXPECT_LE(std::abs(a), 1.f);
   }
   peer.publish_policy(4, policy_bytes(proprio));  // a SAC policy replaces the model
+  actor.pump(0);
+  EXPECT_EQ(actor.policy_version(), 4);
+  actor.run_episode(false);
+  EXPECT_EQ(actor.counters().planned_steps, 30);
+}
+
+// The embedder's E2C planner (LNE2, embedder/e2c.h) on `state` features of state_dim values.
+std::vector<uint8_t> e2c_model_bytes(int state_dim) {
+  embedder::ModelSpec m;
+  m.feature_dim = state_dim, m.latent_dim = 4, m.action_dim = 7, m.hidden = {16};
+  embedder::FeatureSpec f;
+  f.kind = "state", f.state_dim = state_dim, f.cameras = 0;
+  std::mt19937 rng(4);
+  embedder::EmbedModel<float> model(m, rng);
+  return embedder::encode_e2c_model(model, f, nn::Matf::Constant(4, 1, 0.5f));
+}
+
+// E2C at the actor: with no policy it acts at random; an LNE2 planner that fits the env is
+// accepted and every step is planned toward its goal latent; one reading other state dims or
+// with damaged bytes is refused; a SAC policy replaces it.
+TEST(ActorService, PlansWithTheEmbeddersE2cModel) {
+  const int proprio = make_env(state_env())->proprio_dim();
+  ActorConfig cfg = quick_actor();
+  cfg.planner.samples = 16, cfg.planner.elites = 4, cfg.planner.iterations = 2;
+  cfg.plan.horizon = 2;
+  Peer peer;
+  MemoryTransport t(peer.bus);
+  Node node(t, "actor-1", peer.key);
+  ActorService actor(node, make_env(state_env()), cfg);
+  actor.run_episode(false);  // no policy, no seeding: uniform random actions
+  EXPECT_EQ(actor.counters().env_steps, 30);
+  EXPECT_EQ(actor.counters().planned_steps, 0);
+  peer.publish_policy(1, e2c_model_bytes(proprio + 1));  // reads one state value too many: refused
+  actor.pump(0);
+  auto damaged = e2c_model_bytes(proprio);
+  damaged.resize(damaged.size() - 3);
+  peer.publish_policy(2, damaged);
+  actor.pump(0);
+  EXPECT_EQ(actor.policy_version(), -1);
+  EXPECT_EQ(actor.counters().policies_refused, 2);
+  peer.publish_policy(3, e2c_model_bytes(proprio));
+  actor.pump(0);
+  EXPECT_EQ(actor.policy_version(), 3);
+  actor.run_episode(false);
+  EXPECT_EQ(actor.counters().env_steps, 60);
+  EXPECT_EQ(actor.counters().planned_steps, 30);
+  peer.node.spin_once(0);
+  for (auto& r : peer.records)
+    for (float a : r.action) EXPECT_LE(std::abs(a), 1.f);
+  peer.publish_policy(4, policy_bytes(proprio));  // a SAC policy replaces the planner
   actor.pump(0);
   EXPECT_EQ(actor.policy_version(), 4);
   actor.run_episode(false);

@@ -5,16 +5,20 @@
 
 #include <cmath>
 #include <cstdio>
+#include <optional>
 #include <set>
 #include <vector>
 
 #include "core/channels.h"
+#include "core/clock.h"
+#include "core/policy_transfer.h"
 #include "core/node.h"
 #include "core/nn/serialize.h"
 #include "core/sqlite.h"
 #include "core/transport.h"
 #include "core/record_db.h"
 #include "embedder/checkpoint.h"
+#include "embedder/e2c.h"
 #include "embedder/fit.h"
 #include "embedder/service.h"
 #include "embedder/tools.h"
@@ -183,6 +187,67 @@ class ReplayPumpingTransport : public MemoryTransport {
 
 // rescan(): a transition the embedder never received (stored by the replay alone) is fetched and
 // bonused; a bonus the replay never received is published again; then nothing is stale.
+// E2C (embedder.publish_planner): after a round the serving model and the demos' goal latent go
+// out on LANE_POLICY as an LNE2 payload at the model's version, a planner actors can decode whose
+// goal is the demo's last state's latent; it is re-sent every planner_republish_s (the same
+// version, for actors that started later), and never without the option.
+TEST(EmbedderService, PublishesTheE2cPlannerAfterARound) {
+  for (bool on : {false, true}) {
+    EmbedderConfig c = small_state_config();
+    c.db = "";
+    c.publish_planner = on;
+    c.planner_republish_s = 0.1;
+    auto bus = std::make_shared<MemoryBus>();
+    MemoryTransport ts(bus), tc(bus);
+    Node svc_node(ts, "embedder"), client(tc, "actor-0");
+    PolicyReceiver receiver(client);
+    std::vector<embedder_status_t> status;
+    client.subscribe<embedder_status_t>(channel::kEmbedder, [&](const embedder_status_t& s) { status.push_back(s); },
+                                        64);
+    EmbedderService svc(svc_node, c);
+    svc.start(false);
+    for (int t = 0; t <= 4; ++t) {
+      auto r = record(-1, 0, t, 0.25f * t, 0, true, t == 4);
+      client.publish(channel::kTransition, r);
+    }
+    for (int t = 0; t <= 24; ++t) {
+      auto r = record(0, 1, t, 0.04f * t, 0.01f * (t % 3), false, false);
+      client.publish(channel::kTransition, r);
+    }
+    std::optional<std::pair<int64_t, std::vector<uint8_t>>> got;
+    for (int i = 0; i < 200 && status.empty(); ++i) {
+      svc.step(0);
+      client.spin_once(0);
+      if (auto p = receiver.take()) got = p;
+    }
+    ASSERT_EQ(status.size(), 1u);
+    if (!on) {
+      EXPECT_FALSE(got.has_value());
+      continue;
+    }
+    ASSERT_TRUE(got.has_value());
+    EXPECT_EQ(got->first, 1);  // the model version
+    ASSERT_TRUE(is_e2c_model(got->second));
+    E2cPolicy p = E2cPolicy::from_bytes(got->second, MppiOptions{});
+    EXPECT_EQ(p.feature_spec().kind, "state");
+    // The goal: the latent of the demo's last state (0.25 * 4, 0) under the serving model.
+    nn::Matf mu;
+    EmbedModel<float>::EncodeWorkspace ws;
+    const float last[2] = {1.f, 0.f};
+    svc.embedder().model().encode_mean(nn::CMap<float>(last, 2, 1), mu, ws);
+    EXPECT_TRUE(p.goal().isApprox(mu, 1e-5f));
+    // Re-sent after planner_republish_s: the receiver sees the same version again (stale).
+    const uint64_t chunks = receiver.stats().chunks;
+    const double until = mono_s() + 0.3;
+    while (mono_s() < until) {
+      svc.step(0);
+      client.spin_once(0);
+    }
+    EXPECT_GT(receiver.stats().chunks, chunks);
+    EXPECT_FALSE(receiver.take().has_value());
+  }
+}
+
 TEST(EmbedderService, RescanRecoversWhatTheBusLost) {
   const std::string dir = ::testing::TempDir() + "lane_embedder_rescan";
   std::remove((dir + ".db").c_str());

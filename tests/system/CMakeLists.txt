@@ -35,6 +35,13 @@ add_test(NAME system_smoke_modem_kill9_learner
          WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(system_smoke_modem_kill9_learner PROPERTIES TIMEOUT 600 LABELS "integration;smoke" RUN_SERIAL TRUE
   ENVIRONMENT "LANE_BIN=${CMAKE_BINARY_DIR}/bin")
+# E2C end to end (issue 25): the embedder publishes its model and goal latent, the actors plan with
+# it, no policy is learned; a kill -9 of the embedder mid-run resumes its model and re-sends it.
+add_test(NAME system_smoke_e2c_kill9_embedder
+         COMMAND ${PROJECT_SOURCE_DIR}/scripts/smoke --variant e2c --kill embedder --steps 1500
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(system_smoke_e2c_kill9_embedder PROPERTIES TIMEOUT 600 LABELS "integration;smoke" RUN_SERIAL TRUE
+  ENVIRONMENT "LANE_BIN=${CMAKE_BINARY_DIR}/bin")
 add_test(NAME system_run_summary COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_run_summary.py)
 set_tests_properties(system_run_summary PROPERTIES TIMEOUT 60 LABELS integration)
 add_test(NAME system_setup_outside_netns COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/setup_outside_netns.sh)
