@@ -3,6 +3,7 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <limits>
 #include <cmath>
 #include <filesystem>
 
@@ -15,6 +16,7 @@
 #include "core/clock.h"
 #include "core/control.h"
 #include "core/signals.h"
+#include "lane/embedder_status_t.hpp"
 #include "lane/episode_t.hpp"
 
 namespace lane {
@@ -28,6 +30,8 @@ void register_actor_config(Config& cfg, ActorConfig* c) {
   cfg.add("actor.resend_timeout_s", &c->resend_timeout_s, 0.01, 60.0, "resend a record not acked this long");
   cfg.add("actor.sync_with_learner", &c->sync_with_learner, "pace env steps to the learner's updates");
   cfg.add("actor.max_lead_steps", &c->max_lead_steps, 1, int64_t(1) << 40, "steps an actor may run ahead of the learner");
+  cfg.add("actor.sync_with_embedder", &c->sync_with_embedder,
+          "pace env steps to the embedder's training rounds (E2C: the embedder's model is the policy)");
   cfg.add("actor.seed_steps", &c->seed_steps, 0, int64_t(1) << 40,
           "MoDem seeding: the run's first env steps act with the (BC) policy's mean + Gaussian noise (0 = off)");
   cfg.add("actor.seed_noise", &c->seed_noise, 0.0, 10.0, "std of the seeding-phase action noise (MoDem 0.05)");
@@ -40,7 +44,17 @@ void register_actor_config(Config& cfg, ActorConfig* c) {
   cfg.add("run.steps", &c->run_steps, 0, int64_t(1) << 40, "env-step budget of the run (0 = none)");
   cfg.add("learner.utd", &c->utd, 0.0, 1000.0, "learner updates per env step (0: unlimited, no pacing)");
   cfg.add("learner.learning_starts", &c->warmup_steps, 0, int64_t(1) << 40, "env steps before the first update");
+  cfg.add("embedder.embed_every", &c->embed_every, 1, 100000000, "env steps between training rounds");
   cfg.set_borrowing(false);
+}
+
+double actor_step_limit(const ActorConfig& c, int64_t learner_updates, int64_t embedder_rounds) {
+  double limit = std::numeric_limits<double>::infinity();
+  if (c.sync_with_learner && c.utd > 0)
+    limit = (double(c.warmup_steps) + double(learner_updates) / c.utd) / c.count + double(c.max_lead_steps);
+  if (c.sync_with_embedder)
+    limit = std::min(limit, double((embedder_rounds + 1) * c.embed_every) / c.count + double(c.max_lead_steps));
+  return limit;
 }
 
 int64_t actor_step_share(int64_t run_steps, int count, int id) {
@@ -70,6 +84,12 @@ ActorService::ActorService(Node& node, std::unique_ptr<Env> env, const ActorConf
                                channel::kSmallQueue);
   node_.subscribe<control_t>(channel::kControl, [this](const control_t& c) { on_control(c); }, channel::kSmallQueue);
   node_.subscribe<stats_t>(channel::kStats, [this](const stats_t& s) { on_learner_stats(s); }, channel::kSmallQueue);
+  if (cfg.sync_with_embedder)
+    node_.subscribe<embedder_status_t>(channel::kEmbedder, [this](const embedder_status_t& s) {
+      // Rounds ended so far, served or rejected (a rejected one must not stall the pace).
+      const int64_t rounds = s.model_version + s.rejected_models;
+      if (s.model_version >= 0 && s.rejected_models >= 0 && rounds > embedder_rounds_) embedder_rounds_ = rounds;
+    }, channel::kSmallQueue);
   n_.env_steps = cfg.start_steps;
   heartbeat_.set_state("running");
 }
@@ -179,11 +199,7 @@ void ActorService::wait_for_learner() {
   double t0 = mono_s();
   while (!stop_requested() && !shutdown_) {
     bool full = outbox_.full();
-    bool ahead = false;
-    if (cfg_.sync_with_learner && cfg_.utd > 0) {
-      double allowed = (cfg_.warmup_steps + learner_updates_ / cfg_.utd) / cfg_.count + cfg_.max_lead_steps;
-      ahead = n_.env_steps >= allowed;
-    }
+    const bool ahead = double(n_.env_steps) >= actor_step_limit(cfg_, learner_updates_, embedder_rounds_);
     // MoDem's seeding is acted by the (BC) policy only: no training step before one arrives.
     const bool no_policy = cfg_.seed_steps > 0 && !has_policy();
     if (!full && !ahead && !paused_ && !no_policy) break;

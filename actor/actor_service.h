@@ -44,6 +44,10 @@ struct ActorConfig {
   int outbox_capacity = 4096;
   double resend_timeout_s = 0.5;
   bool sync_with_learner = true; // pace the env to the learner's updates (update-to-data ratio)
+  // E2C: pace the env to the embedder's training rounds instead (LANE_EMBEDDER status): at most
+  // (rounds + 1) * embed_every run steps before the embedder ends its next round.
+  bool sync_with_embedder = false;
+  int64_t embed_every = 300;     // embedder.embed_every: run env steps between its rounds
   double utd = 1.0;              // learner updates per env step (learner.utd)
   int64_t warmup_steps = 0;      // learner.learning_starts: run steps before the first update
   int64_t max_lead_steps = 200;  // steps this actor may run ahead of the learner's pace
@@ -65,6 +69,12 @@ void register_actor_config(Config& cfg, ActorConfig* c);
 // Actor `id`'s share of a run budget of `run_steps` env steps split over `count` actors: the
 // shares differ by at most one and sum to run_steps (0 when run_steps is 0: no budget).
 int64_t actor_step_share(int64_t run_steps, int count, int id);
+
+// The env steps one actor may have taken before it waits: its share (1 / count) of the run's
+// pace plus max_lead_steps. The learner paces (sync_with_learner, utd > 0) at learning_starts +
+// updates / utd run steps; the embedder (sync_with_embedder) at (rounds + 1) * embed_every;
+// with both, the lower limit holds; with neither, +infinity.
+double actor_step_limit(const ActorConfig& c, int64_t learner_updates, int64_t embedder_rounds);
 
 struct ActorCounters {
   int64_t env_steps = 0;         // training steps taken (published)
@@ -124,6 +134,7 @@ class ActorService {
   std::optional<embedder::E2cPolicy> e2c_;  // or the embedder's E2C planner (variant e2c)
   int64_t policy_version_ = -1;
   int64_t learner_updates_ = 0;
+  int64_t embedder_rounds_ = 0;  // rounds the embedder ended (served or rejected), from its status
   bool learner_seen_ = false;
   bool eval_requested_ = false;
   bool paused_ = false;

@@ -44,7 +44,10 @@ int64_t Embedder::add_record(const RecordKey& key, const ObservationView& obs, c
   for (int v = 1; v < cache_.views(); ++v) extractor_->extract(obs, &rng_, views_.data() + size_t(v) * d);
   check_finite(views_.data(), int(views_.size()), "features");
   const int64_t i = cache_.add(key, views_.data(), action, is_demo, terminal);
-  if (i >= 0 && from_stream && !is_demo && key.step > 0) ++env_steps_;
+  if (i >= 0 && !is_demo && key.step > 0) {
+    ++online_transitions_;
+    if (from_stream) ++env_steps_;
+  }
   return i;
 }
 
@@ -197,6 +200,8 @@ std::vector<BonusEntry> Embedder::relabel() {
   status_.near_fraction = tr.empty() ? 0.0 : double(n_near) / double(tr.size());
   return out;
 }
+
+void Embedder::count_cached_steps() { env_steps_ = std::max(env_steps_, online_transitions_); }
 
 void Embedder::restore(int64_t model_version, int64_t env_steps) {
   nn::copy_params(training_.params(), serving_.params());

@@ -100,6 +100,10 @@ class Embedder {
   nn::ParamList<float> params() { return serving_.params(); }
   Trainer& trainer() { return trainer_; }
   void restore(int64_t model_version, int64_t env_steps);  // after params were loaded
+  // After a start-up scan: the env-step count is at least the online transitions cached. A
+  // restored checkpoint's count misses the steps stored between that checkpoint and a crash,
+  // and an actor paced to the rounds (E2C) would otherwise wait for steps that never come.
+  void count_cached_steps();
 
  private:
   void check_action(const float* a, int n) const;
@@ -115,6 +119,7 @@ class Embedder {
   double epsilon_ = 0;
   EmbedderStatus status_;
   int64_t env_steps_ = 0, steps_at_round_ = 0;
+  int64_t online_transitions_ = 0;  // non-demo transitions in the cache
   std::vector<float> views_;
   EmbedModel<float>::EncodeWorkspace ws_;
 };

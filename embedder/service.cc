@@ -85,6 +85,7 @@ void EmbedderService::start(bool scan_replay) {
       if (page->scan_end || page->ids.empty()) break;
     }
     spdlog::info("replay scan: {} records cached", added);
+    emb_->count_cached_steps();
   }
   ingest_pending();
   if (emb_->status().model_version > 0) {
@@ -183,6 +184,8 @@ void EmbedderService::step(int timeout_ms) {
   heartbeat_.tick();
   ingest_pending();
   publish_planner(false);
+  const auto& st = emb_->status();
+  if (st.model_version + st.rejected_models > 0 && mono_s() >= next_status_s_) publish_status();
   if (cfg_.rescan_s > 0 && emb_->status().model_version > 0 && mono_s() >= next_rescan_s_) {
     rescan();
     next_rescan_s_ = mono_s() + cfg_.rescan_s;
@@ -238,6 +241,8 @@ void EmbedderService::publish_bonuses(const std::vector<BonusEntry>& b) {
 }
 
 void EmbedderService::publish_status() {
+  constexpr double kStatusEvery_s = 5.0;
+  next_status_s_ = mono_s() + kStatusEvery_s;
   const auto& s = emb_->status();
   embedder_status_t m;
   m.model_version = s.model_version;

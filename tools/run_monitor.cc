@@ -206,6 +206,9 @@ void RunMonitor::on_embedder(const embedder_status_t& e) {
       ++invalid_[channel::kEmbedder];
       return;
     }
+  const std::pair<int64_t, int64_t> round{e.model_version, e.rejected_models};
+  if (round == embedder_round_) return;  // a re-send of a status already recorded
+  embedder_round_ = round;
   epsilon_ = e.epsilon;
   tb_scalar("embedder/epsilon", e.epsilon);
   tb_scalar("embedder/recon_loss", e.recon_loss);

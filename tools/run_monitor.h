@@ -97,6 +97,9 @@ class RunMonitor {
   int eval_count_ = 0;
   int64_t policy_version_ = -1;
   double epsilon_ = -1;
+  // (model version, rejected models) of the last recorded embedder status: the embedder re-sends
+  // its status every few seconds (actors pace to it), recorded once per round.
+  std::pair<int64_t, int64_t> embedder_round_{-1, -1};
   double updates_per_s_ = 0;
   int64_t updates_ = 0;
 };

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 
 #include <unistd.h>
@@ -240,6 +241,24 @@ TEST(ActorService, SeedsWithTheModelsPolicyThenPlans) {
   EXPECT_EQ(actor.policy_version(), 4);
   actor.run_episode(false);
   EXPECT_EQ(actor.counters().planned_steps, 30);
+}
+
+// The pace, by hand. Learner: (learning_starts 100 + 300 updates / utd 0.5) / 2 actors + lead 20
+// = 370. Embedder: (3 rounds + 1) * 300 / 2 + 20 = 620. Both: the lower. Neither: no limit.
+TEST(ActorService, StepLimitPacesToTheLearnerOrTheEmbedder) {
+  ActorConfig c;
+  c.count = 2, c.max_lead_steps = 20, c.utd = 0.5, c.warmup_steps = 100, c.embed_every = 300;
+  c.sync_with_learner = true, c.sync_with_embedder = false;
+  EXPECT_DOUBLE_EQ(actor_step_limit(c, 300, 3), 370.0);
+  c.sync_with_learner = false, c.sync_with_embedder = true;
+  EXPECT_DOUBLE_EQ(actor_step_limit(c, 300, 3), 620.0);
+  EXPECT_DOUBLE_EQ(actor_step_limit(c, 300, 0), 170.0);  // before the first round: one round's steps
+  c.sync_with_learner = true;
+  EXPECT_DOUBLE_EQ(actor_step_limit(c, 300, 3), 370.0);
+  c.sync_with_learner = false, c.sync_with_embedder = false;
+  EXPECT_TRUE(std::isinf(actor_step_limit(c, 300, 3)));
+  c.sync_with_learner = true, c.utd = 0;  // utd 0: the learner runs unpaced
+  EXPECT_TRUE(std::isinf(actor_step_limit(c, 300, 3)));
 }
 
 // The embedder's E2C planner (LNE2, embedder/e2c.h) on `state` features of state_dim values.

@@ -248,6 +248,23 @@ TEST(EmbedderService, PublishesTheE2cPlannerAfterARound) {
   }
 }
 
+// A restored checkpoint counts the env steps up to that checkpoint; a start-up scan brings the
+// records stored after it, and the count becomes at least the online transitions cached (4 of
+// steps 1-4 here; demo records and resets do not count), never less than the checkpoint's.
+TEST(Embedder, CountsCachedStepsAfterAStartUpScan) {
+  Embedder e(to_options(small_state_config()));
+  for (int t = 0; t <= 2; ++t) e.add_transition(record(-1, 0, t, 0.1f * t, 0, true, t == 2), false);
+  for (int t = 0; t <= 4; ++t) e.add_transition(record(0, 1, t, 0.1f * t, 0, false, false), false);
+  EXPECT_EQ(e.env_steps(), 0);  // not from the stream
+  e.restore(1, 2);
+  EXPECT_EQ(e.env_steps(), 2);
+  e.count_cached_steps();
+  EXPECT_EQ(e.env_steps(), 4);
+  e.restore(1, 10);
+  e.count_cached_steps();
+  EXPECT_EQ(e.env_steps(), 10);
+}
+
 TEST(EmbedderService, RescanRecoversWhatTheBusLost) {
   const std::string dir = ::testing::TempDir() + "lane_embedder_rescan";
   std::remove((dir + ".db").c_str());
