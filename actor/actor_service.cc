@@ -3,9 +3,9 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
-#include <limits>
 #include <cmath>
 #include <filesystem>
+#include <limits>
 
 #include "actor/actor_claim.h"
 #include "actor/demo_recorder.h"
@@ -53,7 +53,7 @@ double actor_step_limit(const ActorConfig& c, int64_t learner_updates, int64_t e
   if (c.sync_with_learner && c.utd > 0)
     limit = (double(c.warmup_steps) + double(learner_updates) / c.utd) / c.count + double(c.max_lead_steps);
   if (c.sync_with_embedder)
-    limit = std::min(limit, double((embedder_rounds + 1) * c.embed_every) / c.count + double(c.max_lead_steps));
+    limit = std::min(limit, (double(embedder_rounds) + 1) * double(c.embed_every) / c.count + double(c.max_lead_steps));
   return limit;
 }
 
@@ -86,9 +86,12 @@ ActorService::ActorService(Node& node, std::unique_ptr<Env> env, const ActorConf
   node_.subscribe<stats_t>(channel::kStats, [this](const stats_t& s) { on_learner_stats(s); }, channel::kSmallQueue);
   if (cfg.sync_with_embedder)
     node_.subscribe<embedder_status_t>(channel::kEmbedder, [this](const embedder_status_t& s) {
-      // Rounds ended so far, served or rejected (a rejected one must not stall the pace).
-      const int64_t rounds = s.model_version + s.rejected_models;
-      if (s.model_version >= 0 && s.rejected_models >= 0 && rounds > embedder_rounds_) embedder_rounds_ = rounds;
+      // Rounds ended so far, served or rejected (a rejected one must not stall the pace). Values
+      // no run reaches (negative, or past 2^40 rounds) are ignored: they would overflow the pace.
+      constexpr int64_t kMaxRounds = int64_t(1) << 40;
+      if (s.model_version < 0 || s.rejected_models < 0 || s.model_version > kMaxRounds || s.rejected_models > kMaxRounds)
+        return;
+      embedder_rounds_ = std::max(embedder_rounds_, s.model_version + s.rejected_models);
     }, channel::kSmallQueue);
   n_.env_steps = cfg.start_steps;
   heartbeat_.set_state("running");
