@@ -48,6 +48,18 @@ transition_t record(int actor, int64_t ep, int step, float x, float y, bool demo
   return t;
 }
 
+// One demo of 4 steps along x, then 24 env steps of an episode near the demo.
+void publish_demo_and_episode(Node& client) {
+  for (int t = 0; t <= 4; ++t) {
+    auto r = record(-1, 0, t, 0.25f * t, 0, true, t == 4);
+    client.publish(channel::kTransition, r);
+  }
+  for (int t = 0; t <= 24; ++t) {
+    auto r = record(0, 1, t, 0.04f * t, 0.01f * (t % 3), false, false);
+    client.publish(channel::kTransition, r);
+  }
+}
+
 // 2-d state features, a small model, a round every 20 env steps.
 EmbedderConfig small_state_config() {
   EmbedderConfig c;
@@ -79,15 +91,7 @@ TEST(EmbedderService, BonusesStatusRejectAndResume) {
   {
     EmbedderService svc(svc_node, c);
     svc.start(false);
-    // One demo of 4 steps along x, then 24 env steps of an episode near the demo.
-    for (int t = 0; t <= 4; ++t) {
-      auto r = record(-1, 0, t, 0.25f * t, 0, true, t == 4);
-      client.publish(channel::kTransition, r);
-    }
-    for (int t = 0; t <= 24; ++t) {
-      auto r = record(0, 1, t, 0.04f * t, 0.01f * (t % 3), false, false);
-      client.publish(channel::kTransition, r);
-    }
+    publish_demo_and_episode(client);
     auto bad = record(0, 2, 1, NAN, 0, false, false);
     client.publish(channel::kTransition, bad);
     for (int i = 0; i < 200 && status.empty(); ++i) {
@@ -206,14 +210,7 @@ TEST(EmbedderService, PublishesTheE2cPlannerAfterARound) {
                                         64);
     EmbedderService svc(svc_node, c);
     svc.start(false);
-    for (int t = 0; t <= 4; ++t) {
-      auto r = record(-1, 0, t, 0.25f * t, 0, true, t == 4);
-      client.publish(channel::kTransition, r);
-    }
-    for (int t = 0; t <= 24; ++t) {
-      auto r = record(0, 1, t, 0.04f * t, 0.01f * (t % 3), false, false);
-      client.publish(channel::kTransition, r);
-    }
+    publish_demo_and_episode(client);
     std::optional<std::pair<int64_t, std::vector<uint8_t>>> got;
     for (int i = 0; i < 200 && status.empty(); ++i) {
       svc.step(0);
