@@ -138,6 +138,7 @@ bool Embedder::work(int max_steps) {
   if (!trainer_.active()) {
     if (!round_due()) return false;
     steps_at_round_ = env_steps_;
+    if (o_.capacity > 0) evicted_ += int64_t(cache_.evict_oldest_online(size_t(o_.capacity)));
     // Until a model is served, every round trains from the initial parameters: run it to
     // embed_iters (the plateau stop cut reach's first models at 300 steps with an unused latent:
     // spread 0.06-0.11, 83-96% of transitions "near" the demo; docs/EMBEDDER.md).

@@ -29,6 +29,9 @@ struct EmbedderOptions {
   BonusParams bonus;
   int aug_views = 2;    // augmented views cached per record (plus the unaugmented one)
   int embed_every = 300;  // env steps (non-demo transitions) between training rounds
+  // Online transitions trained on: at each round's start the oldest beyond this leave the cache
+  // (the paper trains on the replay's FIFO buffer; 0 = keep all).
+  int64_t capacity = 0;
   // A trained model whose latent means of the cached transitions spread less than this (RMS
   // distance to their centroid) has collapsed (every state at one point: epsilon 0, every
   // transition "near" a demo) and is rejected; healthy models measured 0.09-1.5, collapsed 0-0.012.
@@ -81,14 +84,16 @@ class Embedder {
 
   // True when a training round should start (enough new env steps and transitions).
   bool round_due() const;
-  // Runs up to max_steps training steps, starting a round when due. Returns true when a round
-  // ended in this call: the serving model was replaced; call relabel() next.
+  // Runs up to max_steps training steps, starting a round when due (first dropping the oldest
+  // online records beyond the capacity: cache indices held before the call are then invalid).
+  // Returns true when a round ended in this call: the serving model was replaced; call relabel() next.
   bool work(int max_steps);
   // Recomputes the demo latents, epsilon and the bonus of every cached transition (Eq. 11-13)
   // with the serving model; updates the status.
   std::vector<BonusEntry> relabel();
 
   const EmbedderStatus& status() const { return status_; }
+  int64_t evicted_records() const { return evicted_; }
   // The demo states' latents under the serving model, as of the last relabel().
   const DemoLatents& demo_latents() const { return demo_; }
   int64_t env_steps() const { return env_steps_; }
@@ -119,7 +124,8 @@ class Embedder {
   double epsilon_ = 0;
   EmbedderStatus status_;
   int64_t env_steps_ = 0, steps_at_round_ = 0;
-  int64_t online_transitions_ = 0;  // non-demo transitions in the cache
+  int64_t online_transitions_ = 0;  // non-demo transitions added (evicted ones included)
+  int64_t evicted_ = 0;             // online records dropped at the capacity
   std::vector<float> views_;
   EmbedModel<float>::EncodeWorkspace ws_;
 };

@@ -39,6 +39,8 @@ void register_config(Config& cfg, EmbedderConfig& c) {
   cfg.add("embedder.plateau", &c.plateau, 0.0, 1.0, "early stop: relative recon improvement per 100 steps below this");
   cfg.add("embedder.batch", &c.batch, 1, 65536, "training batch size");
   cfg.add("embedder.embed_every", &c.embed_every, 1, 100000000, "env steps between training rounds");
+  cfg.add("replay.capacity", &c.capacity, 1, int64_t(1) << 40,
+          "online tuples the replay keeps (FIFO); the embedder trains on as many, dropping the oldest as it does");
   cfg.add("embedder.embed_iters", &c.embed_iters, 1, 100000000, "max gradient steps per round");
   cfg.add("embedder.alpha", &c.alpha, 0.0, 1.0, "bonus discount per step to success (Eq. 13)");
   cfg.add("embedder.epsilon_scale", &c.epsilon_scale, 0.01, 100.0,
@@ -104,6 +106,7 @@ EmbedderOptions to_options(const EmbedderConfig& c) {
   o.bonus.kind = c.bonus == "none" ? BonusKind::kNone : c.bonus == "l2_inverse" ? BonusKind::kL2Inverse : BonusKind::kProgress;
   o.aug_views = c.aug_views;
   o.embed_every = c.embed_every;
+  o.capacity = c.capacity;
   o.min_spread = c.min_spread;
   o.seed = uint32_t(c.seed);
   return o;

@@ -27,6 +27,7 @@ struct EmbedderConfig {
   // Training (paper 7.9, DESIGN.md 2).
   double lr = 1e-3, lambda = 1.0, stop_mse = 0.0, plateau = 0.005, min_spread = 0.02;
   int batch = 128, embed_every = 300, embed_iters = 1000;
+  int64_t capacity = 100000;  // replay.capacity: online transitions cached, FIFO as the replay's buffer
   // Bonus (Eq. 13).
   double alpha = 0.98, r_e = 1.0, epsilon_scale = 1.0;
   std::string bonus = "progress";  // | l2_inverse | none

@@ -44,6 +44,7 @@ int64_t FeatureCache::add(const RecordKey& key, const float* views, const float*
   const int64_t nx = find({key.actor_id, key.episode_id, key.step + 1});
   if (nx >= 0) link(i, nx);
   if (is_demo) demo_eps_[{key.actor_id, key.episode_id}].push_back(i);
+  else ++online_records_;
   return i;
 }
 
@@ -80,11 +81,61 @@ std::vector<DemoTrajectory> FeatureCache::demos() const {
   return out;
 }
 
-uint64_t FeatureCache::gaps() const {
-  uint64_t g = 0;
-  for (const auto& r : records_)
-    if (r.key.step > 0 && r.prev < 0) ++g;
-  return g;
+size_t FeatureCache::online_transitions() const {
+  size_t n = 0;
+  for (const int64_t t : transitions_) n += !records_[size_t(t)].is_demo;
+  return n;
+}
+
+size_t FeatureCache::evict_oldest_online(size_t max_online_transitions) {
+  size_t have = online_transitions();
+  if (have <= max_online_transitions) return 0;
+  // Records are in the order they were added: drop online ones from the front until few enough
+  // transitions remain (a dropped record ends its own transition and the one it is o of).
+  std::vector<char> drop(records_.size(), 0);
+  for (size_t i = 0; i < records_.size() && have > max_online_transitions; ++i) {
+    if (records_[i].is_demo) continue;
+    drop[i] = 1;
+    const int64_t p = records_[i].prev;
+    if (p >= 0 && !drop[size_t(p)]) --have;  // (a dropped o took this transition with it)
+    const int64_t nx = find({records_[i].key.actor_id, records_[i].key.episode_id, records_[i].key.step + 1});
+    if (nx >= 0 && records_[size_t(nx)].prev == int64_t(i) && !drop[size_t(nx)]) --have;
+  }
+  // Compact in place, oldest first (the write position never passes the read position).
+  std::vector<int64_t> moved(records_.size(), -1);
+  const size_t n = size_t(views_) * dim_;
+  size_t w = 0;
+  for (size_t i = 0; i < records_.size(); ++i) {
+    if (drop[i]) {
+      index_.erase(records_[i].key);
+      continue;
+    }
+    moved[i] = int64_t(w);
+    if (w != i) {
+      records_[w] = records_[i];
+      if (bytes_) std::copy_n(byte_views_.begin() + i * n, n, byte_views_.begin() + w * n);
+      else std::copy_n(float_views_.begin() + i * n, n, float_views_.begin() + w * n);
+      std::copy_n(actions_.begin() + i * action_dim_, action_dim_, actions_.begin() + w * action_dim_);
+    }
+    ++w;
+  }
+  const size_t dropped = records_.size() - w;
+  records_.resize(w);
+  if (bytes_) byte_views_.resize(w * n);
+  else float_views_.resize(w * n);
+  actions_.resize(w * size_t(action_dim_));
+  for (auto& r : records_)
+    if (r.prev >= 0) r.prev = moved[size_t(r.prev)];
+  for (auto& [key, i] : index_) i = moved[size_t(i)];
+  std::vector<int64_t> kept;
+  kept.reserve(transitions_.size());
+  for (const int64_t t : transitions_)
+    if (moved[size_t(t)] >= 0 && records_[size_t(moved[size_t(t)])].prev >= 0) kept.push_back(moved[size_t(t)]);
+  transitions_ = std::move(kept);
+  for (auto& [ep, idx] : demo_eps_)
+    for (auto& i : idx) i = moved[size_t(i)];
+  online_records_ -= dropped;
+  return dropped;
 }
 
 }  // namespace lane::embedder

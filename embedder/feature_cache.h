@@ -1,7 +1,7 @@
 // Cache of frozen features per observation record (key (actor_id, episode_id, step)): the
 // unaugmented view (view 0, for distances) plus `aug_views` augmented views (for training), the
 // action that led to it, and the transitions (o, a, o') linked as records arrive in any order.
-// Stores bytes when the extractor is byte-exact (pixels), else floats. Owns its storage; not
+// Online records leave first-in first-out at a capacity (the replay's). Stores bytes when the extractor is byte-exact (pixels), else floats. Owns its storage; not
 // thread-safe.
 #pragma once
 
@@ -67,8 +67,15 @@ class FeatureCache {
   size_t n_transitions() const { return transitions_.size(); }
   // Demonstrations with every step 0..T cached, in (actor, episode) order.
   std::vector<DemoTrajectory> demos() const;
-  // Records of step k > 0 that arrived without step k-1 (gaps to fill from the replay's scan).
-  uint64_t gaps() const;
+  // Online (non-demo) records and, of those, transitions.
+  size_t online_records() const { return online_records_; }
+  size_t online_transitions() const;
+
+  // FIFO, as the replay's buffer: drops the oldest-added online records until at most
+  // `max_online_transitions` online transitions remain (demos are never dropped). A kept record
+  // whose o was dropped is no longer a transition. Indices change: every index held before the
+  // call is invalid after it. Returns the records dropped.
+  size_t evict_oldest_online(size_t max_online_transitions);
 
  private:
   void link(int64_t prev, int64_t next);
@@ -81,6 +88,7 @@ class FeatureCache {
   std::map<RecordKey, int64_t> index_;
   std::vector<int64_t> transitions_;
   std::map<std::pair<int32_t, int64_t>, std::vector<int64_t>> demo_eps_;
+  size_t online_records_ = 0;
 };
 
 }  // namespace lane::embedder

@@ -210,8 +210,9 @@ void EmbedderService::step(int timeout_ms) {
     next_rescan_s_ = mono_s() + cfg_.rescan_s;  // give the relabelled bonuses time to arrive
     const auto& s = emb_->status();
     spdlog::info("model {}: {} iters, recon mse {:.5f}, epsilon {:.4f}, near {:.3f}, spread {:.3f}, {} transitions, "
-                 "{} demos", s.model_version, s.train_iters, s.loss.recon_mse, s.epsilon, s.near_fraction, s.spread,
-                 s.n_transitions, s.n_demos);
+                 "{} demos, {} oldest online records dropped at replay.capacity", s.model_version, s.train_iters,
+                 s.loss.recon_mse, s.epsilon, s.near_fraction, s.spread, s.n_transitions, s.n_demos,
+                 emb_->evicted_records());
   }
 }
 

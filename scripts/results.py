@@ -14,7 +14,12 @@ docs/results/NAME_section.md. The PNG is not overwritten when a variant of the t
 (a row carried over from before the record), since that would drop the curves drawn when its
 runs still existed; the new plot then goes to results/NAME_curves_new.png.
 Usage: results.py --task T --demos N --steps S --out docs [--variants A,B] [--name NAME]
-                  [--command TEXT] [runs/bench-T-<variant>-s<seed> ...]
+                  [--command TEXT] [--record-only] [runs/bench-T-<variant>-s<seed> ...]
+       results.py --task T --demos N --steps S --out docs --recorded RUN
+--record-only: only add the given runs to the record (no block, no PNG): `lane bench-learning`
+  records each run as it finishes, so a new checkout (runs/ is not in git) does not rerun it.
+--recorded RUN: exit 0 when the record holds RUN (e.g. bench-lift-modem-s0) at these demos and
+  steps with its final evaluation, 1 when not.
 --variants: only these variants in the block (default: every variant recorded at these demos/steps).
 --name: the block's and the PNG's name (default: the task).
 --command: how the runs were made (default: the `lane bench-learning` command of these arguments)."""
@@ -107,6 +112,8 @@ def main():
     ap.add_argument("--variants", help="comma-separated variants of the block (default: all recorded)")
     ap.add_argument("--name", help="name of the block and its PNG (default: the task)")
     ap.add_argument("--command", help="how the runs were made (markdown)")
+    ap.add_argument("--record-only", action="store_true", help="only record the given runs")
+    ap.add_argument("--recorded", metavar="RUN", help="exit 0 when RUN is recorded at these demos/steps")
     ap.add_argument("runs", nargs="*")
     a = ap.parse_args()
     block_name = a.name or a.task
@@ -121,6 +128,10 @@ def main():
             if line.strip():
                 e = json.loads(line)
                 entries[e["run"]] = e
+    if a.recorded:
+        e = entries.get(a.recorded)
+        done = e and e["demos"] == a.demos and e["steps"] == a.steps and e["summary"]["final_success"] >= 0
+        sys.exit(0 if done else 1)
     for r in a.runs:
         m = re.search(r"bench-[^-]+-(.+)-s(\d+)$", r.rstrip("/"))
         db = os.path.join(r, "lane.db")
@@ -132,6 +143,8 @@ def main():
     with open(record, "w") as f:
         for e in sorted(entries.values(), key=lambda e: (e["variant"], e["seed"], e["steps"], e["demos"])):
             f.write(json.dumps(e, sort_keys=True) + "\n")
+    if a.record_only:
+        return
     by_variant = {}
     for e in entries.values():
         if e["demos"] == a.demos and e["steps"] == a.steps and (wanted is None or e["variant"] in wanted):

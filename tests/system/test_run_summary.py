@@ -155,4 +155,24 @@ with tempfile.TemporaryDirectory() as tmp:
                     "--steps", "1000", "--out", out], check=True, stdout=subprocess.DEVNULL)
     assert open(results_md).read() == hand
     assert "| **lane mean** |" in open(os.path.join(out, "results", "toy_section.md")).read()
+    # --record-only (what `lane bench-learning` does after each run): the record only, no block;
+    # --recorded then says which runs a new checkout need not rerun: this budget, final evaluation done.
+    out2 = os.path.join(tmp, "docs2")
+    os.makedirs(out2)
+    unfinished = os.path.join(tmp, "runs", "bench-toy-other-s7")
+    os.makedirs(unfinished)
+    make_db(os.path.join(unfinished, "lane.db"), 10)
+    d = sqlite3.connect(os.path.join(unfinished, "lane.db"))
+    d.execute("DELETE FROM episodes WHERE eval=1")
+    d.commit()
+    args = [sys.executable, os.path.join(root, "scripts", "results.py"), "--task", "toy", "--demos", "1",
+            "--steps", "1000", "--out", out2]
+    subprocess.run(args + ["--record-only", runs[0], unfinished], check=True, stdout=subprocess.DEVNULL)
+    assert not os.path.exists(os.path.join(out2, "RESULTS.md"))
+    assert len(open(os.path.join(out2, "results", "toy_runs.jsonl")).read().splitlines()) == 2
+    recorded = lambda run, a=args: subprocess.run(a + ["--recorded", run]).returncode
+    assert recorded("bench-toy-lane-s0") == 0
+    assert recorded("bench-toy-other-s7") == 1  # no final evaluation
+    assert recorded("bench-toy-lane-s1") == 1  # never recorded
+    assert recorded("bench-toy-lane-s0", [x if x != "1000" else "2000" for x in args]) == 1  # another budget
 print("run summary and results table: ok")
