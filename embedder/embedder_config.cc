@@ -39,8 +39,10 @@ void register_config(Config& cfg, EmbedderConfig& c) {
   cfg.add("embedder.plateau", &c.plateau, 0.0, 1.0, "early stop: relative recon improvement per 100 steps below this");
   cfg.add("embedder.batch", &c.batch, 1, 65536, "training batch size");
   cfg.add("embedder.embed_every", &c.embed_every, 1, 100000000, "env steps between training rounds");
+  cfg.set_borrowing(true);
   cfg.add("replay.capacity", &c.capacity, 1, int64_t(1) << 40,
           "online tuples the replay keeps (FIFO); the embedder trains on as many, dropping the oldest as it does");
+  cfg.set_borrowing(false);
   cfg.add("embedder.embed_iters", &c.embed_iters, 1, 100000000, "max gradient steps per round");
   cfg.add("embedder.alpha", &c.alpha, 0.0, 1.0, "bonus discount per step to success (Eq. 13)");
   cfg.add("embedder.epsilon_scale", &c.epsilon_scale, 0.01, 100.0,
