@@ -45,6 +45,7 @@ void register_actor_config(Config& cfg, ActorConfig* c) {
   cfg.add("learner.utd", &c->utd, 0.0, 1000.0, "learner updates per env step (0: unlimited, no pacing)");
   cfg.add("learner.learning_starts", &c->warmup_steps, 0, int64_t(1) << 40, "env steps before the first update");
   cfg.add("embedder.embed_every", &c->embed_every, 1, 100000000, "env steps between training rounds");
+  cfg.add("embedder.onnx_model", &c->onnx_model, "onnx features: the one file an E2C planner's features may name");
   cfg.set_borrowing(false);
 }
 
@@ -107,7 +108,7 @@ void ActorService::install_policy(int64_t version, const std::vector<uint8_t>& b
       if (why.empty()) model_.emplace(std::move(m)), policy_.reset(), e2c_.reset();
       kind = "TD-MPC model";
     } else if (embedder::is_e2c_model(bytes)) {
-      embedder::E2cPolicy m = embedder::E2cPolicy::from_bytes(bytes, cfg_.planner);
+      embedder::E2cPolicy m = embedder::E2cPolicy::from_bytes(bytes, cfg_.planner, cfg_.onnx_model);
       why = e2c_fits_env(m, *env_);
       if (why.empty()) e2c_.emplace(std::move(m)), policy_.reset(), model_.reset();
       kind = "E2C planner";

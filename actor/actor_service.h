@@ -48,6 +48,7 @@ struct ActorConfig {
   // (rounds + 1) * embed_every run steps before the embedder ends its next round.
   bool sync_with_embedder = false;
   int64_t embed_every = 300;     // embedder.embed_every: run env steps between its rounds
+  std::string onnx_model;        // embedder.onnx_model: the only ONNX file an E2C planner may open
   double utd = 1.0;              // learner updates per env step (learner.utd)
   int64_t warmup_steps = 0;      // learner.learning_starts: run steps before the first update
   int64_t max_lead_steps = 200;  // steps this actor may run ahead of the learner's pace

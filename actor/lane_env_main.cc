@@ -73,6 +73,10 @@ int main(int argc, char** argv) {
     lane::MppiOptions planner;
     lane::PlanOptions plan;
     lane::register_planner_config(cfg, &planner, &plan, /*owner=*/false);  // a run's TD-MPC model plans as its actors did
+    std::string onnx_model;  // an E2C planner with onnx features opens only this file, as the run's actors
+    cfg.set_borrowing(true);
+    cfg.add("embedder.onnx_model", &onnx_model, "onnx features: the one file an E2C planner's features may name");
+    cfg.set_borrowing(false);
     lane::apply_config(cfg, common);
     if (!task.empty()) cfg.set("env.task=" + task);  // validated against the task list
     if (lane::config_check_only(common, "lane-env")) return 0;
@@ -113,7 +117,7 @@ int main(int argc, char** argv) {
     std::unique_ptr<lane::EnvPolicy> pol;
     if (policy == "learned") {
       if (run_db.empty()) throw lane::ConfigError("--policy learned needs --run-db runs/<name>/lane.db");
-      auto lp = lane::LearnedPolicy::from_db(run_db, policy_version, *env, !stochastic, planner, plan);
+      auto lp = lane::LearnedPolicy::from_db(run_db, policy_version, *env, !stochastic, planner, plan, onnx_model);
       spdlog::info("policy v{} from {} (stored at env step {})", lp->version(), run_db, lp->env_steps);
       pol = std::move(lp);
     } else {

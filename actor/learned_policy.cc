@@ -46,21 +46,26 @@ embedder::ObservationView observation_view(const Observation& obs) {
 
 std::unique_ptr<LearnedPolicy> LearnedPolicy::from_db(const std::string& db_path, int64_t version, const Env& env,
                                                       bool deterministic, const MppiOptions& planner,
-                                                      const PlanOptions& plan) {
+                                                      const PlanOptions& plan, const std::string& onnx_model) {
   if (!std::filesystem::exists(db_path)) throw std::runtime_error("no run database at " + db_path);
   Db db(db_path);
   const auto row = load_policy(db, version);
   if (!row)
     throw std::runtime_error(db_path + " holds no stored policy" +
                              (version >= 0 ? " v" + std::to_string(version) : std::string()) +
-                             " (the learner stores one with every checkpoint)");
+                             " (the learner stores one with every checkpoint, the embedder an E2C planner "
+                             "after every round)");
   std::unique_ptr<LearnedPolicy> lp;
   std::string why;
+  MppiOptions o = planner;
+  o.horizon = plan.horizon;
   if (is_tdmpc_model(row->payload)) {  // nn::FormatError on damaged bytes
-    MppiOptions o = planner;
-    o.horizon = plan.horizon;
     TdmpcPolicy m = TdmpcPolicy::from_bytes(row->payload, o);
     why = policy_fits_env(m.spec().obs, env);
+    if (why.empty()) lp = std::make_unique<LearnedPolicy>(std::move(m), plan, row->policy_version, deterministic);
+  } else if (embedder::is_e2c_model(row->payload)) {
+    embedder::E2cPolicy m = embedder::E2cPolicy::from_bytes(row->payload, o, onnx_model);
+    why = e2c_fits_env(m, env);
     if (why.empty()) lp = std::make_unique<LearnedPolicy>(std::move(m), plan, row->policy_version, deterministic);
   } else {
     Policy p = Policy::from_bytes(row->payload);
@@ -80,8 +85,18 @@ LearnedPolicy::LearnedPolicy(TdmpcPolicy m, const PlanOptions& plan, int64_t ver
   plan_.explore = !deterministic;
 }
 
+LearnedPolicy::LearnedPolicy(embedder::E2cPolicy m, const PlanOptions& plan, int64_t version, bool deterministic)
+    : e2c_(std::move(m)), plan_(plan), version_(version), deterministic_(deterministic) {
+  plan_.explore = !deterministic;
+}
+
 Action LearnedPolicy::act(const Env&, const Observation& obs) {
   Action a{};
+  if (e2c_) {
+    e2c_->act(observation_view(obs), plan_, first_step_, rng_, a.data());
+    first_step_ = false;
+    return a;
+  }
   if (model_) {
     const float* proprio = model_->spec().obs.proprio_dim > 0 ? obs.proprio.data() : nullptr;
     model_->act(obs.images.data(), proprio, plan_, first_step_, rng_, a.data());

@@ -1,7 +1,8 @@
 // A trained policy on an Env: policy_fits_env() is the shape check every consumer applies (the
 // actor refuses a policy that fails it), and LearnedPolicy runs a policy the learner stored in a
 // run database (core/policy_store.h) as an EnvPolicy — `lane-env --policy learned`, `lane watch`:
-// a SAC policy, or a TD-MPC model planned with (MPPI, the planner.* settings given).
+// a SAC policy, a TD-MPC model or an E2C planner (the embedder stores those), planned with (MPPI,
+// the planner.* settings given).
 #pragma once
 
 #include <memory>
@@ -29,18 +30,20 @@ class LearnedPolicy : public EnvPolicy {
  public:
   // The stored policy of `version` (newest when < 0) in the run database at db_path. Throws
   // std::runtime_error (one line) when the file has no such policy or it does not fit env.
+  // onnx_model: the one ONNX file an E2C planner's features may open (embedder.onnx_model).
   static std::unique_ptr<LearnedPolicy> from_db(const std::string& db_path, int64_t version, const Env& env,
                                                 bool deterministic, const MppiOptions& planner = {},
-                                                const PlanOptions& plan = {});
+                                                const PlanOptions& plan = {}, const std::string& onnx_model = "");
   LearnedPolicy(Policy p, int64_t version, bool deterministic);
   LearnedPolicy(TdmpcPolicy m, const PlanOptions& plan, int64_t version, bool deterministic);
+  LearnedPolicy(embedder::E2cPolicy m, const PlanOptions& plan, int64_t version, bool deterministic);
 
   void reset(uint64_t seed) override {
     rng_.seed(uint32_t(seed));
     first_step_ = true;
   }
-  // SAC: tanh(mu) when deterministic (as evaluation episodes), else a sample. TD-MPC: the planned
-  // action, with the planner's exploration noise unless deterministic.
+  // SAC: tanh(mu) when deterministic (as evaluation episodes), else a sample. TD-MPC, E2C: the
+  // planned action, with the planner's exploration noise unless deterministic.
   Action act(const Env& env, const Observation& obs) override;
   int64_t version() const { return version_; }
   int64_t env_steps = 0;  // of the run when the policy was stored (0 when unknown)
@@ -48,6 +51,7 @@ class LearnedPolicy : public EnvPolicy {
  private:
   std::optional<Policy> policy_;
   std::optional<TdmpcPolicy> model_;
+  std::optional<embedder::E2cPolicy> e2c_;
   PlanOptions plan_;
   bool first_step_ = true;
   int64_t version_;

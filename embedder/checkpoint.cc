@@ -39,6 +39,8 @@ void CheckpointStore::save(const Checkpoint& c, int keep) {
   tx.commit();
 }
 
+void CheckpointStore::save_planner(const PolicyRow& row, int keep) { save_policy(*db_, row, keep); }
+
 std::optional<Checkpoint> CheckpointStore::latest() {
   auto st = db_->prepare(
       "SELECT model_version, utime, env_steps, epsilon, specs, params FROM embedder_checkpoints"

@@ -92,7 +92,8 @@ std::vector<uint8_t> encode_e2c_model(EmbedModel<float>& m, const FeatureSpec& f
   return out;
 }
 
-E2cPolicy E2cPolicy::from_bytes(const std::vector<uint8_t>& b, const MppiOptions& planner) {
+E2cPolicy E2cPolicy::from_bytes(const std::vector<uint8_t>& b, const MppiOptions& planner,
+                                const std::string& onnx_model) {
   ByteReader r{b.data(), b.size(), "e2c model"};
   if (!is_e2c_model(b)) throw nn::FormatError("e2c model: not an LNE2 payload");
   r.at = 4;
@@ -111,6 +112,9 @@ E2cPolicy E2cPolicy::from_bytes(const std::vector<uint8_t>& b, const MppiOptions
     throw nn::FormatError(std::string("e2c model: ") + e.what());
   }
   check_bounds(ms, fs);
+  if (fs.kind == "onnx" && fs.onnx_path != onnx_model)
+    throw nn::FormatError("e2c model: its onnx features name '" + fs.onnx_path +
+                          "', not this host's embedder.onnx_model '" + onnx_model + "'");
   const uint64_t params_len = r.get<uint64_t>();
   if (params_len > b.size() - r.at) throw nn::FormatError("e2c model: truncated parameters");
   std::mt19937 rng(1);  // every weight is overwritten below

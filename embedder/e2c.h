@@ -13,6 +13,7 @@
 #include <cstdint>
 #include <memory>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "core/mppi.h"
@@ -49,11 +50,13 @@ std::vector<uint8_t> encode_e2c_model(EmbedModel<float>& m, const FeatureSpec& f
 
 class E2cPolicy {
  public:
-  // Throws nn::FormatError on a damaged payload or sizes outside what the embedder's config
-  // allows (a hostile payload cannot make it allocate more), FeatureError when its features
-  // cannot be built here (an ONNX file missing on this host), std::invalid_argument on planner
-  // options the planner refuses.
-  static E2cPolicy from_bytes(const std::vector<uint8_t>& bytes, const MppiOptions& planner);
+  // Throws nn::FormatError on a damaged payload, sizes outside what the embedder's config allows
+  // (a hostile payload cannot make it allocate more) or onnx features naming another file than
+  // `onnx_model` (the receiver's own embedder.onnx_model: a payload never chooses which file a
+  // host opens); FeatureError when its features cannot be built here (that ONNX file missing on
+  // this host); std::invalid_argument on planner options the planner refuses.
+  static E2cPolicy from_bytes(const std::vector<uint8_t>& bytes, const MppiOptions& planner,
+                              const std::string& onnx_model = "");
   E2cPolicy(E2cPolicy&&) = default;
   E2cPolicy& operator=(E2cPolicy&&) = default;
 

@@ -100,8 +100,15 @@ void EmbedderService::publish_planner(bool force) {
   if (!cfg_.publish_planner || emb_->status().model_version == 0 || emb_->demo_latents().size() == 0) return;
   if (!force && mono_s() < next_planner_s_) return;
   if (!planner_pub_) planner_pub_ = std::make_unique<PolicyPublisher>(node_);
-  const std::vector<uint8_t> bytes =
-      encode_e2c_model(emb_->model(), emb_->options().features, demo_goal_latent(emb_->demo_latents()));
+  // Encoded after each round (force), re-sent as they are in between.
+  if (force || planner_bytes_.empty()) {
+    planner_bytes_ = encode_e2c_model(emb_->model(), emb_->options().features, demo_goal_latent(emb_->demo_latents()));
+    if (store_)
+      store_->save_planner({emb_->status().model_version, now_us(), emb_->status().train_iters, emb_->env_steps(),
+                            planner_bytes_},
+                           cfg_.keep_checkpoints);
+  }
+  const std::vector<uint8_t>& bytes = planner_bytes_;
   const int chunks = planner_pub_->publish(emb_->status().model_version, bytes);
   if (force)
     spdlog::info("published the E2C planner v{} ({} bytes, {} chunks)", emb_->status().model_version, bytes.size(),

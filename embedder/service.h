@@ -64,6 +64,7 @@ class EmbedderService {
   double next_rescan_s_ = 0;
   std::unique_ptr<PolicyPublisher> planner_pub_;
   double next_planner_s_ = 0;
+  std::vector<uint8_t> planner_bytes_;  // the serving model's LNE2 payload, encoded once per round
   double next_status_s_ = 0;  // the status is re-sent every 5 s (E2C actors pace to its rounds)
 };
 

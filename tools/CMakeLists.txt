@@ -10,4 +10,4 @@ lane_add_executable(lane-data SOURCES data_main.cc DEPS lane_robomimic)
 
 # lane-export-policy: a stored policy as ONNX + JSON sidecar (core/policy_onnx.h), described with
 # the run's env config.
-lane_add_executable(lane-export-policy SOURCES export_policy_main.cc DEPS lane_policy lane_tdmpc lane_env lane_core)
+lane_add_executable(lane-export-policy SOURCES export_policy_main.cc DEPS lane_policy lane_tdmpc lane_embedder lane_env lane_core)

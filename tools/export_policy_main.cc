@@ -12,6 +12,7 @@
 #include "core/policy_onnx.h"
 #include "core/policy_store.h"
 #include "core/tdmpc_model.h"
+#include "embedder/e2c.h"
 
 namespace lane {
 namespace {
@@ -109,6 +110,9 @@ int run(const Args& a) {
   if (is_tdmpc_model(row->payload))
     throw std::runtime_error(a.db + ": policy v" + std::to_string(row->policy_version) +
                              " is a TD-MPC model (a modem / tdmpc run, planned with); ONNX export covers SAC policies");
+  if (lane::embedder::is_e2c_model(row->payload))
+    throw std::runtime_error(a.db + ": policy v" + std::to_string(row->policy_version) +
+                             " is the embedder's E2C planner (an e2c run, planned with); ONNX export covers SAC policies");
   Policy p = Policy::from_bytes(row->payload);
   const PolicySpec& s = p.spec();
 

@@ -23,6 +23,7 @@
 #include "core/control.h"
 #include "core/policy_store.h"
 #include "core/tdmpc_model.h"
+#include "embedder/checkpoint.h"
 #include "embedder/e2c.h"
 #include "core/signals.h"
 #include "lane/episode_t.hpp"
@@ -410,31 +411,24 @@ TEST(LearnedPolicy, RunsAStoredPolicyAndRefusesWhatDoesNotFit) {
   }
 }
 
-// A stored TD-MPC model (a modem run's) is planned with, as its actors did: planner.* applied,
-// the same reset seed gives the same plan, actions in [-1, 1]; one that does not fit is refused.
-TEST(LearnedPolicy, PlansWithAStoredTdmpcModel) {
-  const std::string path = ::testing::TempDir() + "/learned_tdmpc_test.db";
-  std::remove(path.c_str());
+// A stored planner in the run database at `path` (version `good` fits the env, `bad` reads other
+// proprio) is planned with, as the run's actors did: planner.* applied, the same reset seed gives
+// the same plan, actions in [-1, 1]; the one that does not fit is refused with one line.
+void expect_stored_planner_runs(const std::string& path, int64_t good, int64_t bad) {
   auto env = make_env(state_env());
-  const int proprio = env->proprio_dim();
-  {
-    Db db(path);
-    save_policy(db, {5, 1, 30, 60, tdmpc_model_bytes(proprio)}, 5);
-    save_policy(db, {6, 2, 40, 80, tdmpc_model_bytes(proprio + 2)}, 5);
-  }
   try {
-    LearnedPolicy::from_db(path, 6, *env, true);
-    ADD_FAILURE() << "v6 does not fit the env";
+    LearnedPolicy::from_db(path, bad, *env, true);
+    ADD_FAILURE() << "v" << bad << " does not fit the env";
   } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find("proprio"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("values, the env gives"), std::string::npos) << e.what();
   }
   MppiOptions planner;
   planner.samples = 16, planner.elites = 4, planner.iterations = 2;
   PlanOptions plan;
   plan.horizon = 2;
-  auto a1 = LearnedPolicy::from_db(path, 5, *env, true, planner, plan);
-  auto a2 = LearnedPolicy::from_db(path, 5, *env, true, planner, plan);
-  EXPECT_EQ(a1->version(), 5);
+  auto a1 = LearnedPolicy::from_db(path, good, *env, true, planner, plan);
+  auto a2 = LearnedPolicy::from_db(path, good, *env, true, planner, plan);
+  EXPECT_EQ(a1->version(), good);
   Observation obs = env->reset(2);
   a1->reset(9), a2->reset(9);
   for (int k = 0; k < 4; ++k) {
@@ -445,6 +439,32 @@ TEST(LearnedPolicy, PlansWithAStoredTdmpcModel) {
     }
     obs = env->step(x).obs;
   }
+}
+
+// A modem run's TD-MPC model, stored by the learner.
+TEST(LearnedPolicy, PlansWithAStoredTdmpcModel) {
+  const std::string path = ::testing::TempDir() + "/learned_tdmpc_test.db";
+  std::remove(path.c_str());
+  const int proprio = make_env(state_env())->proprio_dim();
+  {
+    Db db(path);
+    save_policy(db, {5, 1, 30, 60, tdmpc_model_bytes(proprio)}, 5);
+    save_policy(db, {6, 2, 40, 80, tdmpc_model_bytes(proprio + 2)}, 5);
+  }
+  expect_stored_planner_runs(path, 5, 6);
+}
+
+// An e2c run's planner, stored by the embedder with its checkpoints (lane watch runs it).
+TEST(LearnedPolicy, PlansWithAStoredE2cPlanner) {
+  const std::string path = ::testing::TempDir() + "/learned_e2c_test.db";
+  std::remove(path.c_str());
+  const int proprio = make_env(state_env())->proprio_dim();
+  {
+    embedder::CheckpointStore store(path);
+    store.save_planner({2, 1, 30, 60, e2c_model_bytes(proprio)}, 3);
+    store.save_planner({3, 2, 40, 80, e2c_model_bytes(proprio + 1)}, 3);
+  }
+  expect_stored_planner_runs(path, 2, 3);
 }
 
 ack_t ack_of(int32_t actor, int64_t epoch, int64_t seq) {

@@ -164,6 +164,19 @@ TEST(E2c, DamagedPayloadsAreRefused) {
                }), o),
                nn::FormatError);
   EXPECT_THROW(E2cPolicy::from_bytes(damaged([](auto& b) { b[b.size() - 12] = 3; }), o), nn::FormatError);  // goal dims
+  // onnx features naming a file other than the receiver's own embedder.onnx_model: refused before
+  // anything opens it.
+  FeatureSpec onnx = f;
+  onnx.kind = "onnx", onnx.onnx_path = "/etc/shadow", onnx.cameras = 1;
+  const std::vector<uint8_t> elsewhere = encode_e2c_model(m, onnx, nn::Matf::Zero(2, 1));
+  try {
+    E2cPolicy::from_bytes(elsewhere, o, "/models/dinov2.onnx");
+    ADD_FAILURE() << "a payload chose the ONNX file to open";
+  } catch (const nn::FormatError& e) {
+    EXPECT_NE(std::string(e.what()).find("'/etc/shadow', not this host's embedder.onnx_model '/models/dinov2.onnx'"),
+              std::string::npos)
+        << e.what();
+  }
   // A spec asking for 100,000-wide layers: refused before anything is allocated.
   std::vector<uint8_t> huge = good;
   const std::string specs(reinterpret_cast<const char*>(good.data() + 12), good[8] | (good[9] << 8));
