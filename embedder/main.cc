@@ -71,12 +71,17 @@ int run_project(const std::string& model_path, const std::string& records, const
   return 0;
 }
 
-int run_near(const std::string& model_path, const std::string& records, int64_t max_states) {
+int run_near(const std::string& model_path, const std::string& records, int64_t max_states, bool raw_features) {
   LoadedModel m = load_model(model_path);
   RecordDb db = open_records(records);
-  const NearReport n = near_report(embed_records(m, db, max_states));
-  std::printf("# nearest-demo distance d of the non-demo, non-goal states (model version %lld, epsilon %.4f)\n",
-              static_cast<long long>(m.version), n.epsilon);
+  const NearReport n = near_report(embed_records(m, db, max_states, raw_features));
+  if (raw_features)
+    std::printf("# nearest-demo distance d of the non-demo, non-goal states in the frozen %s features (%d dims, "
+                "no latent model), epsilon %.4f\n",
+                m.features.kind.c_str(), m.extractor->dim(), n.epsilon);
+  else
+    std::printf("# nearest-demo distance d of the non-demo, non-goal states (model version %lld, epsilon %.4f)\n",
+                static_cast<long long>(m.version), n.epsilon);
   std::printf("states %lld, of episodes that reached the goal %lld; median d/epsilon %.2f\n",
               static_cast<long long>(n.states), static_cast<long long>(n.goal_episode_states), n.median_ratio);
   std::printf("squared-distance gate of the authors' code (d^2 <= mean step d^2): d <= %.2f epsilon\n",
@@ -176,6 +181,9 @@ int main(int argc, char** argv) {
   near->add_option("--model", model_path, "embedder checkpoint db")->required();
   near->add_option("--records", records, "RecordDb with demos and episodes (replay store)")->required();
   near->add_option("--max-states", max_states, "non-demo states used at most, evenly over the file (-1: all)");
+  bool raw_features = false;
+  near->add_flag("--raw-features", raw_features,
+                 "distances on the model's frozen features alone, no latent model (the paper's no-fine-tuning variant)");
   auto* fit = app.add_subcommand(
       "fit", "train the embedder offline on a run's records with the config's embedder.* keys, on the service's "
              "schedule; writes the final model as a new checkpoint db (for near / project)");
@@ -217,7 +225,7 @@ int main(int argc, char** argv) {
     nn::set_num_threads(ec.threads);
     if (distance->parsed()) return run_distance(model_path, pngs, states);
     if (project->parsed()) return run_project(model_path, records, out, max_points);
-    if (near->parsed()) return run_near(model_path, records, max_states);
+    if (near->parsed()) return run_near(model_path, records, max_states, raw_features);
     if (fit->parsed()) return run_fit(ec, records, fit_out);
     if (maze->parsed()) {
       maze_opt.room = maze_layout == "room";

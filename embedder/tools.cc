@@ -79,9 +79,10 @@ RecordDb open_records(const std::string& path) {
   return RecordDb(path);
 }
 
-EmbeddedRecords embed_records(const LoadedModel& m, RecordDb& db, int64_t max_others) {
+EmbeddedRecords embed_records(const LoadedModel& m, RecordDb& db, int64_t max_others, bool raw_features) {
   EmbeddedRecords r;
-  const Eigen::Index dim = m.spec.feature_dim, latent = m.spec.latent_dim;
+  const Eigen::Index dim = m.extractor->dim(), latent = raw_features ? dim : m.spec.latent_dim;
+  auto embed = [&](const nn::Matf& w) { return raw_features ? w : m.embed(w); };
   const int64_t n_other = db.count() - db.count(true);
   const int64_t stride = max_others < 0 || n_other <= max_others ? 1 : (n_other + max_others - 1) / max_others;
   std::map<std::pair<int, int64_t>, std::vector<std::pair<int, std::vector<float>>>> demos;
@@ -92,7 +93,7 @@ EmbeddedRecords embed_records(const LoadedModel& m, RecordDb& db, int64_t max_ot
   std::vector<float> z;
   auto flush = [&] {
     if (filled == 0) return;
-    const nn::Matf mu = m.embed(w.leftCols(filled));
+    const nn::Matf mu = embed(w.leftCols(filled));
     z.insert(z.end(), mu.data(), mu.data() + mu.size());
     filled = 0;
   };
@@ -130,7 +131,7 @@ EmbeddedRecords embed_records(const LoadedModel& m, RecordDb& db, int64_t max_ot
       r.demos.t.push_back(int(t));
     }
   }
-  r.demos.z = dw.cols() ? m.embed(dw) : nn::Matf(latent, 0);
+  r.demos.z = dw.cols() ? embed(dw) : nn::Matf(latent, 0);
   return r;
 }
 

@@ -44,7 +44,9 @@ RecordDb open_records(const std::string& path);
 
 // A RecordDb embedded by a model: its demonstrations (each ordered by step) as DemoLatents, and
 // non-demo states with their episode and whether they are goal states. At most max_others
-// non-demo records (< 0: all), taken evenly over the file.
+// non-demo records (< 0: all), taken evenly over the file. raw_features: the model's frozen
+// features w themselves stand for the latents (the paper's "no fine-tuning" distance; only the
+// model's feature spec is used).
 struct EmbeddedRecords {
   DemoLatents demos;
   nn::Matf others;                     // (latent_dim, n)
@@ -52,7 +54,7 @@ struct EmbeddedRecords {
   std::vector<bool> others_goal;       // terminal: a goal state (Eq. 13 gives it no bonus)
   std::vector<bool> episode_reached_goal;  // per non-demo episode, from all its records
 };
-EmbeddedRecords embed_records(const LoadedModel& m, RecordDb& db, int64_t max_others = -1);
+EmbeddedRecords embed_records(const LoadedModel& m, RecordDb& db, int64_t max_others = -1, bool raw_features = false);
 
 // How much of the experience the exploration bonus reaches (Eq. 11-13): the non-goal, non-demo
 // states' distances to their nearest demo state in units of epsilon, over all of them and over

@@ -22,6 +22,13 @@ def summary(db_path, window=10):
     has = lambda t: db.execute("SELECT 1 FROM sqlite_master WHERE type='table' AND name=?", (t,)).fetchone()
     eps = db.execute("SELECT run_env_steps, success, eval, utime, actor_id, actor_env_steps FROM episodes "
                      "ORDER BY utime").fetchall() if has("episodes") else []
+    # An episode's run step is at least the actors' own steps so far (the monitor's stored count
+    # lagged at a run's start before 2026-12-17: a success 37 steps in was recorded at step 0).
+    latest, bounded = {}, []
+    for s, ok, ev, t, actor, actor_steps in eps:
+        latest[actor] = max(latest.get(actor, 0), actor_steps)
+        bounded.append((max(s, sum(latest.values())), ok, ev, t, actor, actor_steps))
+    eps = bounded
     first = next((s for s, ok, ev, *_ in eps if ok), -1)
     # An actor's evaluation round: its eval episodes at one actor_env_steps value (it does not step
     # the env for training while it evaluates); rounds numbered 1, 2, ... per actor.

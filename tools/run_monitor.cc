@@ -106,7 +106,7 @@ void RunMonitor::tb_scalar(const std::string& tag, double v) {
   for (char c : tag)  // names from the bus become tags only if they look like names
     if (!std::isalnum(static_cast<unsigned char>(c)) && c != '_' && c != '/' && c != '.' && c != '-') return;
   try {
-    tb_->add_scalar(tag, v, env_steps());
+    tb_->add_scalar(tag, v, record_steps());
   } catch (const TbError& e) {  // disk full: the run goes on without them
     spdlog::warn("TensorBoard events stopped: {}", e.what());
     tb_.reset();
@@ -153,7 +153,7 @@ void RunMonitor::on_episode(const episode_t& e) {
       " policy_version, actor_env_steps, run_env_steps, utime) VALUES(?,?,?,?,?,?,?,?,?,?,?)");
   s.bind(1, e.actor_id).bind(2, e.episode_id).bind(3, e.task).bind(4, double(e.episode_return));
   s.bind(5, e.length).bind(6, int(e.success)).bind(7, int(e.eval)).bind(8, e.policy_version);
-  s.bind(9, e.env_steps).bind(10, env_steps()).bind(11, e.header.utime);
+  s.bind(9, e.env_steps).bind(10, record_steps()).bind(11, e.header.utime);
   s.run();
   if (e.eval) update_best();
 }

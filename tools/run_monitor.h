@@ -9,6 +9,7 @@
 // Owns its tables; borrows the Node. Not thread-safe.
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 #include <map>
 #include <memory>
@@ -39,6 +40,10 @@ class RunMonitor {
   // by poll_db), else the sum over actors of their latest reported env steps.
   int64_t env_steps() const;
   int64_t actor_reported_steps() const;
+  // The env step an episode or scalar is recorded at: env_steps(), or the actors' reported sum
+  // when that is ahead (the stored count lags at a run's start: a first episode ending 37 steps
+  // in was recorded at step 0).
+  int64_t record_steps() const { return std::max(env_steps(), actor_reported_steps()); }
   // True once `budget` online steps are stored, or (a record lost for good) the actors reported
   // the budget and the stored count has not moved for stall_s.
   bool budget_spent(int64_t budget, double stall_s = 30) const;

@@ -2,6 +2,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <string>
 
 #include "embedder/tools.h"
 
@@ -65,6 +67,42 @@ TEST(NearReport, NoDemosReachesNothing) {
   const NearReport n = near_report(r);
   EXPECT_EQ(n.states, 0);
   EXPECT_EQ(n.within[0], 0.0);
+}
+
+transition_t state_record(int actor, int64_t ep, int step, float x, bool demo) {
+  transition_t t{};
+  t.actor_id = actor, t.episode_id = ep, t.step = step, t.is_demo = demo;
+  t.action_dim = 2, t.action = {0.f, 0.f};
+  t.proprio_dim = 2, t.proprio = {x, 0.f};
+  return t;
+}
+
+// The "no fine-tuning" distance: the frozen features themselves (here the state) stand for the
+// latents; no model is needed. Demo x = 0, 1, 2 (epsilon 1); episode states x = 0.5 (d 0.5 to
+// x = 0 or 1) and x = 4.5 (d 2.5 to x = 2): half within 1 and 2 epsilon, all within 3.
+TEST(EmbedRecords, RawFeaturesNeedNoModel) {
+  const std::string path = ::testing::TempDir() + "/embed_records_raw.db";
+  std::remove(path.c_str());
+  {
+    RecordDb db(path);
+    for (int t = 0; t <= 2; ++t) db.insert(state_record(0, 0, t, float(t), true));
+    db.insert(state_record(1, 7, 0, 0.5f, false));
+    db.insert(state_record(1, 7, 1, 4.5f, false));
+  }
+  LoadedModel m;
+  m.features.kind = "state", m.features.state_dim = 2, m.features.cameras = 0;
+  m.extractor = make_feature_extractor(m.features);  // m.model stays empty: never called
+  RecordDb db(path);
+  const EmbeddedRecords r = embed_records(m, db, -1, true);
+  ASSERT_EQ(r.others.rows(), 2);
+  ASSERT_EQ(r.others.cols(), 2);
+  EXPECT_EQ(r.others(0, 1), 4.5f);
+  const NearReport n = near_report(r);
+  EXPECT_DOUBLE_EQ(n.epsilon, 1.0);
+  EXPECT_EQ(n.states, 2);
+  EXPECT_DOUBLE_EQ(n.within[0], 0.5);
+  EXPECT_DOUBLE_EQ(n.within[1], 0.5);
+  EXPECT_DOUBLE_EQ(n.within[2], 1.0);
 }
 
 }  // namespace

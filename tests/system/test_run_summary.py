@@ -63,6 +63,14 @@ with tempfile.TemporaryDirectory() as tmp:
     # The same round 2 at other run steps (the other actor trained on meanwhile): same round count.
     make_db(os.path.join(tmp, "c.db"), 10, 1201)
     check(summary(os.path.join(tmp, "c.db")), {"steps_to_80pct": 1208, "rounds_to_80pct": 2})
+    # An episode recorded at run step 0 by a monitor whose stored count lagged, its actor 100
+    # steps in (and a success): the run was at least 100 steps in.
+    lag = os.path.join(tmp, "lag.db")
+    make_db(lag, 10)
+    d = sqlite3.connect(lag)
+    d.execute("UPDATE episodes SET run_env_steps=0, success=1 WHERE episode_id=1")
+    d.commit()
+    check(summary(lag), {"first_success_step": 100, "steps_to_80pct": 1008})
     make_db(os.path.join(tmp, "b.db"), 7)  # never 8 of the last 10; final 7/10
     check(summary(os.path.join(tmp, "b.db")), {"steps_to_80pct": -1, "rounds_to_80pct": -1, "final_success": 0.7})
     # A stopped and resumed run: running time is the two segments (start 1 s .. alive 31 s,
