@@ -67,7 +67,7 @@ foreach(dir core controller embedder actor replay learner tools python)
   endif()
 endforeach()
 # Tests mirror the source folders: tests/<component>/CMakeLists.txt.
-foreach(dir core nn controller actor replay embedder learner system python)
+foreach(dir core nn controller actor replay embedder learner tools system python)
   if(LANE_ONLY AND NOT dir IN_LIST LANE_ONLY)
     continue()
   endif()
