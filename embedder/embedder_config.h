@@ -32,6 +32,7 @@ struct EmbedderConfig {
   double alpha = 0.98, r_e = 1.0, epsilon_scale = 1.0;
   std::string bonus = "progress";  // | l2_inverse | none
   // Service.
+  bool bf16 = false;  // nn::kernels::set_bf16
   int seed = 1, threads = 1, bonus_chunk = 2500, slice_ms = 50, keep_checkpoints = 3, scan_page = 256;
   std::string db = "embedder.db";  // checkpoints
   std::string demo_db;             // optional RecordDb with demonstrations (lane-env demos --out)

@@ -10,6 +10,7 @@
 #include "core/bus_security.h"
 #include "core/cli.h"
 #include "core/log.h"
+#include "core/nn/conv_kernels.h"
 #include "core/nn/optim.h"
 #include "core/node.h"
 #include "core/record_db.h"
@@ -223,6 +224,8 @@ int main(int argc, char** argv) {
     if (!db_flag.empty()) ec.db = db_flag;
     init_logging("embedder", common.log_level);
     nn::set_num_threads(ec.threads);
+    if (ec.bf16 && !nn::kernels::set_bf16(true))
+      spdlog::warn("embedder.bf16: this build or CPU has no AVX-512 BF16 kernels; the fp32 ones run");
     if (distance->parsed()) return run_distance(model_path, pngs, states);
     if (project->parsed()) return run_project(model_path, records, out, max_points);
     if (near->parsed()) return run_near(model_path, records, max_states, raw_features);

@@ -5,6 +5,7 @@
 #include "core/cli.h"
 #include "core/heartbeat.h"
 #include "core/log.h"
+#include "core/nn/conv_kernels.h"
 #include "core/nn/optim.h"
 #include "core/node.h"
 #include "core/signals.h"
@@ -14,7 +15,7 @@
 namespace {
 
 void register_options(lane::Config& cfg, lane::learner::LearnerOptions& o, std::string* db, lane::BusSecurity* security,
-                      int* threads, int64_t* run_steps, std::string* algorithm) {
+                      int* threads, bool* bf16, int64_t* run_steps, std::string* algorithm) {
   cfg.add("learner.db", db, "run database (checkpoints, metrics); --db overrides");
   cfg.add("learner.algorithm", algorithm,
           "sac (LaNE, RAD), tdmpc (TD-MPC / MoDem: a world model the actors plan with) or none (E2C: the "
@@ -35,6 +36,9 @@ void register_options(lane::Config& cfg, lane::learner::LearnerOptions& o, std::
   cfg.add("learner.stats_period_s", &o.stats_period_s, 0.01, 3600.0, "LANE_STATS / metrics period");
   cfg.add("learner.prefetch", &o.prefetch, 1, 64, "batch requests kept in flight");
   cfg.add("learner.threads", threads, 1, 64, "threads of the numeric kernels");
+  cfg.add("learner.bf16", bf16,
+          "bfloat16 operands with fp32 sums in the conv forward and input-gradient kernels (AVX-512 BF16 "
+          "builds; docs/NN.md)");
   cfg.set_borrowing(true);
   cfg.add("actor.seed_steps", &o.seed_steps, 0, INT64_MAX,
           "MoDem seeding: the run's first env steps; no policy but the BC one is published before them");
@@ -64,11 +68,12 @@ int main(int argc, char** argv) {
     std::string db = "lane.db";
     lane::BusSecurity security;
     int threads = 2;
+    bool bf16 = false;
     int64_t run_steps = 0;
     bool render = true;
     lane::learner::register_sac_config(cfg, sac, &seed, &render);
     lane::learner::register_tdmpc_config(cfg, tdmpc);
-    register_options(cfg, o, &db, &security, &threads, &run_steps, &algorithm);
+    register_options(cfg, o, &db, &security, &threads, &bf16, &run_steps, &algorithm);
     lane::apply_config(cfg, common);
     lane::learner::finish_sac_config(sac, render);
     sac.seed = uint64_t(seed);
@@ -79,6 +84,8 @@ int main(int argc, char** argv) {
     lane::init_logging("learner", common.log_level);
     lane::install_stop_handlers();
     lane::nn::set_num_threads(threads);
+    if (bf16 && !lane::nn::kernels::set_bf16(true))
+      spdlog::warn("learner.bf16: this build or CPU has no AVX-512 BF16 kernels; the fp32 ones run");
     auto key = lane::bus_key(security, "lane-learner");
     if (lane::config_check_only(common, "lane-learner")) return 0;
     lane::Db database(db);

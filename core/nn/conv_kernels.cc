@@ -1,9 +1,13 @@
 #include "core/nn/conv_kernels.h"
 
+#include "core/nn/conv_kernels_bf16.h"
+#include "core/nn/kernel_blocks.h"
+
 #include <algorithm>
 #include <atomic>
 #include <cstdlib>
 #include <cstring>
+#include <type_traits>
 #include <vector>
 
 #if defined(__AVX2__) && defined(__FMA__)
@@ -16,67 +20,99 @@ namespace lane::nn::kernels {
 using Idx = std::ptrdiff_t;
 
 namespace {
-std::atomic<bool> g_direct{true};
+std::atomic<bool> g_direct{true}, g_bf16{false};
 }
 
 void set_direct_conv(bool on) { g_direct = on; }
+
+bool set_bf16(bool on) {
+  if (on && !bf16::available()) return false;
+  g_bf16 = on;
+  return true;
+}
+
+bool bf16_enabled() { return g_bf16; }
 
 #ifdef LANE_CONV_DIRECT
 
 namespace {
 
-// One register block: NP output pixels x 8V output channels (Co = 8V: the weight's and the
+// The vector width: AVX2 (8 floats, 16 registers) and, in builds with AVX-512, 16 floats in 32
+// registers. Each kernel is written once over S; S only changes how many channels one register
+// holds and how many accumulators fit, not the order of any sum, so both widths give the same bits.
+struct Ymm {
+  using R = __m256;
+  static constexpr int W = 8, kAcc = 12;  // lanes, accumulators that fit beside the operands
+  static R load(const float* p) { return _mm256_loadu_ps(p); }
+  static void store(float* p, R v) { _mm256_storeu_ps(p, v); }
+  static R bcast(const float* p) { return _mm256_broadcast_ss(p); }
+  static R fma(R a, R b, R c) { return _mm256_fmadd_ps(a, b, c); }
+  static R add(R a, R b) { return _mm256_add_ps(a, b); }
+  static R zero() { return _mm256_setzero_ps(); }
+};
+#ifdef __AVX512F__
+struct Zmm {
+  using R = __m512;
+  static constexpr int W = 16, kAcc = 12;  // as AVX2 (24 of the 32 registers would also fit; not measured)
+  static R load(const float* p) { return _mm512_loadu_ps(p); }
+  static void store(float* p, R v) { _mm512_storeu_ps(p, v); }
+  static R bcast(const float* p) { return _mm512_set1_ps(*p); }
+  static R fma(R a, R b, R c) { return _mm512_fmadd_ps(a, b, c); }
+  static R add(R a, R b) { return _mm512_add_ps(a, b); }
+  static R zero() { return _mm512_setzero_ps(); }
+};
+#endif
+
+// Pixels (or weight rows) per register block for V registers of channels: the accumulators fill
+// S::kAcc registers, at most 12 pixels. Leftovers go in blocks of 3, then one at a time.
+template <class S, int V>
+constexpr int block_pixels() {
+  return S::kAcc / V < 12 ? S::kAcc / V : 12;
+}
+
+// One register block: NP output pixels x S::W V output channels (Co: the weight's and the
 // output's pixel stride), kernel rows [ky0, ky1). The accumulators start from y (ky0 > 0) or
-// the bias. NP * V <= 12 accumulators + V weight vectors fit the 16 AVX2 registers.
-template <int V, int NP>
+// the bias.
+template <class S, int V, int NP>
 inline void forward_block(const float* x0, Idx row, Idx pstride, int kC, int ky0, int ky1, const float* w,
-                          const __m256* bias, float* y) {
-  constexpr int Co = 8 * V;
-  __m256 acc[NP][V];
+                          const typename S::R* bias, float* y) {
+  constexpr int Co = S::W * V;
+  typename S::R acc[NP][V];
   for (int p = 0; p < NP; ++p)
-    for (int v = 0; v < V; ++v) acc[p][v] = ky0 == 0 ? bias[v] : _mm256_loadu_ps(y + p * Co + 8 * v);
+    for (int v = 0; v < V; ++v) acc[p][v] = ky0 == 0 ? bias[v] : S::load(y + p * Co + S::W * v);
   for (int ky = ky0; ky < ky1; ++ky) {
     const float* r = x0 + ky * row;
     const float* wk = w + Idx(ky) * kC * Co;
     for (int j = 0; j < kC; ++j) {
-      __m256 wv[V];
-      for (int v = 0; v < V; ++v) wv[v] = _mm256_loadu_ps(wk + Idx(j) * Co + 8 * v);
+      typename S::R wv[V];
+      for (int v = 0; v < V; ++v) wv[v] = S::load(wk + Idx(j) * Co + S::W * v);
       for (int p = 0; p < NP; ++p) {
-        const __m256 xs = _mm256_broadcast_ss(r + p * pstride + j);
-        for (int v = 0; v < V; ++v) acc[p][v] = _mm256_fmadd_ps(xs, wv[v], acc[p][v]);
+        const typename S::R xs = S::bcast(r + p * pstride + j);
+        for (int v = 0; v < V; ++v) acc[p][v] = S::fma(xs, wv[v], acc[p][v]);
       }
     }
   }
   for (int p = 0; p < NP; ++p)
-    for (int v = 0; v < V; ++v) _mm256_storeu_ps(y + p * Co + 8 * v, acc[p][v]);
+    for (int v = 0; v < V; ++v) S::store(y + p * Co + S::W * v, acc[p][v]);
 }
 
-// All Co channels of 3 pixels per block (Co 32; 16 and 8: 6 and 12 pixels). When the whole
-// weight does not fit L1 (k*k*C*Co floats > 16 KB: the 32-channel convs after the first), an
-// output row is swept once per kernel row, so only that row's slice of the weight is read.
-template <int V>
+// All Co channels of a block of pixels; rows swept once per kernel row when the weight exceeds
+// 16 KB (the 32-channel convs after the first: forward_ky_step).
+template <class S, int V>
 void forward_v(const ConvGeom& g, const float* x, const float* w, const float* bias, float* y, Idx b0, Idx b1) {
-  constexpr int NP = V >= 4 ? 3 : 12 / V;
-  constexpr Idx Co = 8 * V;
+  constexpr int NP = block_pixels<S, V>();
+  constexpr Idx Co = S::W * V;
   const Idx row = Idx(g.W) * g.C, pstride = Idx(g.stride) * g.C;
   const int kC = g.k * g.C;
-  const int ky_step = Idx(g.k) * kC * Co * Idx(sizeof(float)) > (16 << 10) ? 1 : g.k;
-  __m256 bv[V];
-  for (int v = 0; v < V; ++v) bv[v] = _mm256_loadu_ps(bias + 8 * v);
+  typename S::R bv[V];
+  for (int v = 0; v < V; ++v) bv[v] = S::load(bias + S::W * v);
   for (Idx b = b0; b < b1; ++b) {
     const float* xb = x + b * g.in_size();
     float* yb = y + b * g.out_size();
-    for (int oy = 0; oy < g.Ho; ++oy) {
-      const float* xr = xb + Idx(oy) * g.stride * row;
-      float* yr = yb + Idx(oy) * g.Wo * Co;
-      for (int ky0 = 0; ky0 < g.k; ky0 += ky_step) {
-        const int ky1 = std::min(g.k, ky0 + ky_step);
-        int ox = 0;
-        for (; ox + NP <= g.Wo; ox += NP)
-          forward_block<V, NP>(xr + ox * pstride, row, pstride, kC, ky0, ky1, w, bv, yr + ox * Co);
-        for (; ox < g.Wo; ++ox) forward_block<V, 1>(xr + ox * pstride, row, pstride, kC, ky0, ky1, w, bv, yr + ox * Co);
-      }
-    }
+    for_forward_blocks<NP>(g, forward_ky_step(g, sizeof(float)), [&](int oy, int ox, int ky0, int ky1, auto n) {
+      forward_block<S, V, decltype(n)::value>(xb + (Idx(oy) * g.stride * g.W + Idx(ox) * g.stride) * g.C, row,
+                                              pstride, kC, ky0, ky1, w, bv, yb + (Idx(oy) * g.Wo + ox) * Co);
+    });
   }
 }
 
@@ -91,35 +127,35 @@ std::vector<Idx> patch_offsets(const ConvGeom& g) {
 }
 
 // dW rows [kk0, kk0 + KB) over a tile of output pixels: accumulators stay in registers for the tile.
-template <int V, int KB>
+template <class S, int V, int KB>
 inline void dw_block(const float* xb, const Idx* origin, const float* dy, int n, const Idx* off, float* dw) {
-  constexpr int Co = 8 * V;
-  __m256 acc[KB][V];
+  constexpr int Co = S::W * V;
+  typename S::R acc[KB][V];
   for (int r = 0; r < KB; ++r)
-    for (int v = 0; v < V; ++v) acc[r][v] = _mm256_loadu_ps(dw + Idx(r) * Co + 8 * v);
+    for (int v = 0; v < V; ++v) acc[r][v] = S::load(dw + Idx(r) * Co + S::W * v);
   for (int p = 0; p < n; ++p) {
-    __m256 d[V];
-    for (int v = 0; v < V; ++v) d[v] = _mm256_loadu_ps(dy + Idx(p) * Co + 8 * v);
+    typename S::R d[V];
+    for (int v = 0; v < V; ++v) d[v] = S::load(dy + Idx(p) * Co + S::W * v);
     const float* xp = xb + origin[p];
     for (int r = 0; r < KB; ++r) {
-      const __m256 xs = _mm256_broadcast_ss(xp + off[r]);
-      for (int v = 0; v < V; ++v) acc[r][v] = _mm256_fmadd_ps(xs, d[v], acc[r][v]);
+      const typename S::R xs = S::bcast(xp + off[r]);
+      for (int v = 0; v < V; ++v) acc[r][v] = S::fma(xs, d[v], acc[r][v]);
     }
   }
   for (int r = 0; r < KB; ++r)
-    for (int v = 0; v < V; ++v) _mm256_storeu_ps(dw + Idx(r) * Co + 8 * v, acc[r][v]);
+    for (int v = 0; v < V; ++v) S::store(dw + Idx(r) * Co + S::W * v, acc[r][v]);
 }
 
-template <int V>
+template <class S, int V>
 void backward_weights_v(const ConvGeom& g, const float* x, const float* dy, float* dw, float* db, Idx b0, Idx b1) {
-  constexpr int Co = 8 * V, KB = V >= 4 ? 3 : 12 / V;
+  constexpr int Co = S::W * V, KB = block_pixels<S, V>();
   constexpr int kTile = 128;  // output pixels per tile: their dy (16 KB at Co 32) and x lines stay in L1
   const std::vector<Idx> off = patch_offsets(g);
   const int K = int(off.size());
   const Idx P = Idx(g.Ho) * g.Wo;
   Idx origin[kTile];
-  __m256 bacc[V];
-  for (int v = 0; v < V; ++v) bacc[v] = _mm256_loadu_ps(db + 8 * v);
+  typename S::R bacc[V];
+  for (int v = 0; v < V; ++v) bacc[v] = S::load(db + S::W * v);
   for (Idx b = b0; b < b1; ++b) {
     const float* xb = x + b * g.in_size();
     const float* dyb = dy + b * g.out_size();
@@ -128,91 +164,96 @@ void backward_weights_v(const ConvGeom& g, const float* x, const float* dy, floa
       for (int i = 0; i < n; ++i) {
         const Idx p = p0 + i, oy = p / g.Wo, ox = p % g.Wo;
         origin[i] = (oy * g.stride * g.W + ox * g.stride) * g.C;
-        for (int v = 0; v < V; ++v) bacc[v] = _mm256_add_ps(bacc[v], _mm256_loadu_ps(dyb + (p0 + i) * Co + 8 * v));
+        for (int v = 0; v < V; ++v) bacc[v] = S::add(bacc[v], S::load(dyb + (p0 + i) * Co + S::W * v));
       }
       const float* dyt = dyb + p0 * Co;
-      int kk = 0;
-      for (; kk + KB <= K; kk += KB) dw_block<V, KB>(xb, origin, dyt, n, off.data() + kk, dw + Idx(kk) * Co);
-      for (; kk < K; ++kk) dw_block<V, 1>(xb, origin, dyt, n, off.data() + kk, dw + Idx(kk) * Co);
+      for_blocks<KB>(K, [&](int kk, auto rows) {
+        dw_block<S, V, decltype(rows)::value>(xb, origin, dyt, n, off.data() + kk, dw + Idx(kk) * Co);
+      });
     }
   }
-  for (int v = 0; v < V; ++v) _mm256_storeu_ps(db + 8 * v, bacc[v]);
+  for (int v = 0; v < V; ++v) S::store(db + S::W * v, bacc[v]);
 }
 
 // dx by gathering: each input pixel's C channels are summed in registers over every tap that
 // reaches it, sum_{taps} wt[tap] (Co x C)^T dy(oy, ox), and stored once (no zero fill, no
 // read-modify-write per tap). NP input pixels of one row with the same x parity (ix, ix + s, ...)
 // see the same taps at NP consecutive output pixels, so their dy is read as one run.
-template <int VC, int NP>
+template <class S, int VC, int NP>
 inline void dx_gather_block(const float* const* wk, const float* const* dr, int taps, int Co, float* t, Idx tstride) {
-  constexpr int C = 8 * VC;
-  __m256 acc[NP][VC];
+  constexpr int C = S::W * VC;
+  typename S::R acc[NP][VC];
   for (int p = 0; p < NP; ++p)
-    for (int v = 0; v < VC; ++v) acc[p][v] = _mm256_setzero_ps();
+    for (int v = 0; v < VC; ++v) acc[p][v] = S::zero();
   for (int i = 0; i < taps; ++i) {
     const float* w = wk[i];
     const float* d = dr[i];
     for (int co = 0; co < Co; ++co) {
-      __m256 wv[VC];
-      for (int v = 0; v < VC; ++v) wv[v] = _mm256_loadu_ps(w + Idx(co) * C + 8 * v);
+      typename S::R wv[VC];
+      for (int v = 0; v < VC; ++v) wv[v] = S::load(w + Idx(co) * C + S::W * v);
       for (int p = 0; p < NP; ++p) {
-        const __m256 ds = _mm256_broadcast_ss(d + p * Co + co);
-        for (int v = 0; v < VC; ++v) acc[p][v] = _mm256_fmadd_ps(ds, wv[v], acc[p][v]);
+        const typename S::R ds = S::bcast(d + p * Co + co);
+        for (int v = 0; v < VC; ++v) acc[p][v] = S::fma(ds, wv[v], acc[p][v]);
       }
     }
   }
   for (int p = 0; p < NP; ++p)
-    for (int v = 0; v < VC; ++v) _mm256_storeu_ps(t + p * tstride + 8 * v, acc[p][v]);
+    for (int v = 0; v < VC; ++v) S::store(t + p * tstride + S::W * v, acc[p][v]);
 }
 
-template <int VC>
+template <class S, int VC>
 void backward_input_v(const ConvGeom& g, const float* dy, const float* wt, float* dx, Idx b0, Idx b1) {
-  constexpr int C = 8 * VC, NP = VC >= 4 ? 3 : 12 / VC;
-  const int s = g.stride, k = g.k, Co = g.Co;
-  const Idx tstride = Idx(s) * C;  // between input pixels ix and ix + s
-  std::vector<const float*> wk(size_t(k) * k), dr(size_t(k) * k);
+  constexpr int C = S::W * VC, NP = block_pixels<S, VC>();
+  const int Co = g.Co;
+  const Idx tstride = Idx(g.stride) * C;  // between input pixels ix and ix + s
+  std::vector<const float*> wk(size_t(g.k) * g.k), dr(size_t(g.k) * g.k);
   for (Idx b = b0; b < b1; ++b) {
     float* dxb = dx + b * g.in_size();
     const float* dyb = dy + b * g.out_size();
-    for (int iy = 0; iy < g.H; ++iy)
-      for (int px = 0; px < std::min(s, g.W); ++px) {
-        // Input pixels ix = px + s m of this row; tap (ky, kx) reaches them from output pixel
-        // (oy, ox) = ((iy - ky) / s, m - (kx - px) / s) when ky = iy, kx = px (mod s).
-        const int M = (g.W - px + s - 1) / s;
-        float* trow = dxb + (Idx(iy) * g.W + px) * C;
-        // Taps valid for pixels [m0, m0 + n); false when some tap reaches only part of them.
-        auto gather_taps = [&](int m0, int n, int& taps) {
-          taps = 0;
-          for (int ky = iy % s; ky < k; ky += s) {
-            const int oy = (iy - ky) / s;
-            if (iy < ky || oy >= g.Ho) continue;
-            for (int kx = px; kx < k; kx += s) {
-              const int ox0 = m0 - (kx - px) / s;
-              if (ox0 >= 0 && ox0 + n <= g.Wo) {
-                wk[size_t(taps)] = wt + Idx(ky * k + kx) * Co * C;
-                dr[size_t(taps)] = dyb + (Idx(oy) * g.Wo + ox0) * Co;
-                ++taps;
-              } else if (ox0 + n > 0 && ox0 < g.Wo) {
-                return false;
-              }
-            }
-          }
-          return true;
-        };
-        int taps = 0;
-        for (int m0 = 0; m0 < M;) {
-          if (m0 + NP <= M && gather_taps(m0, NP, taps)) {
-            dx_gather_block<VC, NP>(wk.data(), dr.data(), taps, Co, trow + Idx(m0) * tstride, tstride);
-            m0 += NP;
-          } else {
-            gather_taps(m0, 1, taps);  // one pixel: every tap is wholly valid or not
-            dx_gather_block<VC, 1>(wk.data(), dr.data(), taps, Co, trow + Idx(m0) * tstride, tstride);
-            m0 += 1;
-          }
-        }
+    for_dx_blocks<NP>(g, [&](auto n, int taps, const int* tap, const Idx* opix, Idx ipix) {
+      for (int i = 0; i < taps; ++i) {
+        wk[size_t(i)] = wt + Idx(tap[i]) * Co * C;
+        dr[size_t(i)] = dyb + opix[i] * Co;
       }
+      dx_gather_block<S, VC, decltype(n)::value>(wk.data(), dr.data(), taps, Co, dxb + ipix * C, tstride);
+    });
   }
 }
+
+// Channels -> (vector type, registers): 8 always in one AVX2 register; 16 and 32 in AVX-512
+// registers when the build has them.
+template <template <class, int> class K, class... A>
+void by_channels(int channels, A... a) {
+#ifdef __AVX512F__
+  switch (channels) {
+    case 8: return K<Ymm, 1>::run(a...);
+    case 16: return K<Zmm, 1>::run(a...);
+    default: return K<Zmm, 2>::run(a...);
+  }
+#else
+  switch (channels) {
+    case 8: return K<Ymm, 1>::run(a...);
+    case 16: return K<Ymm, 2>::run(a...);
+    default: return K<Ymm, 4>::run(a...);
+  }
+#endif
+}
+
+template <class S, int V>
+struct Forward {
+  template <class... A>
+  static void run(A... a) { forward_v<S, V>(a...); }
+};
+template <class S, int V>
+struct BackwardWeights {
+  template <class... A>
+  static void run(A... a) { backward_weights_v<S, V>(a...); }
+};
+template <class S, int V>
+struct BackwardInput {
+  template <class... A>
+  static void run(A... a) { backward_input_v<S, V>(a...); }
+};
 
 }  // namespace
 
@@ -222,20 +263,13 @@ bool conv_direct_supported(const ConvGeom& g, int pad) {
 
 void conv_forward_direct(const ConvGeom& g, const float* x, const float* w, const float* bias, float* y, Idx b0,
                          Idx b1) {
-  switch (g.Co) {
-    case 8: return forward_v<1>(g, x, w, bias, y, b0, b1);
-    case 16: return forward_v<2>(g, x, w, bias, y, b0, b1);
-    default: return forward_v<4>(g, x, w, bias, y, b0, b1);
-  }
+  if (g_bf16 && bf16::forward(g, x, w, bias, y, b0, b1)) return;
+  by_channels<Forward>(g.Co, g, x, w, bias, y, b0, b1);
 }
 
 void conv_backward_weights_direct(const ConvGeom& g, const float* x, const float* dy, float* dw, float* db, Idx b0,
                                   Idx b1) {
-  switch (g.Co) {
-    case 8: return backward_weights_v<1>(g, x, dy, dw, db, b0, b1);
-    case 16: return backward_weights_v<2>(g, x, dy, dw, db, b0, b1);
-    default: return backward_weights_v<4>(g, x, dy, dw, db, b0, b1);
-  }
+  by_channels<BackwardWeights>(g.Co, g, x, dy, dw, db, b0, b1);
 }
 
 bool conv_direct_input_supported(const ConvGeom& g) {
@@ -243,11 +277,8 @@ bool conv_direct_input_supported(const ConvGeom& g) {
 }
 
 void conv_backward_input_direct(const ConvGeom& g, const float* dy, const float* wt, float* dx, Idx b0, Idx b1) {
-  switch (g.C) {
-    case 8: return backward_input_v<1>(g, dy, wt, dx, b0, b1);
-    case 16: return backward_input_v<2>(g, dy, wt, dx, b0, b1);
-    default: return backward_input_v<4>(g, dy, wt, dx, b0, b1);
-  }
+  if (g_bf16 && bf16::backward_input(g, dy, wt, dx, b0, b1)) return;
+  by_channels<BackwardInput>(g.C, g, dy, wt, dx, b0, b1);
 }
 
 #else  // no AVX2 + FMA: Conv2d keeps im2col + GEMM

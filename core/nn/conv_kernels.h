@@ -1,6 +1,8 @@
 // Direct float kernels for the encoders' convolutions (any square kernel, valid padding, HWC,
 // 8, 16 or 32 output channels), used by Conv2d<float> in place of im2col + GEMM, and by narrow
-// Linear<float> layers as a 1 x 1 conv over their columns, when the build has AVX2 + FMA. They compute the same sums as the GEMM path in a different order (results agree to
+// Linear<float> layers as a 1 x 1 conv over their columns, when the build has AVX2 + FMA (16- and
+// 32-channel ones in AVX-512 registers when the build has AVX-512: the same sums in the same
+// order, so the same bits). They compute the same sums as the GEMM path in a different order (results agree to
 // float rounding: tests/nn/test_layers.cc). Why: with 32 output channels the GEMM's M side is 32
 // and its inputs (the im2col patches) are copies made for it; a kernel that keeps a few output
 // pixels' 32 channels in registers and reads the image where it lies does no copy (docs/NN.md).
@@ -26,6 +28,12 @@ bool conv_direct_input_supported(const ConvGeom& g);
 // Process-wide switch (default on): off makes Conv2d<float> use im2col + GEMM, the reference path
 // the tests and benchmarks compare against. Not to be flipped while kernels run.
 void set_direct_conv(bool on);
+// Process-wide switch (default off): bfloat16 operands with fp32 sums for the forward and
+// input-gradient kernels where they exist (conv_kernels_bf16.h: 16 or 32 channels, AVX-512 BF16);
+// each output then differs from fp32 by at most about 2^-8 of sum |x w| (tests/nn). Returns false
+// and stays off when this build or CPU has no BF16 kernels. Not to be flipped while kernels run.
+bool set_bf16(bool on);
+bool bf16_enabled();
 
 // Samples [b0, b1): y[b](oy, ox, co) = bias[co] + sum_{ky, kx, c} x[b](oy*s + ky, ox*s + kx, c) *
 // w[co + Co * ((ky*k + kx)*C + c)]  (w is Conv2d's (Co, k*k*C) column-major weight).

@@ -9,6 +9,7 @@
 #include <utility>
 
 #include "core/cli.h"
+#include "core/nn/conv_kernels.h"
 #include "core/nn/optim.h"
 #include "embedder/embedder.h"
 #include "embedder/embedder_config.h"
@@ -24,8 +25,14 @@ int main(int argc, char** argv) {
   app.add_option("--transitions", n, "cached transitions");
   app.add_option("--threads", threads, "numeric threads");
   app.add_option("--train-steps", steps, "training steps timed");
+  bool bf16 = false;
+  app.add_flag("--bf16", bf16, "bfloat16 conv kernels (embedder.bf16)");
   return run_cli(app, argc, argv, [&]() -> int {
     nn::set_num_threads(threads);
+    if (bf16 && !nn::kernels::set_bf16(true)) {
+      std::fprintf(stderr, "lane-bench-embedder: --bf16: this build or CPU has no AVX-512 BF16 kernels\n");
+      return 2;
+    }
     EmbedderConfig ec;  // defaults: pixels (2 cameras, 16 px: 1536 dims), 3 x 256 hidden, 16-d latent
     EmbedderOptions o = to_options(ec);
     o.aug_views = 0;  // relabel reads only the unaugmented view; keeps the 100k fill fast

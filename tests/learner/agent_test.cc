@@ -103,7 +103,9 @@ TEST(SacAgent, TdTargetIsClippedToTheValueBounds) {
   b.terminal.assign(8, 0);
   b.reward_dense.assign(8, -1000.f);
   info = agent.update(prepared(b, c.spec));
-  EXPECT_NEAR(info.target_mean, -100.f, 1e-4f);
+  // In float the bound is -1 / (1 - 0.99f) = -100.0001 (0.99 is not exact), and the mean over 8
+  // adds a few ulps (7.6e-6 each at 100) in whatever order the build's vector width sums them.
+  EXPECT_NEAR(info.target_mean, -100.f, 2e-4f);
   // Without the clip, a terminal target is the reward itself.
   c.value_clip = false;
   SacAgent raw(c);

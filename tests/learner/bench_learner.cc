@@ -15,6 +15,7 @@
 #include "core/batch_client.h"
 #include "core/cli.h"
 #include "core/clock.h"
+#include "core/nn/conv_kernels.h"
 #include "core/nn/optim.h"
 #include "core/node.h"
 #include "core/transport.h"
@@ -58,7 +59,15 @@ int main(int argc, char** argv) {
   app.add_option("--rounds", rounds, "rounds of (pure phase, end-to-end phase)")->check(CLI::Range(1, 1000));
   app.add_option("--hidden", hidden, "MLP width")->check(CLI::Range(8, 4096));
   app.add_flag("--critic-layernorm", critic_layernorm, "critics with LayerNorm (learner.critic_layernorm)");
-  return lane::run_cli(app, argc, argv, [&] { return run(argv[0], n, rounds, hidden, critic_layernorm); });
+  bool bf16 = false;
+  app.add_flag("--bf16", bf16, "bfloat16 conv kernels (learner.bf16)");
+  return lane::run_cli(app, argc, argv, [&] {
+    if (bf16 && !lane::nn::kernels::set_bf16(true)) {
+      std::fprintf(stderr, "lane-bench-learner: --bf16: this build or CPU has no AVX-512 BF16 kernels\n");
+      return 2;
+    }
+    return run(argv[0], n, rounds, hidden, critic_layernorm);
+  });
 }
 
 int run(const char* argv0, int n, int rounds, int hidden, bool critic_layernorm) {

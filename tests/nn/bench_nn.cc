@@ -12,6 +12,7 @@
 
 #include "core/cli.h"
 #include "core/nn/conv_kernels.h"
+#include "core/nn/conv_kernels_bf16.h"
 #include "core/nn/nn.h"
 #include "core/nn/parallel.h"
 
@@ -130,7 +131,8 @@ std::map<std::string, double> run_torch(const std::string& python, const std::st
 // Each conv of lift's encoder (3x3, 32 filters, stride 2, batch 128) and the broadcast decoder's
 // 32 x 32 Linear on 65,536 columns: forward and backward (dW, db and dx where the layer has an
 // input gradient) on the direct kernels against im2col + GEMM / Eigen (the baseline), alternated
-// over `rounds` so drift in the machine's speed hits both alike. Median of the rounds.
+// over `rounds` so drift in the machine's speed hits both alike. Median of the rounds. Builds with
+// the bf16 kernels also time them against the fp32 direct kernels.
 void bench_kernels(int iters, int rounds) {
   struct Case {
     std::string name;
@@ -149,20 +151,24 @@ void bench_kernels(int iters, int rounds) {
     const Matf x = Matf::Random(c.layer->in_size(), c.cols), dy = Matf::Random(c.layer->out_size(), c.cols);
     Matf y, dx;
     Cache<float> cache;
-    std::vector<double> t[2][2];  // [direct][forward, backward]
+    // modes: 0 im2col + GEMM (Eigen), 1 direct fp32, 2 direct bf16 (when the build and CPU have it)
+    const bool bf16 = kernels::bf16::available();
+    std::vector<double> t[3][2];  // [mode][forward, backward]
     for (int r = 0; r < rounds; ++r)
-      for (int direct : {0, 1}) {
-        kernels::set_direct_conv(direct);
+      for (int mode = 0; mode < (bf16 ? 3 : 2); ++mode) {
+        kernels::set_direct_conv(mode > 0);
+        kernels::set_bf16(mode == 2);
         for (int phase : {0, 1}) {
           const auto t0 = std::chrono::steady_clock::now();
           for (int i = 0; i < iters; ++i) {
             if (phase == 0) c.layer->forward(cmap(x), y, cache);
             else c.layer->backward(cmap(x), y, dy, c.dx ? &dx : nullptr, cache);
           }
-          t[direct][phase].push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count() / iters);
+          t[mode][phase].push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count() / iters);
         }
       }
     kernels::set_direct_conv(true);
+    kernels::set_bf16(false);
     auto median = [](std::vector<double> v) {
       std::sort(v.begin(), v.end());
       return v[v.size() / 2];
@@ -173,6 +179,13 @@ void bench_kernels(int iters, int rounds) {
                   "\"ratio\": %.2f, \"n\": %d, \"config\": \"direct kernels vs im2col + GEMM (Eigen), %d columns, %d threads, "
                   "median of %d alternated rounds\"}\n",
                   c.name.c_str(), phase ? "backward" : "forward", d, b, b / d, iters, int(c.cols), nn_threads(), rounds);
+      if (bf16) {
+        const double h = median(t[2][phase]);
+        std::printf("{\"bench\": \"nn\", \"name\": \"%s_%s_bf16_ms\", \"value\": %.3f, \"unit\": \"ms\", \"baseline\": %.3f, "
+                    "\"ratio\": %.2f, \"n\": %d, \"config\": \"bf16 direct kernels vs fp32 direct kernels (dW stays fp32), "
+                    "%d columns, %d threads, median of %d alternated rounds\"}\n",
+                    c.name.c_str(), phase ? "backward" : "forward", h, d, d / h, iters, int(c.cols), nn_threads(), rounds);
+      }
       std::fflush(stdout);
     }
   }

@@ -3,6 +3,7 @@
 #include <thread>
 
 #include "core/nn/conv_kernels.h"
+#include "core/nn/conv_kernels_bf16.h"
 #include "tests/nn/gradcheck.h"
 
 namespace lane::nn {
@@ -336,6 +337,126 @@ TEST(Linear, DirectKernelsMatchEigen) {
           EXPECT_TRUE(close(dx[1], dx[0])) << what;
         }
       }
+    }
+  }
+  set_num_threads(1);
+}
+
+// bfloat16 rounding, by hand: bfloat16 keeps 8 significant bits, so next to 1 its spacing is 2^-7.
+// 1 + 2^-8 is halfway between 1 (0x3f80, even) and 1 + 2^-7 (0x3f81): it rounds to the even one;
+// 1 + 3 * 2^-8 is halfway between 0x3f81 and 0x3f82: 0x3f82; just above a tie rounds up.
+TEST(Bf16, RoundsToNearestEven) {
+  EXPECT_EQ(kernels::bf16::round(1.0f), 0x3f80);
+  EXPECT_EQ(kernels::bf16::round(-2.0f), 0xc000);
+  EXPECT_EQ(kernels::bf16::round(1.0f + std::ldexp(1.0f, -8)), 0x3f80);
+  EXPECT_EQ(kernels::bf16::round(1.0f + 3 * std::ldexp(1.0f, -8)), 0x3f82);
+  EXPECT_EQ(kernels::bf16::round(1.0f + std::ldexp(1.0f, -8) + std::ldexp(1.0f, -20)), 0x3f81);
+  EXPECT_EQ(kernels::bf16::round(0.1f), 0x3dcd);  // 0.1f = 0x3dcccccd: the low half 0xcccd rounds up
+}
+
+// The bfloat16 kernels (kernels::set_bf16) against the exact sums in double. Rounding x and w to
+// bfloat16 (nearest even) moves each by at most u = 2^-9 of itself, so each product by at most
+// 2u + u^2 of itself; a product of two bfloat16 values is exact in fp32, and the fp32 sum of n
+// terms (the bias included) adds at most n 2^-24 of the sum of their magnitudes S. So
+// |y - y_exact| <= (2^-8 + 2^-18 + n 2^-24) S, S = |b| + sum |x w|, and the same for dx with
+// S = sum |w dy|. A kernel that paired the wrong operands is off by a good part of S. The bound
+// is also checked to be reached in part (the results differ from fp32: bf16 did run), and dW,
+// which stays fp32, keeps the fp32 bits. Geometries without a bf16 kernel must give the fp32 bits.
+void expect_bf16_within_bound(Layer<float>& f, Layer<double>& exact, Layer<double>& bound, int n_y, int n_dx,
+                              bool bf16_y, bool bf16_dx, const Matf& x, const Matf& dy, const std::string& what) {
+  const Matd xe = x.cast<double>(), dye = dy.cast<double>(), xa = xe.cwiseAbs(), dya = dye.cwiseAbs();
+  Matd y_exact, dx_exact, y_abs, dx_abs;
+  Cache<double> ce, ca;
+  exact.forward(cmap(xe), y_exact, ce);
+  exact.backward(cmap(xe), y_exact, dye, &dx_exact, ce);
+  bound.forward(cmap(xa), y_abs, ca);
+  bound.backward(cmap(xa), y_abs, dya, &dx_abs, ca);
+  Matf y[2], dx[2], dw[2];
+  for (int b16 : {0, 1}) {
+    ASSERT_TRUE(kernels::set_bf16(b16));
+    Cache<float> c;
+    f.params()[0]->grad.setZero();
+    f.forward(cmap(x), y[b16], c);
+    f.backward(cmap(x), y[b16], dy, &dx[b16], c);
+    dw[b16] = f.params()[0]->grad;
+  }
+  kernels::set_bf16(false);
+  auto check = [&](const Matf& got, const Matf& fp32, const Matd& ex, const Matd& abs, int n, bool bf16,
+                   const char* name) {
+    if (!bf16) {
+      EXPECT_EQ((got - fp32).cwiseAbs().maxCoeff(), 0.f) << what << " " << name << ": no bf16 kernel, fp32 bits";
+      return;
+    }
+    const double rel = std::ldexp(1.0, -8) + std::ldexp(1.0, -18) + n * std::ldexp(1.0, -24);
+    const Matd excess = (got.cast<double>() - ex).cwiseAbs() - rel * abs;
+    EXPECT_LE(excess.maxCoeff(), 1e-12) << what << " " << name;
+    EXPECT_GT((got - fp32).cwiseAbs().maxCoeff(), 1e-5 * abs.maxCoeff()) << what << " " << name << ": bf16 ran";
+  };
+  check(y[1], y[0], y_exact, y_abs, n_y, bf16_y, "y");
+  check(dx[1], dx[0], dx_exact, dx_abs, n_dx, bf16_dx, "dx");
+  EXPECT_EQ((dw[1] - dw[0]).cwiseAbs().maxCoeff(), 0.f) << what << " dW";
+}
+
+template <class L>
+void copy_to_double(L& f, Layer<double>& exact, Layer<double>& bound) {
+  for (size_t i = 0; i < f.params().size(); ++i) {
+    exact.params()[i]->value = f.params()[i]->value.template cast<double>();
+    bound.params()[i]->value = exact.params()[i]->value.cwiseAbs();
+  }
+}
+
+TEST(Conv2d, Bf16KernelsStayWithinTheirRoundingBound) {
+  if (!kernels::set_bf16(true)) GTEST_SKIP() << "this build or CPU has no AVX-512 BF16 kernels";
+  kernels::set_bf16(false);
+  struct G {
+    ImageShape in;
+    int co, k, stride;
+  };
+  const G cases[] = {{{64, 64, 6}, 32, 3, 2}, {{31, 31, 32}, 32, 3, 2}, {{15, 15, 32}, 32, 3, 2},
+                     {{7, 7, 32}, 32, 3, 2},  {{12, 11, 8}, 16, 3, 1},  {{9, 10, 16}, 16, 2, 3},
+                     {{8, 8, 32}, 32, 3, 2},  {{13, 9, 3}, 32, 3, 1},   {{9, 10, 16}, 8, 2, 3}};
+  std::mt19937 rng(14);
+  for (int threads : {1, 2}) {
+    set_num_threads(threads);
+    for (const auto& g : cases) {
+      Conv2d<float> conv(g.in, g.co, g.k, g.stride, Padding::kValid);
+      Conv2d<double> exact(g.in, g.co, g.k, g.stride, Padding::kValid), bound(g.in, g.co, g.k, g.stride,
+                                                                              Padding::kValid);
+      conv.init(rng);
+      copy_to_double(conv, exact, bound);
+      const int B = 3;
+      const Matf x = random_mat(conv.in_size(), B, rng).cast<float>();
+      const Matf dy = random_mat(conv.out_size(), B, rng).cast<float>();
+      const bool bf16_y = (g.co == 16 || g.co == 32) && g.k * g.in.channels % 2 == 0;
+      const bool bf16_dx = g.in.channels == 16 || g.in.channels == 32;  // every case here has direct kernels
+      const std::string what = std::to_string(g.in.height) + "x" + std::to_string(g.in.width) + "x" +
+                               std::to_string(g.in.channels) + " -> " + std::to_string(g.co) + " k" +
+                               std::to_string(g.k) + " s" + std::to_string(g.stride) + " threads " +
+                               std::to_string(threads);
+      expect_bf16_within_bound(conv, exact, bound, 1 + g.k * g.k * g.in.channels, g.k * g.k * g.co, bf16_y,
+                               bf16_dx, x, dy, what);
+    }
+  }
+  set_num_threads(1);
+}
+
+// The same for narrow Linear layers (a 1 x 1 conv over the columns: the broadcast decoder's
+// 32 x 32 layer), and one with an odd input size, which has no bf16 forward kernel.
+TEST(Linear, Bf16KernelsStayWithinTheirRoundingBound) {
+  if (!kernels::set_bf16(true)) GTEST_SKIP() << "this build or CPU has no AVX-512 BF16 kernels";
+  kernels::set_bf16(false);
+  std::mt19937 rng(15);
+  for (int threads : {1, 2}) {
+    set_num_threads(threads);
+    for (auto [in, out, cols] : {std::tuple<int, int, int>{32, 32, 3000}, {16, 32, 50}, {5, 16, 77}}) {
+      Linear<float> fc(in, out);
+      Linear<double> exact(in, out), bound(in, out);
+      fc.init(rng);
+      copy_to_double(fc, exact, bound);
+      const Matf x = random_mat(in, cols, rng).cast<float>(), dy = random_mat(out, cols, rng).cast<float>();
+      const std::string what = std::to_string(in) + " -> " + std::to_string(out) + " x " + std::to_string(cols) +
+                               ", threads " + std::to_string(threads);
+      expect_bf16_within_bound(fc, exact, bound, 1 + in, out, in % 2 == 0, in == 16 || in == 32, x, dy, what);
     }
   }
   set_num_threads(1);

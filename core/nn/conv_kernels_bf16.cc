@@ -1,0 +1,174 @@
+#include "core/nn/conv_kernels_bf16.h"
+
+#include <cstring>
+#include <vector>
+
+#include "core/nn/kernel_blocks.h"
+
+#if defined(__AVX512F__) && defined(__AVX512BF16__)
+#include <immintrin.h>
+#define LANE_BF16_KERNELS 1
+#endif
+
+namespace lane::nn::kernels::bf16 {
+
+using Idx = std::ptrdiff_t;
+
+#ifdef LANE_BF16_KERNELS
+
+namespace {
+
+// Per-thread scratch: the packed weight and one sample's operand in bfloat16.
+std::vector<uint16_t>& scratch(int which) {
+  thread_local std::vector<uint16_t> s[2];
+  return s[which];
+}
+
+void to_bf16(const float* x, Idx n, uint16_t* out) {
+  Idx i = 0;
+  for (; i + 16 <= n; i += 16)
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(out + i), (__m256i)_mm512_cvtneps_pbh(_mm512_loadu_ps(x + i)));
+  for (; i < n; ++i) out[i] = round(x[i]);
+}
+
+// Two consecutive bfloat16 values (p[0] in the low half) in every 32-bit lane.
+inline __m512bh pair(const uint16_t* p) {
+  int32_t v;
+  std::memcpy(&v, p, 4);
+  return (__m512bh)_mm512_set1_epi32(v);
+}
+
+inline __m512bh load(const uint16_t* p) { return (__m512bh)_mm512_loadu_si512(p); }
+
+// Output pixels x 16 V channels over kernel rows [ky0, ky1): lane co of a weight vector holds the
+// pair (w[2 j2][co], w[2 j2 + 1][co]) and the broadcast holds (x[2 j2], x[2 j2 + 1]).
+template <int V, int NP>
+inline void forward_block(const uint16_t* x0, Idx row, Idx pstride, int kC2, int ky0, int ky1, const uint16_t* wp,
+                          const __m512* bias, float* y) {
+  constexpr int Co = 16 * V;
+  __m512 acc[NP][V];
+  for (int p = 0; p < NP; ++p)
+    for (int v = 0; v < V; ++v) acc[p][v] = ky0 == 0 ? bias[v] : _mm512_loadu_ps(y + p * Co + 16 * v);
+  for (int ky = ky0; ky < ky1; ++ky) {
+    const uint16_t* r = x0 + ky * row;
+    const uint16_t* wk = wp + Idx(ky) * kC2 * Co * 2;
+    for (int j2 = 0; j2 < kC2; ++j2) {
+      __m512bh wv[V];
+      for (int v = 0; v < V; ++v) wv[v] = load(wk + (Idx(j2) * Co + 16 * v) * 2);
+      for (int p = 0; p < NP; ++p) {
+        const __m512bh xs = pair(r + p * pstride + 2 * j2);
+        for (int v = 0; v < V; ++v) acc[p][v] = _mm512_dpbf16_ps(acc[p][v], xs, wv[v]);
+      }
+    }
+  }
+  for (int p = 0; p < NP; ++p)
+    for (int v = 0; v < V; ++v) _mm512_storeu_ps(y + p * Co + 16 * v, acc[p][v]);
+}
+
+template <int V>
+void forward_v(const ConvGeom& g, const float* x, const float* w, const float* bias, float* y, Idx b0, Idx b1) {
+  constexpr int NP = 12 / V;  // 12 accumulators, as the fp32 AVX-512 kernels
+  constexpr Idx Co = 16 * V;
+  const int kC = g.k * g.C, kC2 = kC / 2;
+  const Idx row = Idx(g.W) * g.C, pstride = Idx(g.stride) * g.C;
+  std::vector<uint16_t>& wp = scratch(0);  // [ky][j / 2][co][j % 2]
+  wp.resize(size_t(g.k) * kC * Co);
+  for (int ky = 0; ky < g.k; ++ky)
+    for (int j = 0; j < kC; ++j)
+      for (int co = 0; co < Co; ++co)
+        wp[size_t(((Idx(ky) * kC2 + j / 2) * Co + co) * 2 + j % 2)] = round(w[co + Co * (Idx(ky) * kC + j)]);
+  std::vector<uint16_t>& xs = scratch(1);
+  xs.resize(size_t(g.in_size()));
+  __m512 bv[V];
+  for (int v = 0; v < V; ++v) bv[v] = _mm512_loadu_ps(bias + 16 * v);
+  for (Idx b = b0; b < b1; ++b) {
+    to_bf16(x + b * g.in_size(), g.in_size(), xs.data());
+    float* yb = y + b * g.out_size();
+    for_forward_blocks<NP>(g, forward_ky_step(g, 2), [&](int oy, int ox, int ky0, int ky1, auto n) {
+      forward_block<V, decltype(n)::value>(xs.data() + (Idx(oy) * g.stride * g.W + Idx(ox) * g.stride) * g.C, row,
+                                           pstride, kC2, ky0, ky1, wp.data(), bv, yb + (Idx(oy) * g.Wo + ox) * Co);
+    });
+  }
+}
+
+// NP input pixels x 16 VC channels, summed over the taps that reach them: lane c of a weight
+// vector holds (wt[tap][2 co2][c], wt[tap][2 co2 + 1][c]), the broadcast (dy[2 co2], dy[2 co2 + 1]).
+template <int VC, int NP>
+inline void dx_block(const uint16_t* const* wk, const uint16_t* const* dr, int taps, int Co, float* t, Idx tstride) {
+  constexpr int C = 16 * VC;
+  __m512 acc[NP][VC];
+  for (int p = 0; p < NP; ++p)
+    for (int v = 0; v < VC; ++v) acc[p][v] = _mm512_setzero_ps();
+  for (int i = 0; i < taps; ++i) {
+    const uint16_t* w = wk[i];
+    const uint16_t* d = dr[i];
+    for (int co2 = 0; co2 < Co / 2; ++co2) {
+      __m512bh wv[VC];
+      for (int v = 0; v < VC; ++v) wv[v] = load(w + (Idx(co2) * C + 16 * v) * 2);
+      for (int p = 0; p < NP; ++p) {
+        const __m512bh ds = pair(d + p * Co + 2 * co2);
+        for (int v = 0; v < VC; ++v) acc[p][v] = _mm512_dpbf16_ps(acc[p][v], ds, wv[v]);
+      }
+    }
+  }
+  for (int p = 0; p < NP; ++p)
+    for (int v = 0; v < VC; ++v) _mm512_storeu_ps(t + p * tstride + 16 * v, acc[p][v]);
+}
+
+template <int VC>
+void backward_input_v(const ConvGeom& g, const float* dy, const float* wt, float* dx, Idx b0, Idx b1) {
+  constexpr int C = 16 * VC, NP = 12 / VC;
+  const int Co = g.Co, taps_all = g.k * g.k;
+  std::vector<uint16_t>& wp = scratch(0);  // [tap][co / 2][c][co % 2]
+  wp.resize(size_t(taps_all) * Co * C);
+  for (int t = 0; t < taps_all; ++t)
+    for (int co = 0; co < Co; ++co)
+      for (int c = 0; c < C; ++c)
+        wp[size_t(((Idx(t) * (Co / 2) + co / 2) * C + c) * 2 + co % 2)] = round(wt[(Idx(t) * Co + co) * C + c]);
+  std::vector<uint16_t>& ds = scratch(1);
+  ds.resize(size_t(g.out_size()));
+  const Idx tstride = Idx(g.stride) * C;
+  std::vector<const uint16_t*> wk(static_cast<size_t>(taps_all)), dr(static_cast<size_t>(taps_all));
+  for (Idx b = b0; b < b1; ++b) {
+    to_bf16(dy + b * g.out_size(), g.out_size(), ds.data());
+    float* dxb = dx + b * g.in_size();
+    for_dx_blocks<NP>(g, [&](auto n, int taps, const int* tap, const Idx* opix, Idx ipix) {
+      for (int i = 0; i < taps; ++i) {
+        wk[size_t(i)] = wp.data() + Idx(tap[i]) * Co * C;
+        dr[size_t(i)] = ds.data() + opix[i] * Co;
+      }
+      dx_block<VC, decltype(n)::value>(wk.data(), dr.data(), taps, Co, dxb + ipix * C, tstride);
+    });
+  }
+}
+
+}  // namespace
+
+bool available() {
+  static const bool cpu = __builtin_cpu_supports("avx512bf16");
+  return cpu;
+}
+
+bool forward(const ConvGeom& g, const float* x, const float* w, const float* bias, float* y, Idx b0, Idx b1) {
+  if ((g.k * g.C) % 2 != 0) return false;
+  if (g.Co == 16) return forward_v<1>(g, x, w, bias, y, b0, b1), true;
+  if (g.Co == 32) return forward_v<2>(g, x, w, bias, y, b0, b1), true;
+  return false;
+}
+
+bool backward_input(const ConvGeom& g, const float* dy, const float* wt, float* dx, Idx b0, Idx b1) {
+  if (g.Co % 2 != 0) return false;
+  if (g.C == 16) return backward_input_v<1>(g, dy, wt, dx, b0, b1), true;
+  if (g.C == 32) return backward_input_v<2>(g, dy, wt, dx, b0, b1), true;
+  return false;
+}
+
+#else  // no AVX-512 BF16 in this build: the fp32 kernels run
+
+bool available() { return false; }
+bool forward(const ConvGeom&, const float*, const float*, const float*, float*, Idx, Idx) { return false; }
+bool backward_input(const ConvGeom&, const float*, const float*, float*, Idx, Idx) { return false; }
+
+#endif
+
+}  // namespace lane::nn::kernels::bf16
