@@ -5,13 +5,13 @@
 
 namespace lane {
 namespace {
-constexpr char kSigned[4] = {'L', 'N', 'S', '1'};
-constexpr char kUnsigned[4] = {'L', 'N', 'U', '1'};
+constexpr char kSigned[4] = {'L', 'N', 'S', '2'};
+constexpr char kUnsigned[4] = {'L', 'N', 'U', '2'};
 constexpr uint8_t kZero = 0;
 
-Mac envelope_tag(const MacKey& key, const std::string& channel, const uint8_t* data, size_t covered) {
-  return key.tag({{channel.data(), channel.size()}, {&kZero, 1}, {data, covered}});
-}
+// Trailer offsets: [epoch 8][nonce kNonceBytes][mac kMacBytes][magic 4].
+constexpr size_t kNonceAt = 8, kMacAt = kNonceAt + kNonceBytes, kMagicAt = kMacAt + kMacBytes;
+static_assert(kMagicAt + 4 == kTrailerBytes);
 }  // namespace
 
 void seal_envelope(const std::string& channel, std::vector<uint8_t>& buf, uint64_t epoch, const MacKey* key) {
@@ -19,24 +19,29 @@ void seal_envelope(const std::string& channel, std::vector<uint8_t>& buf, uint64
   buf.resize(body + kTrailerBytes);
   uint8_t* t = buf.data() + body;
   for (int i = 0; i < 8; ++i) t[i] = static_cast<uint8_t>(epoch >> (8 * i));
+  Nonce nonce{};
   Mac mac{};
-  if (key) mac = envelope_tag(*key, channel, buf.data(), body + 8);
-  std::memcpy(t + 8, mac.data(), kMacBytes);
-  std::memcpy(t + 8 + kMacBytes, key ? kSigned : kUnsigned, 4);
+  if (key) {
+    nonce = MacKey::fresh_nonce();
+    mac = key->tag(nonce.data(), {{channel.data(), channel.size()}, {&kZero, 1}, {buf.data(), body + 8}});
+  }
+  std::memcpy(t + kNonceAt, nonce.data(), kNonceBytes);
+  std::memcpy(t + kMacAt, mac.data(), kMacBytes);
+  std::memcpy(t + kMagicAt, key ? kSigned : kUnsigned, 4);
 }
 
 OpenedEnvelope open_envelope(const std::string& channel, const uint8_t* data, size_t size, const MacKey* key) {
   if (size < kTrailerBytes) return {EnvelopeVerdict::kMalformed, 0, 0};
   const size_t body = size - kTrailerBytes;
   const uint8_t* t = data + body;
-  const uint8_t* magic = t + 8 + kMacBytes;
+  const uint8_t* magic = t + kMagicAt;
   const bool is_signed = std::memcmp(magic, kSigned, 4) == 0;
   if (!is_signed && std::memcmp(magic, kUnsigned, 4) != 0) return {EnvelopeVerdict::kMalformed, 0, 0};
   uint64_t epoch = 0;
   for (int i = 0; i < 8; ++i) epoch |= uint64_t(t[i]) << (8 * i);
   if (key) {
     if (!is_signed) return {EnvelopeVerdict::kUnsigned, body, epoch};
-    if (!key->check({{channel.data(), channel.size()}, {&kZero, 1}, {data, body + 8}}, t + 8))
+    if (!key->check(t + kNonceAt, {{channel.data(), channel.size()}, {&kZero, 1}, {data, body + 8}}, t + kMacAt))
       return {EnvelopeVerdict::kBadMac, body, epoch};
   }
   return {EnvelopeVerdict::kOk, body, epoch};

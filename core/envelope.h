@@ -1,8 +1,9 @@
-// The bytes every Node puts on the bus: the LCM encoding of a message followed by a 44-byte
-// trailer, [epoch: u64 little-endian][mac: 32 bytes][magic: "LNS1" signed | "LNU1" unsigned].
-// The MAC (mac.h) covers the channel name, a zero byte, the whole LCM encoding (header: sender,
-// seq, utime; and every field) and the epoch. The epoch is random per Node (per process start),
-// so a restarted sender starts a stream that no one without the key can extend.
+// The bytes every Node puts on the bus: the LCM encoding of a message followed by a 52-byte
+// trailer, [epoch: u64 little-endian][nonce: 24 bytes][mac: 16 bytes][magic: "LNS2" signed |
+// "LNU2" unsigned; nonce and mac zero]. The MAC (mac.h) covers the channel name, a zero byte,
+// the whole LCM encoding (header: sender, seq, utime; and every field) and the epoch, under the
+// one-time key of the nonce (random per message). The epoch is random per Node (per process
+// start), so a restarted sender starts a stream that no one without the key can extend.
 //
 // ReplayGuard keeps the highest seq of every (subscription, sender, epoch) and refuses a
 // message whose seq is not higher (replayed or repeated), and a message of a stream it has not
@@ -20,7 +21,7 @@
 
 namespace lane {
 
-inline constexpr size_t kTrailerBytes = 8 + kMacBytes + 4;
+inline constexpr size_t kTrailerBytes = 8 + kNonceBytes + kMacBytes + 4;
 
 // Appends the trailer to `buf`, which holds the LCM encoding. Unsigned (zero MAC) without key.
 void seal_envelope(const std::string& channel, std::vector<uint8_t>& buf, uint64_t epoch, const MacKey* key);

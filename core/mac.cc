@@ -64,19 +64,32 @@ std::string MacKey::hex() const {
   return s;
 }
 
-Mac MacKey::tag(std::initializer_list<ByteSpan> parts) const {
+Nonce MacKey::fresh_nonce() {
   ensure_sodium();
-  static_assert(crypto_generichash_KEYBYTES == 32 && kMacBytes >= crypto_generichash_BYTES_MIN);
-  crypto_generichash_state st;
-  crypto_generichash_init(&st, key_.data(), key_.size(), kMacBytes);
-  for (const ByteSpan& p : parts) crypto_generichash_update(&st, static_cast<const uint8_t*>(p.data), p.size);
+  Nonce n{};
+  randombytes_buf(n.data(), n.size());
+  return n;
+}
+
+Mac MacKey::tag(const uint8_t* nonce, std::initializer_list<ByteSpan> parts) const {
+  ensure_sodium();
+  static_assert(crypto_stream_xchacha20_KEYBYTES == 32 && crypto_stream_xchacha20_NONCEBYTES == kNonceBytes &&
+                crypto_onetimeauth_poly1305_KEYBYTES == 32 && crypto_onetimeauth_poly1305_BYTES == kMacBytes);
+  // The one-time Poly1305 key: the first 32 bytes of the XChaCha20 keystream of (key, nonce).
+  uint8_t otk[crypto_onetimeauth_poly1305_KEYBYTES];
+  crypto_stream_xchacha20(otk, sizeof otk, nonce, key_.data());
+  crypto_onetimeauth_poly1305_state st;
+  crypto_onetimeauth_poly1305_init(&st, otk);
+  for (const ByteSpan& p : parts)
+    crypto_onetimeauth_poly1305_update(&st, static_cast<const uint8_t*>(p.data), p.size);
   Mac mac{};
-  crypto_generichash_final(&st, mac.data(), mac.size());
+  crypto_onetimeauth_poly1305_final(&st, mac.data());
+  sodium_memzero(otk, sizeof otk);
   return mac;
 }
 
-bool MacKey::check(std::initializer_list<ByteSpan> parts, const uint8_t* mac) const {
-  Mac want = tag(parts);
+bool MacKey::check(const uint8_t* nonce, std::initializer_list<ByteSpan> parts, const uint8_t* mac) const {
+  Mac want = tag(nonce, parts);
   return sodium_memcmp(want.data(), mac, kMacBytes) == 0;
 }
 

@@ -1,7 +1,9 @@
-// Message authentication for the bus: keyed BLAKE2b-256 (libsodium crypto_generichash with a
-// 32-byte key; 660 MB/s here against 180 MB/s for HMAC-SHA-512-256: docs/SECURITY.md). A key
-// is 32 bytes, read from a file holding 64 hex characters (or 32 raw bytes) that only its owner
-// may read. Immutable after construction, so thread-safe.
+// Message authentication for the bus: Poly1305 under a one-time key drawn from XChaCha20 with
+// the bus key and a random 24-byte nonce per message (the construction of libsodium's
+// crypto_secretbox_xchacha20poly1305, here over bytes that stay in clear): 3.6 GB/s here
+// against 0.6 GB/s for keyed BLAKE2b-256 (docs/SECURITY.md). A key is 32 bytes, read from a
+// file holding 64 hex characters (or 32 raw bytes) that only its owner may read. Immutable
+// after construction, so thread-safe.
 #pragma once
 
 #include <array>
@@ -13,7 +15,9 @@
 
 namespace lane {
 
-inline constexpr size_t kMacBytes = 32;
+inline constexpr size_t kNonceBytes = 24;  // XChaCha20 nonce: random per message, never reused
+inline constexpr size_t kMacBytes = 16;    // Poly1305 tag
+using Nonce = std::array<uint8_t, kNonceBytes>;
 using Mac = std::array<uint8_t, kMacBytes>;
 
 struct MacKeyError : std::runtime_error {
@@ -37,9 +41,13 @@ class MacKey {
   static MacKey generate();
   std::string hex() const;
 
-  Mac tag(std::initializer_list<ByteSpan> parts) const;
-  // Constant-time comparison of `mac` (kMacBytes) with the tag of `parts`.
-  bool check(std::initializer_list<ByteSpan> parts, const uint8_t* mac) const;
+  // 24 random bytes (libsodium's CSPRNG): the nonce of one message.
+  static Nonce fresh_nonce();
+  // The tag of `parts` under the one-time key of `nonce` (kNonceBytes). A nonce must tag one
+  // message only: two messages under one nonce let their holder forge others.
+  Mac tag(const uint8_t* nonce, std::initializer_list<ByteSpan> parts) const;
+  // Constant-time comparison of `mac` (kMacBytes) with the tag of `parts` under `nonce`.
+  bool check(const uint8_t* nonce, std::initializer_list<ByteSpan> parts, const uint8_t* mac) const;
 
  private:
   std::array<uint8_t, 32> key_;

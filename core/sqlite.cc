@@ -2,6 +2,8 @@
 
 #include <sqlite3.h>
 
+#include <utility>
+
 namespace lane {
 
 bool StorageError::unavailable() const {
@@ -167,6 +169,38 @@ Transaction::~Transaction() {
 void Transaction::commit() {
   db_.exec("COMMIT");
   done_ = true;
+}
+
+BlobReader::BlobReader(Db& db, std::string table, std::string column)
+    : db_(db), table_(std::move(table)), column_(std::move(column)) {}
+
+BlobReader::~BlobReader() {
+  if (blob_) sqlite3_blob_close(blob_);
+}
+
+int64_t BlobReader::seek(int64_t rowid) {
+  // reopen keeps the cursor (cheaper than close + open); after a failed reopen the handle is
+  // aborted, so it is closed and the next seek opens a new one.
+  int rc = blob_ ? sqlite3_blob_reopen(blob_, rowid)
+                 : sqlite3_blob_open(db_.raw(), "main", table_.c_str(), column_.c_str(), rowid, 0, &blob_);
+  if (rc != SQLITE_OK) {
+    if (blob_) sqlite3_blob_close(blob_);
+    blob_ = nullptr;
+    // SQLITE_ERROR: no such row, or the value there is not a blob; anything else is the storage.
+    if (rc == SQLITE_ERROR) return -1;
+    throw StorageError("reading " + table_ + "." + column_ + " of row " + std::to_string(rowid) + ": " +
+                           sqlite3_errstr(rc),
+                       rc);
+  }
+  return sqlite3_blob_bytes(blob_);
+}
+
+void BlobReader::read(void* dst, size_t n) {
+  if (!blob_ || n > size_t(sqlite3_blob_bytes(blob_)))
+    throw StorageError("reading " + table_ + "." + column_ + ": " + std::to_string(n) + " bytes past the blob");
+  const int rc = sqlite3_blob_read(blob_, dst, static_cast<int>(n), 0);
+  if (rc != SQLITE_OK)
+    throw StorageError("reading " + table_ + "." + column_ + ": " + sqlite3_errstr(rc), rc);
 }
 
 ReadTransaction::ReadTransaction(Db& db) : db_(db) { db_.exec("BEGIN"); }

@@ -10,6 +10,7 @@
 
 struct sqlite3;
 struct sqlite3_stmt;
+struct sqlite3_blob;
 
 namespace lane {
 
@@ -84,6 +85,27 @@ class Db {
  private:
   sqlite3* db_ = nullptr;
   std::string path_;
+};
+
+// One BLOB column of a table read by rowid straight into the caller's memory (sqlite3_blob):
+// one copy out of SQLite's page, where a SELECT copies the value into a buffer of its own
+// first. For reads inside a ReadTransaction; destroy it before the transaction ends.
+class BlobReader {
+ public:
+  BlobReader(Db& db, std::string table, std::string column);
+  ~BlobReader();
+  BlobReader(const BlobReader&) = delete;
+  BlobReader& operator=(const BlobReader&) = delete;
+  // Moves to the row: the size of its blob, or -1 when there is no such row (or the column is
+  // not a blob there). Throws StorageError on an I/O error.
+  int64_t seek(int64_t rowid);
+  // Copies n bytes from offset 0 of the current row's blob (n <= what seek returned).
+  void read(void* dst, size_t n);
+
+ private:
+  Db& db_;
+  std::string table_, column_;
+  sqlite3_blob* blob_ = nullptr;
 };
 
 // BEGIN IMMEDIATE ... COMMIT; rolls back when destroyed uncommitted.

@@ -31,6 +31,8 @@ void ReplayOptions::add_to(Config& c) {
         "SQLite WAL auto-checkpoint in pages (0 = never; larger = fewer syncs, bigger WAL)");
   c.add("replay.page_size", &page_size, 0, 65536, "SQLite page size of a new database file (0: default 4096)");
   c.add("replay.sqlite_cache_mb", &sqlite_cache_mb, 1, 1 << 16, "SQLite page cache (MB)");
+  c.add("replay.mmap_mb", &mmap_mb, 0, 1 << 20,
+        "SQLite reads the first MB of the file through a memory map (0: through read(); use 0 on a network file system)");
   c.add("replay.min_free_mb", &min_free_mb, 0, 1 << 30,
         "after a disk-full or read-only outage, storing resumes once this much space is free");
   c.add("replay.retry_s", &retry_s, 0.1, 3600.0, "how often storage is tried again during an outage");

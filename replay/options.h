@@ -31,6 +31,7 @@ struct ReplayOptions {
   int max_pending_bonus = 1 << 20;  // bonuses for records not stored yet
   int wal_autocheckpoint_pages = 1000;  // SQLite default 1000 pages (4 MB)
   int sqlite_cache_mb = 64;
+  int mmap_mb = 2048;  // SQLite reads the file through a mapping of this size (0: read(); docs/STORAGE.md)
   int page_size = 32768;              // for a new database file (0 = SQLite's 4096)
 
   void add_to(Config& cfg);

@@ -32,6 +32,9 @@ void ReplayStore::create_tables() {
   // Fewer, larger WAL checkpoints: each checkpoint syncs the main file (docs/STORAGE.md).
   db.exec("PRAGMA wal_autocheckpoint=" + std::to_string(o_.wal_autocheckpoint_pages));
   db.exec("PRAGMA cache_size=-" + std::to_string(o_.sqlite_cache_mb * 1024));
+  // Batch building reads pages through the map: no read() call and no copy into the page cache
+  // per image (docs/STORAGE.md; SQLite caps the size at its build's SQLITE_MAX_MMAP_SIZE).
+  db.exec("PRAGMA mmap_size=" + std::to_string(int64_t(o_.mmap_mb) << 20));
   db.exec(
       "CREATE TABLE IF NOT EXISTS replay_acks(actor_id INTEGER NOT NULL, actor_epoch INTEGER NOT NULL,"
       " acked_seq INTEGER NOT NULL, PRIMARY KEY(actor_id, actor_epoch))");
@@ -41,7 +44,6 @@ void ReplayStore::create_tables() {
   db.exec("CREATE TABLE IF NOT EXISTS replay_priorities(tuple_id INTEGER PRIMARY KEY, priority REAL NOT NULL)");
   db.exec("CREATE TABLE IF NOT EXISTS replay_meta(key TEXT PRIMARY KEY, value INTEGER NOT NULL)");
   check_schema_version(db, "replay", kSchemaVersion);
-  obs_ = std::make_unique<Stmt>(db.prepare("SELECT images, proprio FROM records WHERE id=?"));
   del_record_ = std::make_unique<Stmt>(db.prepare("DELETE FROM records WHERE id=?"));
   del_bonus_ = std::make_unique<Stmt>(db.prepare("DELETE FROM replay_bonuses WHERE record_id=?"));
   del_prio_ = std::make_unique<Stmt>(db.prepare("DELETE FROM replay_priorities WHERE tuple_id=?"));
@@ -342,24 +344,15 @@ double ReplayStore::current_demo_fraction() const {
   return annealed_fraction(o_.anneal_from, o_.demo_fraction, online_ingested_, o_.anneal_steps);
 }
 
-void ReplayStore::load_obs(int64_t id, uint8_t* images, float* proprio) {
+void ReplayStore::load_obs(ObsReaders& r, int64_t id, uint8_t* images, float* proprio) {
+  // A missing row or a blob of another size reads as zeros (the index only holds stored rows).
   const size_t ib = shape_.image_bytes();
   const size_t pb = size_t(std::max(0, shape_.proprio_dim)) * sizeof(float);
-  Stmt& s = *obs_;
-  s.bind(1, id);
-  if (s.step()) {
-    size_t n = 0;
-    const uint8_t* p = s.col_blob_ptr(0, &n);
-    if (n == ib) std::memcpy(images, p, ib);
-    else std::memset(images, 0, ib);
-    p = s.col_blob_ptr(1, &n);
-    if (n == pb && pb) std::memcpy(proprio, p, pb);
-    else if (pb) std::memset(proprio, 0, pb);
-  } else {
-    std::memset(images, 0, ib);
-    if (pb) std::memset(proprio, 0, pb);
-  }
-  s.reset();
+  if (r.images.seek(id) == int64_t(ib)) r.images.read(images, ib);
+  else std::memset(images, 0, ib);
+  if (!pb) return;
+  if (r.proprio.seek(id) == int64_t(pb)) r.proprio.read(proprio, pb);
+  else std::memset(proprio, 0, pb);
 }
 
 bool ReplayStore::build_batch(const batch_request_t& q, Batch* b, std::string* err) {
@@ -434,6 +427,7 @@ bool ReplayStore::build_batch(const batch_request_t& q, Batch* b, std::string* e
   }
   b->resize(ids.size());
   ReadTransaction snapshot(rdb_.db());  // one read snapshot for the image loads
+  ObsReaders readers{BlobReader(rdb_.db(), "records", "images"), BlobReader(rdb_.db(), "records", "proprio")};
   const size_t ib = b->image_bytes();
   const size_t ad = size_t(b->action_dim), pd = size_t(b->proprio_dim);
   for (size_t i = 0; i < ids.size(); ++i) {
@@ -452,9 +446,9 @@ bool ReplayStore::build_batch(const batch_request_t& q, Batch* b, std::string* e
         std::memcpy(&b->obs[i * ib], &b->next_obs[(i - 1) * ib], ib);
         if (pd) std::memcpy(&b->proprio[i * pd], &b->next_proprio[(i - 1) * pd], pd * sizeof(float));
       } else {
-        load_obs(t->prev_id, &b->obs[i * ib], pd ? &b->proprio[i * pd] : nullptr);
+        load_obs(readers, t->prev_id, &b->obs[i * ib], pd ? &b->proprio[i * pd] : nullptr);
       }
-      load_obs(id, &b->next_obs[i * ib], pd ? &b->next_proprio[i * pd] : nullptr);
+      load_obs(readers, id, &b->next_obs[i * ib], pd ? &b->next_proprio[i * pd] : nullptr);
     }
     for (size_t j = 0; j < ad; ++j) b->actions[i * ad + j] = j < m->action.size() ? m->action[j] : 0.0f;
     b->reward[i] = m->reward;

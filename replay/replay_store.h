@@ -108,7 +108,10 @@ class ReplayStore {
   void index_record(int64_t id, RecordMeta meta, std::vector<int64_t>* created);
   void evict_and_delete();
   void flush_dirty();
-  void load_obs(int64_t record_id, uint8_t* images, float* proprio);
+  struct ObsReaders {
+    BlobReader images, proprio;
+  };
+  void load_obs(ObsReaders& r, int64_t record_id, uint8_t* images, float* proprio);
 
   ReplayOptions o_;
   RecordDb rdb_;
@@ -130,7 +133,7 @@ class ReplayStore {
   std::map<int32_t, int64_t> online_by_actor_;
   std::set<int32_t> dirty_actor_counts_;
 
-  std::unique_ptr<Stmt> obs_, del_record_, del_bonus_, del_prio_, put_bonus_, put_prio_, put_ack_, put_meta_;
+  std::unique_ptr<Stmt> del_record_, del_bonus_, del_prio_, put_bonus_, put_prio_, put_ack_, put_meta_;
 };
 
 }  // namespace lane::replay

@@ -1,6 +1,7 @@
-// MacKey: keyed BLAKE2b-256 over byte ranges, key files (hex or raw, refused when others may
-// read them), $LANE_KEY_FILE.
+// MacKey: Poly1305 under a one-time key from XChaCha20(key, nonce) over byte ranges, key files
+// (hex or raw, refused when others may read them), $LANE_KEY_FILE.
 #include <gtest/gtest.h>
+#include <sodium.h>
 #include <sys/stat.h>
 
 #include <cstdlib>
@@ -30,26 +31,48 @@ std::string hex(const Mac& m) {
 
 TEST(Mac, AcceptsGenuineRejectsTamperedAndWrongKey) {
   MacKey k = MacKey::generate();
+  const Nonce n = MacKey::fresh_nonce();
   std::vector<uint8_t> msg = {1, 2, 3, 4, 5};
-  Mac mac = k.tag({{msg.data(), msg.size()}});
-  EXPECT_TRUE(k.check({{msg.data(), msg.size()}}, mac.data()));
+  Mac mac = k.tag(n.data(), {{msg.data(), msg.size()}});
+  EXPECT_TRUE(k.check(n.data(), {{msg.data(), msg.size()}}, mac.data()));
   msg[2] ^= 1;
-  EXPECT_FALSE(k.check({{msg.data(), msg.size()}}, mac.data()));
+  EXPECT_FALSE(k.check(n.data(), {{msg.data(), msg.size()}}, mac.data()));
   msg[2] ^= 1;
   Mac bad = mac;
-  bad[31] ^= 1;
-  EXPECT_FALSE(k.check({{msg.data(), msg.size()}}, bad.data()));
-  EXPECT_FALSE(MacKey::generate().check({{msg.data(), msg.size()}}, mac.data()));
+  bad[kMacBytes - 1] ^= 1;
+  EXPECT_FALSE(k.check(n.data(), {{msg.data(), msg.size()}}, bad.data()));
+  Nonce other = n;
+  other[kNonceBytes - 1] ^= 1;  // the nonce picks the one-time key
+  EXPECT_FALSE(k.check(other.data(), {{msg.data(), msg.size()}}, mac.data()));
+  EXPECT_FALSE(MacKey::generate().check(n.data(), {{msg.data(), msg.size()}}, mac.data()));
+  EXPECT_NE(MacKey::fresh_nonce(), MacKey::fresh_nonce());
 }
 
-TEST(Mac, KnownVectorAndPartsConcatenate) {
-  // Keyed BLAKE2b-256, key 0x00..0x1f, over "lane"; checked with:
-  // python3 -c "import hashlib;print(hashlib.blake2b(b'lane',key=bytes(range(32)),digest_size=32).hexdigest())"
+TEST(Mac, IsTheSecretboxConstructionAndPartsConcatenate) {
+  // The tag of M is the Poly1305 tag that libsodium's crypto_secretbox_xchacha20poly1305 (same
+  // key and nonce) puts on a ciphertext equal to M: its one-time key is the first 32 bytes of
+  // the XChaCha20 keystream and it encrypts with the bytes after them, so encrypting
+  // M xor keystream[32 ..] gives the ciphertext M.
   std::array<uint8_t, 32> kb{};
   for (int i = 0; i < 32; ++i) kb[i] = static_cast<uint8_t>(i);
+  Nonce n{};
+  for (size_t i = 0; i < kNonceBytes; ++i) n[i] = static_cast<uint8_t>(0x40 + i);
   MacKey k(kb);
-  EXPECT_EQ(hex(k.tag({{"lane", 4}})), "3fc132b5d6acf03bdbd71f5009eab8f4a7a78924ea68edfdb32b31bbf44d0c26");
-  EXPECT_EQ(hex(k.tag({{"la", 2}, {"", 0}, {"ne", 2}})), hex(k.tag({{"lane", 4}})));
+  ASSERT_GE(sodium_init(), 0);
+  for (size_t len : {0, 1, 4, 15, 16, 17, 31, 32, 33, 64, 1000}) {
+    std::vector<uint8_t> msg(len);
+    for (size_t i = 0; i < len; ++i) msg[i] = static_cast<uint8_t>(i * 7 + 3);
+    std::vector<uint8_t> ks(32 + len), plain(len), cipher(len);
+    crypto_stream_xchacha20(ks.data(), ks.size(), n.data(), kb.data());
+    for (size_t i = 0; i < len; ++i) plain[i] = msg[i] ^ ks[32 + i];
+    Mac box{};
+    ASSERT_EQ(crypto_secretbox_xchacha20poly1305_detached(cipher.data(), box.data(), plain.data(), len, n.data(),
+                                                          kb.data()),
+              0);
+    ASSERT_EQ(cipher, msg) << len;
+    EXPECT_EQ(hex(k.tag(n.data(), {{msg.data(), msg.size()}})), hex(box)) << len;
+  }
+  EXPECT_EQ(hex(k.tag(n.data(), {{"la", 2}, {"", 0}, {"ne", 2}})), hex(k.tag(n.data(), {{"lane", 4}})));
 }
 
 TEST(Mac, KeyFiles) {
@@ -57,7 +80,8 @@ TEST(Mac, KeyFiles) {
   auto hex_path = write_file("k.hex", k.hex() + "\n");
   MacKey from_hex = MacKey::from_file(hex_path);
   std::vector<uint8_t> msg = {9, 9};
-  EXPECT_TRUE(from_hex.check({{msg.data(), msg.size()}}, k.tag({{msg.data(), msg.size()}}).data()));
+  const Nonce n = MacKey::fresh_nonce();
+  EXPECT_TRUE(from_hex.check(n.data(), {{msg.data(), msg.size()}}, k.tag(n.data(), {{msg.data(), msg.size()}}).data()));
   EXPECT_THROW(MacKey::from_file(write_file("short.hex", "abcd")), MacKeyError);
   EXPECT_THROW(MacKey::from_file("/nonexistent/key"), MacKeyError);
   ::unsetenv("LANE_KEY_FILE");

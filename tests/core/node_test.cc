@@ -134,11 +134,15 @@ TEST(Envelope, TrailerLayoutAndMacCoverage) {
   ASSERT_EQ(buf.size(), 2 + kTrailerBytes);
   EXPECT_EQ(buf[2], 0x08);  // epoch little-endian
   EXPECT_EQ(buf[9], 0x01);
-  EXPECT_EQ(std::string(buf.end() - 4, buf.end()), "LNS1");
-  // The MAC is keyed BLAKE2b-256 of "CH" 0x00 "ab" epoch; checked with: python3 -c "import hashlib;
-  // print(hashlib.blake2b(b'CH\x00ab'+bytes([8,7,6,5,4,3,2,1]),key=bytes(range(32)),digest_size=32).hexdigest())"
-  Mac want = key.tag({{"CH", 2}, {"\0", 1}, {"ab", 2}, {buf.data() + 2, 8}});
-  EXPECT_TRUE(std::equal(want.begin(), want.end(), buf.begin() + 10));
+  EXPECT_EQ(std::string(buf.end() - 4, buf.end()), "LNS2");
+  // [epoch 8][nonce 24][mac 16]: the MAC is the key's tag (mac.h) of "CH" 0x00 "ab" epoch under
+  // the nonce that follows the epoch.
+  const uint8_t* nonce = buf.data() + 2 + 8;
+  Mac want = key.tag(nonce, {{"CH", 2}, {"\0", 1}, {"ab", 2}, {buf.data() + 2, 8}});
+  EXPECT_TRUE(std::equal(want.begin(), want.end(), buf.begin() + 2 + 8 + kNonceBytes));
+  std::vector<uint8_t> again = {'a', 'b'};
+  seal_envelope("CH", again, 0x0102030405060708ull, &key);
+  EXPECT_FALSE(std::equal(again.begin() + 10, again.begin() + 10 + kNonceBytes, nonce));  // a fresh nonce each time
   auto ok = open_envelope("CH", buf.data(), buf.size(), &key);
   EXPECT_EQ(ok.verdict, EnvelopeVerdict::kOk);
   EXPECT_EQ(ok.body_size, 2u);
@@ -152,7 +156,7 @@ TEST(Envelope, TrailerLayoutAndMacCoverage) {
   EXPECT_EQ(open_envelope("CH", buf.data(), kTrailerBytes - 1, &key).verdict, EnvelopeVerdict::kMalformed);
   std::vector<uint8_t> plain = {'a', 'b'};
   seal_envelope("CH", plain, 7, nullptr);
-  EXPECT_EQ(std::string(plain.end() - 4, plain.end()), "LNU1");
+  EXPECT_EQ(std::string(plain.end() - 4, plain.end()), "LNU2");
   EXPECT_EQ(open_envelope("CH", plain.data(), plain.size(), &key).verdict, EnvelopeVerdict::kUnsigned);
   EXPECT_EQ(open_envelope("CH", plain.data(), plain.size(), nullptr).verdict, EnvelopeVerdict::kOk);
   EXPECT_EQ(open_envelope("CH", buf.data(), buf.size(), nullptr).verdict, EnvelopeVerdict::kOk);  // keyless: no check

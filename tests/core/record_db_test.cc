@@ -61,6 +61,34 @@ TEST(RecordDb, RolledBackTransactionLeavesNothing) {
   EXPECT_EQ(db.count(), 0);
 }
 
+TEST(BlobReader, ReadsRowsByIdAndSaysWhichAreMissing) {
+  std::string path = fresh("blob.db");
+  Db db(path);
+  db.exec("CREATE TABLE t(id INTEGER PRIMARY KEY, b BLOB, n INTEGER)");
+  Stmt put = db.prepare("INSERT INTO t(id, b, n) VALUES(?, ?, 0)");
+  const std::vector<uint8_t> one = {1, 2, 3}, two(30000, 7);  // two spans pages (overflow)
+  put.bind(1, int64_t(1)).bind_blob(2, one.data(), one.size()).run();
+  put.bind(1, int64_t(5)).bind_blob(2, two.data(), two.size()).run();
+  db.exec("INSERT INTO t(id, b, n) VALUES(6, 42, 0)");  // not a blob
+  ReadTransaction snap(db);
+  BlobReader r(db, "t", "b");
+  std::vector<uint8_t> got(3);
+  ASSERT_EQ(r.seek(1), 3);
+  r.read(got.data(), 3);
+  EXPECT_EQ(got, one);
+  EXPECT_EQ(r.seek(2), -1);  // no such row: the handle is closed, the next seek opens a new one
+  EXPECT_EQ(r.seek(6), -1);  // an integer, not a blob
+  ASSERT_EQ(r.seek(5), 30000);
+  got.assign(30000, 0);
+  r.read(got.data(), got.size());
+  EXPECT_EQ(got, two);
+  EXPECT_THROW(r.read(got.data(), 30001), StorageError);  // past the blob
+  ASSERT_EQ(r.seek(1), 3);  // back to an earlier row
+  got.assign(3, 0);
+  r.read(got.data(), 3);
+  EXPECT_EQ(got, one);
+}
+
 TEST(RecordDb, RefusesNewerSchema) {
   std::string path = fresh("newer.db");
   { RecordDb db(path); db.db().exec("UPDATE schema_versions SET version=99 WHERE component='records'"); }
