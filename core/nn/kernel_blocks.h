@@ -50,8 +50,10 @@ template <int NP, class F>
 void for_dx_blocks(const ConvGeom& g, F&& f) {
   constexpr int N3 = NP > 3 ? 3 : 1;
   const int s = g.stride, k = g.k;
-  std::vector<int> tap(size_t(k) * k);
-  std::vector<std::ptrdiff_t> opix(size_t(k) * k);
+  thread_local std::vector<int> tap;  // per thread, allocated once: this runs once per sample
+  thread_local std::vector<std::ptrdiff_t> opix;
+  tap.resize(size_t(k) * k);
+  opix.resize(size_t(k) * k);
   for (int iy = 0; iy < g.H; ++iy)
     for (int px = 0; px < std::min(s, g.W); ++px) {
       const int M = (g.W - px + s - 1) / s;

@@ -43,7 +43,8 @@ class Pool {
     // each worker starts from the current generation, so a run() issued before it is scheduled
     // is still seen as new
     const uint64_t start = gen_.load();
-    for (int i = 1; i < n; ++i) workers_.emplace_back([this, i, start] { loop(i, start); });
+    next_.store(n, std::memory_order_relaxed);  // nothing to claim until the first run()
+    for (int i = 1; i < n; ++i) workers_.emplace_back([this, start] { loop(start); });
   }
 
   void run(const std::function<void(int)>& task) {
@@ -54,7 +55,8 @@ class Pool {
       return;
     }
     task_ = &task;
-    pending_.store(n_ - 1, std::memory_order_relaxed);
+    done_.store(0, std::memory_order_relaxed);
+    next_.store(1, std::memory_order_release);  // task 0 is the caller's
     {
       std::lock_guard<std::mutex> l(mu_);
       gen_.fetch_add(1, std::memory_order_release);
@@ -62,17 +64,25 @@ class Pool {
     cv_.notify_all();
     in_task_ = true;
     task(0);
+    // Tasks no worker has claimed yet (a worker still asleep, or preempted by another process on
+    // a busy machine) run here instead of being waited for. A task's index, not the thread that
+    // runs it, picks its slice and scratch, so the results are the same bits either way.
+    for (int i; (i = next_.fetch_add(1, std::memory_order_acq_rel)) < n_;) {
+      task(i);
+      done_.fetch_add(1, std::memory_order_acq_rel);
+    }
     in_task_ = false;
-    for (int s = 0; s < kSpins && pending_.load(std::memory_order_acquire) != 0; ++s) LANE_NN_PAUSE();
-    if (pending_.load(std::memory_order_acquire) != 0) {
+    const int others = n_ - 1;
+    for (int s = 0; s < kSpins && done_.load(std::memory_order_acquire) != others; ++s) LANE_NN_PAUSE();
+    if (done_.load(std::memory_order_acquire) != others) {
       std::unique_lock<std::mutex> l(mu_);
-      done_cv_.wait(l, [&] { return pending_.load(std::memory_order_acquire) == 0; });
+      done_cv_.wait(l, [&] { return done_.load(std::memory_order_acquire) == others; });
     }
     task_ = nullptr;
   }
 
  private:
-  void loop(int index, uint64_t seen) {
+  void loop(uint64_t seen) {
     in_task_ = true;  // a kernel running on a worker never fans out again
     for (;;) {
       for (int s = 0; s < kSpins && gen_.load(std::memory_order_acquire) == seen; ++s) LANE_NN_PAUSE();
@@ -82,10 +92,14 @@ class Pool {
       }
       seen = gen_.load(std::memory_order_acquire);
       if (stop_) return;
-      (*task_)(index);
-      if (pending_.fetch_sub(1, std::memory_order_acq_rel) == 1) {
-        std::lock_guard<std::mutex> l(mu_);
-        done_cv_.notify_one();
+      // Claim tasks until none is left; a claim made after the caller has taken them all (this
+      // worker woke late) gets an index >= n_ and runs nothing.
+      for (int i; (i = next_.fetch_add(1, std::memory_order_acq_rel)) < n_;) {
+        (*task_)(i);
+        if (done_.fetch_add(1, std::memory_order_acq_rel) + 1 == n_ - 1) {
+          std::lock_guard<std::mutex> l(mu_);
+          done_cv_.notify_one();
+        }
       }
     }
   }
@@ -95,7 +109,8 @@ class Pool {
   std::mutex mu_, run_mu_;
   std::condition_variable cv_, done_cv_;
   std::atomic<uint64_t> gen_{0};
-  std::atomic<int> pending_{0};
+  std::atomic<int> next_{0};  // the next task index to claim in the current run()
+  std::atomic<int> done_{0};  // tasks 1..n_-1 finished in the current run()
   const std::function<void(int)>* task_ = nullptr;
   std::atomic<bool> stop_{false};
   static thread_local bool in_task_;

@@ -151,6 +151,43 @@ TEST(LayerNorm, FusedReluEqualsLayerNormThenRelu) {
   }
 }
 
+// The float 32-channel path (16 columns at a time with AVX-512, the rest one by one) against the
+// double layer on the same numbers: 37 columns = two blocks of 16 and 5 left over; with and
+// without the fused ReLU, with and without dx.
+TEST(LayerNorm, Float32ChannelBlocksMatchDouble) {
+  std::mt19937 rng(9);
+  for (bool relu : {false, true}) {
+    const int C = 32, size = C, B = 37;
+    LayerNorm<float> f(size, C, 1e-5f, "ln", relu);
+    LayerNorm<double> d(size, C, 1e-5, "ln", relu);
+    d.gamma().value = random_mat(C, 1, rng);
+    d.beta().value = random_mat(C, 1, rng);
+    f.gamma().value = d.gamma().value.cast<float>();
+    f.beta().value = d.beta().value.cast<float>();
+    Matd x = random_mat(size, B, rng) * 3.0;
+    x.col(4).array() += 100.0;  // a large mean: the variance is taken about it, not about zero
+    const Matd dy = random_mat(size, B, rng);
+    Matf yf, dxf;
+    Matd yd, dxd;
+    Cache<float> cf;
+    Cache<double> cd;
+    const Matf xf = x.cast<float>(), dyf = dy.cast<float>();
+    f.forward(cmap(xf), yf, cf);
+    d.forward(cmap(x), yd, cd);
+    EXPECT_LT((yf.cast<double>() - yd).cwiseAbs().maxCoeff(), 2e-5) << relu;
+    zero_grad(f.params());
+    zero_grad(d.params());
+    f.backward(cmap(xf), yf, dyf, &dxf, cf);
+    d.backward(cmap(x), yd, dy, &dxd, cd);
+    EXPECT_LT((dxf.cast<double>() - dxd).cwiseAbs().maxCoeff(), 2e-5 * (1 + dxd.cwiseAbs().maxCoeff())) << relu;
+    EXPECT_LT((f.gamma().grad.cast<double>() - d.gamma().grad).cwiseAbs().maxCoeff(), 1e-4) << relu;
+    EXPECT_LT((f.beta().grad.cast<double>() - d.beta().grad).cwiseAbs().maxCoeff(), 1e-4) << relu;
+    Matf g_before = f.gamma().grad;
+    f.backward(cmap(xf), yf, dyf, nullptr, cf);  // parameters only: the same sums added again
+    EXPECT_LT((f.gamma().grad - 2 * g_before).cwiseAbs().maxCoeff(), 1e-4) << relu;
+  }
+}
+
 // Direct convolution in HWC, for comparison with im2col + GEMM.
 Matd naive_conv(const Matd& x, ImageShape in, const Matd& w, const Matd& b, int k, int stride, int pad,
                 ImageShape out) {
