@@ -1,5 +1,7 @@
 // Coarse data parallelism for the numeric kernels: a range is cut into one contiguous chunk per
-// thread and each chunk runs a single-threaded Eigen kernel on a small persistent pool.
+// thread and each chunk runs a single-threaded Eigen kernel on a small persistent pool. Chunk i
+// is a task that whichever thread comes first runs (the caller takes those no worker has claimed
+// yet), so its index, not the thread, picks its slice and scratch: the same bits either way.
 // Why not Eigen's OpenMP GEMM: measured here on a loaded 2-core machine it ran 4-9x SLOWER with 2
 // threads than with 1 (OpenMP busy-waits at every block); the pool spins only briefly, then sleeps.
 // The pool is process-wide; a call made while another thread holds it runs serially on the caller
@@ -16,11 +18,13 @@ namespace lane::nn {
 // Threads used by parallel_chunks (1 = serial). set_num_threads (optim.h) sets it.
 int nn_threads();
 void set_pool_threads(int n);
-// Runs task(i) for i in [0, nn_threads()) on the pool (i = 0 on the caller) and waits for all.
+// Runs task(i) once for each i in [0, nn_threads()) on the pool (i = 0 on the caller; others on
+// a worker, or on the caller when no worker has claimed them yet) and waits for all.
 void run_on_pool(const std::function<void(int)>& task);
 
-// Runs f(thread_index, begin, end) on [0, n) cut into at most nn_threads() chunks (each at least
-// min_chunk long), serially as f(0, 0, n) when that leaves one chunk.
+// Runs f(chunk, begin, end) on [0, n) cut into at most nn_threads() chunks, each at least
+// min_chunk long (chunk < nn_threads(): the index of its scratch and partial sums), serially as
+// f(0, 0, n) when that leaves one chunk.
 template <class F>
 void parallel_chunks(Eigen::Index n, Eigen::Index min_chunk, F&& f) {
   const int t = int(std::min<Eigen::Index>(nn_threads(), n / std::max<Eigen::Index>(1, min_chunk)));
