@@ -21,7 +21,7 @@ learner:
   critic_layernorm: true  # LayerNorm in the critics (RLPD): LaNE 80% at 4,709 vs 5,358 steps (RESULTS.md)
   publish_every: 50
   checkpoint_every: 250
-  # bf16: true            # bfloat16 conv kernels (AVX-512 BF16 hosts): the lift run 1.10x faster; within noise of fp32 on 3 seeds (docs/RESULTS.md, lift_lane_bf16)
+  # bf16: true            # bfloat16 conv kernels (AVX-512 BF16 hosts): a lift run 1.14x faster; train success 0.60 vs 0.67 on 5 seeds, p = 0.11 (docs/RESULTS.md, lift_lane_bf16)
 embedder:
   embed_every: 300        # the authors' code; the paper says every 5,000 env steps (DECISIONS)
   embed_iters: 1000
