@@ -344,19 +344,22 @@ void LayerNorm<T>::init(std::mt19937&) {
 
 namespace {
 
-// Columns [j0, j1) of a (C, N) LayerNorm. CC is C when it is a compile-time constant (the conv
-// encoders' 32 channels: Eigen then unrolls and vectorizes each column), else Eigen::Dynamic.
+// n columns of a (C, N) LayerNorm (every pointer at the first of them). CC is C when it is a
+// compile-time constant (the conv encoders' 32 channels: Eigen then unrolls and vectorizes each
+// column), else Eigen::Dynamic.
 template <class T, int CC, bool RELU>
-void layernorm_forward_cols(const T* x, T* xhat, T* rstd, T* y, const T* gamma, const T* beta, Eigen::Index C,
-                            T eps, Eigen::Index j0, Eigen::Index j1) {
+void layernorm_forward_cols(const T* x, T* mu, T* rstd, T* y, const T* gamma, const T* beta, Eigen::Index C, T eps,
+                            Eigen::Index n) {
   using Vec = Eigen::Matrix<T, CC, 1>;
   const Eigen::Map<const Vec> g(gamma, C), bt(beta, C);
-  for (Eigen::Index j = j0; j < j1; ++j) {
+  Vec hj(C);
+  for (Eigen::Index j = 0; j < n; ++j) {
     const Eigen::Map<const Vec> xj(x + j * C, C);
-    Eigen::Map<Vec> hj(xhat + j * C, C), yj(y + j * C, C);
+    Eigen::Map<Vec> yj(y + j * C, C);
     const T mean = xj.sum() / T(C);
     hj = xj.array() - mean;
     const T r = T(1) / std::sqrt(hj.squaredNorm() / T(C) + eps);
+    mu[j] = mean;
     rstd[j] = r;
     hj *= r;
     if constexpr (RELU)
@@ -367,22 +370,25 @@ void layernorm_forward_cols(const T* x, T* xhat, T* rstd, T* y, const T* gamma, 
 }
 
 // dx = rstd * (dxhat - mean(dxhat) - xhat * mean(dxhat * xhat)), dxhat = gamma * dy; adds the
-// columns' dL/dgamma and dL/dbeta into dg, dbeta (the caller's per-thread partial sums). RELU:
-// dy first passes the ReLU's gradient (zero where the output y is 0).
+// columns' dL/dgamma and dL/dbeta into dg, dbeta (the caller's per-thread partial sums). xhat is
+// recomputed from x with the forward pass's operations, (x - mean) * rstd, so it has the forward
+// pass's bits without a stored copy. RELU: dy first passes the ReLU's gradient (zero where the
+// output y is 0).
 template <class T, int CC, bool RELU>
-void layernorm_backward_cols(const T* dy_in, const T* y, const T* xhat, const T* rstd, const T* gamma, T* dx, T* dg,
-                             T* dbeta, Eigen::Index C, Eigen::Index j0, Eigen::Index j1) {
+void layernorm_backward_cols(const T* dy_in, const T* x, const T* y, const T* mu, const T* rstd, const T* gamma,
+                             T* dx, T* dg, T* dbeta, Eigen::Index C, Eigen::Index n) {
   using Vec = Eigen::Matrix<T, CC, 1>;
   const Eigen::Map<const Vec> g(gamma, C);
   Eigen::Map<Vec> dgv(dg, C), dbv(dbeta, C);
-  Vec dxh(C), dyr(C);
-  for (Eigen::Index j = j0; j < j1; ++j) {
+  Vec dxh(C), dyr(C), hj(C);
+  for (Eigen::Index j = 0; j < n; ++j) {
     if constexpr (RELU)
       dyr = (Eigen::Map<const Vec>(y + j * C, C).array() > T(0)).select(Eigen::Map<const Vec>(dy_in + j * C, C), T(0));
     else
       dyr = Eigen::Map<const Vec>(dy_in + j * C, C);
     const auto& dyj = dyr;
-    const Eigen::Map<const Vec> hj(xhat + j * C, C);
+    hj = Eigen::Map<const Vec>(x + j * C, C).array() - mu[j];
+    hj *= rstd[j];
     dgv += dyj.cwiseProduct(hj);
     dbv += dyj;
     if (!dx) continue;
@@ -407,44 +413,171 @@ void with_layernorm_kind(Eigen::Index C, bool relu, F&& f) {
 }  // namespace
 
 template <class T>
-void LayerNorm<T>::forward(CMap<T> x, Mat<T>& y, Cache<T>& c) const {
+void LayerNorm<T>::prepare(CMap<T> x, Mat<T>& y, Cache<T>& c) const {
   check_input("layernorm", x.rows(), size_);
-  const Eigen::Index C = channels_, N = x.size() / C;
-  Mat<T>& xhat = c.m0;  // (C, N) normalized input
-  Mat<T>& rstd = c.m1;  // (1, N) 1/sqrt(var + eps)
-  xhat.resize(C, N);
-  rstd.resize(1, N);
+  const Eigen::Index N = x.size() / channels_;
+  c.m0.resize(1, N);  // mean of each group
+  c.m1.resize(1, N);  // 1/sqrt(var + eps)
   y.resize(x.rows(), x.cols());
-  const T *g = gamma_.value.data(), *bt = beta_.value.data();
-  with_layernorm_kind(C, relu_, [&](auto cc, auto relu) {
-    parallel_chunks(N, 1 + kMinWork / (4 * C), [&](int, Eigen::Index j0, Eigen::Index j1) {
-      layernorm_forward_cols<T, decltype(cc)::value, decltype(relu)::value>(x.data(), xhat.data(), rstd.data(),
-                                                                            y.data(), g, bt, C, eps_, j0, j1);
-    });
+}
+
+template <class T>
+void LayerNorm<T>::forward_groups(const T* x, T* y, Cache<T>& c, Eigen::Index j0, Eigen::Index j1) const {
+  with_layernorm_kind(channels_, relu_, [&](auto cc, auto relu) {
+    layernorm_forward_cols<T, decltype(cc)::value, decltype(relu)::value>(
+        x, c.m0.data() + j0, c.m1.data() + j0, y, gamma_.value.data(), beta_.value.data(), channels_, eps_, j1 - j0);
   });
 }
 
 template <class T>
-void LayerNorm<T>::backward(CMap<T>, const Mat<T>& y, const Mat<T>& dy, Mat<T>* dx, Cache<T>& c) {
+void LayerNorm<T>::forward(CMap<T> x, Mat<T>& y, Cache<T>& c) const {
+  prepare(x, y, c);
+  const Eigen::Index C = channels_;
+  parallel_chunks(x.size() / C, 1 + kMinWork / (4 * C), [&](int, Eigen::Index j0, Eigen::Index j1) {
+    forward_groups(x.data() + j0 * C, y.data() + j0 * C, c, j0, j1);
+  });
+}
+
+template <class T>
+void LayerNorm<T>::backward_groups(const T* x, const T* y, const T* dy, T* dx, T* dgamma, T* dbeta,
+                                   const Cache<T>& c, Eigen::Index j0, Eigen::Index j1) const {
+  with_layernorm_kind(channels_, relu_, [&](auto cc, auto relu) {
+    layernorm_backward_cols<T, decltype(cc)::value, decltype(relu)::value>(
+        dy, x, y, c.m0.data() + j0, c.m1.data() + j0, gamma_.value.data(), dx, dgamma, dbeta, channels_, j1 - j0);
+  });
+}
+
+template <class T>
+void LayerNorm<T>::backward(CMap<T> x, const Mat<T>& y, const Mat<T>& dy, Mat<T>* dx, Cache<T>& c) {
   const Eigen::Index C = channels_, N = dy.size() / C;
-  const Mat<T>& xhat = c.m0;
-  const Mat<T>& rstd = c.m1;
   if (dx) dx->resize(dy.rows(), dy.cols());
   const int nt = nn_threads();
   c.parts.resize(2 * size_t(nt));
   for (auto& p : c.parts) p.setZero(C, 1);
-  with_layernorm_kind(C, relu_, [&](auto cc, auto relu) {
-    parallel_chunks(N, 1 + kMinWork / (4 * C), [&](int t, Eigen::Index j0, Eigen::Index j1) {
-      layernorm_backward_cols<T, decltype(cc)::value, decltype(relu)::value>(
-          dy.data(), y.data(), xhat.data(), rstd.data(), gamma_.value.data(), dx ? dx->data() : nullptr,
-          c.parts[size_t(t)].data(), c.parts[size_t(nt + t)].data(), C, j0, j1);
-    });
+  parallel_chunks(N, 1 + kMinWork / (4 * C), [&](int t, Eigen::Index j0, Eigen::Index j1) {
+    backward_groups(x.data() + j0 * C, y.data() + j0 * C, dy.data() + j0 * C, dx ? dx->data() + j0 * C : nullptr,
+                    c.parts[size_t(t)].data(), c.parts[size_t(nt + t)].data(), c, j0, j1);
   });
   for (int t = 0; t < nt; ++t) {
     gamma_.grad.col(0) += c.parts[size_t(t)];
     beta_.grad.col(0) += c.parts[size_t(nt + t)];
   }
 }
+
+// ---------------------------------------------------------------- Conv2d + LayerNorm
+namespace {
+
+// Samples per group of the fused pair: about 256 KB of conv output, so that a group's output
+// (and its input) stay in the core's cache between the two layers' kernels.
+Eigen::Index fused_group(Eigen::Index out_size) {
+  return std::max<Eigen::Index>(1, (Eigen::Index(256) << 10) / (out_size * Eigen::Index(sizeof(float))));
+}
+
+// Whether a conv of geometry g (padding pad) and a LayerNorm (channels, size) make a fusable pair.
+bool conv_layernorm_pair(const kernels::ConvGeom& g, int pad, Eigen::Index ln_channels, Eigen::Index ln_size,
+                         bool want_dx) {
+  return kernels::conv_direct_supported(g, pad) && (!want_dx || kernels::conv_direct_input_supported(g)) &&
+         ln_channels == g.Co && ln_size == g.out_size();
+}
+
+}  // namespace
+
+template <class T>
+bool forward_conv_layernorm(const Layer<T>& conv_layer, const Layer<T>& ln_layer, CMap<T> x, Mat<T>& y_conv,
+                            Cache<T>&, Mat<T>& y_ln, Cache<T>& c_ln) {
+  if constexpr (!std::is_same_v<T, float>) {
+    return false;
+  } else {
+  const auto* conv = dynamic_cast<const Conv2d<T>*>(&conv_layer);
+  const auto* ln = dynamic_cast<const LayerNorm<T>*>(&ln_layer);
+  if (!conv || !ln) return false;
+  const kernels::ConvGeom g = conv_geom(conv->in_, conv->out_, conv->k_, conv->stride_);
+  if (!conv_layernorm_pair(g, conv->pad_, ln->channels_, ln->size_, false)) return false;
+  check_input("conv2d", x.rows(), conv->in_size());
+  const Eigen::Index B = x.cols(), P = Eigen::Index(g.Ho) * g.Wo, in = g.in_size(), out = g.out_size();
+  y_conv.resize(out, B);
+  ln->prepare(cmap(y_conv), y_ln, c_ln);
+  const Eigen::Index G = fused_group(out);
+  parallel_chunks(B, 1 + kMinWork / (P * conv->w_.value.cols() * g.Co), [&](int, Eigen::Index b, Eigen::Index e) {
+    for (Eigen::Index s0 = b; s0 < e; s0 += G) {
+      const Eigen::Index s1 = std::min(e, s0 + G);
+      kernels::conv_forward_direct(g, x.data() + s0 * in, conv->w_.value.data(), conv->b_.value.data(),
+                                   y_conv.data() + s0 * out, 0, s1 - s0);
+      ln->forward_groups(y_conv.data() + s0 * out, y_ln.data() + s0 * out, c_ln, s0 * P, s1 * P);
+    }
+  });
+  return true;
+  }
+}
+
+template <class T>
+bool backward_conv_layernorm(Layer<T>& conv_layer, Layer<T>& ln_layer, CMap<T> x, const Mat<T>& y_conv,
+                             const Mat<T>& y_ln, const Mat<T>& dy, Mat<T>* dx, Cache<T>& c_conv, Cache<T>& c_ln) {
+  if constexpr (!std::is_same_v<T, float>) {
+    return false;
+  } else {
+  auto* conv = dynamic_cast<Conv2d<T>*>(&conv_layer);
+  auto* ln = dynamic_cast<LayerNorm<T>*>(&ln_layer);
+  if (!conv || !ln) return false;
+  const kernels::ConvGeom g = conv_geom(conv->in_, conv->out_, conv->k_, conv->stride_);
+  if (!conv_layernorm_pair(g, conv->pad_, ln->channels_, ln->size_, dx != nullptr)) return false;
+  const Eigen::Index B = dy.cols(), P = Eigen::Index(g.Ho) * g.Wo, N = B * P, in = g.in_size(), out = g.out_size();
+  const Eigen::Index Co = g.Co, K = conv->w_.value.cols();
+  // The fused pass cuts the batch into the conv's sample chunks; LayerNorm::backward cuts the N
+  // pixels into its own. Their gamma/beta partial sums are the same bits only when the cuts
+  // coincide (a batch the threads divide, e.g. 128 on 2).
+  const Eigen::Index min_conv = 1 + kMinWork / (P * K * Co), min_ln = 1 + kMinWork / (4 * Co);
+  const int t_conv = chunk_count(B, min_conv), t_ln = chunk_count(N, min_ln);
+  if (t_conv != t_ln) return false;
+  for (int i = 1; i < t_conv; ++i)
+    if ((B * i / t_conv) * P != N * i / t_conv) return false;
+  const int nt = nn_threads();
+  c_conv.parts.resize(4 * size_t(nt));
+  c_ln.parts.resize(2 * size_t(nt));
+  for (int i = 0; i < nt; ++i) {
+    c_conv.parts[nt + i].setZero(Co, K);
+    c_conv.parts[2 * nt + i].setZero(Co, 1);
+    c_ln.parts[size_t(i)].setZero(Co, 1);
+    c_ln.parts[size_t(nt + i)].setZero(Co, 1);
+  }
+  if (dx) {
+    dx->resize(in, B);
+    c_conv.m0.resize(K * Co, 1);
+    kernels::conv_transpose_weights(g, conv->w_.value.data(), c_conv.m0.data());
+  }
+  const Eigen::Index G = fused_group(out);
+  parallel_chunks(B, min_conv, [&](int t, Eigen::Index b, Eigen::Index e) {
+    Mat<T>& d_conv = c_conv.parts[3 * nt + t];  // dL/d(conv output) of one group
+    d_conv.resize(out, G);
+    for (Eigen::Index s0 = b; s0 < e; s0 += G) {
+      const Eigen::Index s1 = std::min(e, s0 + G), n = s1 - s0;
+      ln->backward_groups(y_conv.data() + s0 * out, y_ln.data() + s0 * out, dy.data() + s0 * out, d_conv.data(),
+                          c_ln.parts[size_t(t)].data(), c_ln.parts[size_t(nt + t)].data(), c_ln, s0 * P, s1 * P);
+      kernels::conv_backward_weights_direct(g, x.data() + s0 * in, d_conv.data(), c_conv.parts[nt + t].data(),
+                                            c_conv.parts[2 * nt + t].data(), 0, n);
+      if (dx) kernels::conv_backward_input_direct(g, d_conv.data(), c_conv.m0.data(), dx->data() + s0 * in, 0, n);
+    }
+  });
+  for (int i = 0; i < nt; ++i) {
+    ln->gamma_.grad.col(0) += c_ln.parts[size_t(i)];
+    ln->beta_.grad.col(0) += c_ln.parts[size_t(nt + i)];
+    conv->w_.grad += c_conv.parts[nt + i];
+    conv->b_.grad += c_conv.parts[2 * nt + i];
+  }
+  return true;
+  }
+}
+
+template bool forward_conv_layernorm<float>(const Layer<float>&, const Layer<float>&, CMap<float>, Mat<float>&,
+                                            Cache<float>&, Mat<float>&, Cache<float>&);
+template bool forward_conv_layernorm<double>(const Layer<double>&, const Layer<double>&, CMap<double>, Mat<double>&,
+                                             Cache<double>&, Mat<double>&, Cache<double>&);
+template bool backward_conv_layernorm<float>(Layer<float>&, Layer<float>&, CMap<float>, const Mat<float>&,
+                                             const Mat<float>&, const Mat<float>&, Mat<float>*, Cache<float>&,
+                                             Cache<float>&);
+template bool backward_conv_layernorm<double>(Layer<double>&, Layer<double>&, CMap<double>, const Mat<double>&,
+                                              const Mat<double>&, const Mat<double>&, Mat<double>*, Cache<double>&,
+                                              Cache<double>&);
 
 // ---------------------------------------------------------------- Activation
 template <class T>

@@ -71,6 +71,23 @@ struct ImageShape {
 
 enum class Padding { kValid, kSame };  // kSame: pad (k-1)/2 on each side (odd k)
 
+// A Conv2d followed by a LayerNorm over each output pixel's channels (the policy encoder's
+// ReLU(LayerNorm(conv)), paper 7.10), run as one pass over groups of samples: the LayerNorm
+// reads each group's conv output, and in backward the conv reads the LayerNorm's input gradient,
+// while it is still in cache, instead of the batch's whole tensor (15.7 MB at lift's first layer)
+// going to memory and back between the two layers. Outputs, caches and gradients are those of
+// the two layers run one after the other, to the bit (tests/nn/test_layers.cc); the LayerNorm's
+// input gradient is not kept (backward_conv_layernorm writes only dx). They return false, doing
+// nothing, when the pair does not qualify: not float, no direct conv kernel for the geometry,
+// other channels, or (backward) a batch whose cut into threads would sum gamma's and beta's
+// gradients over other pixel ranges than LayerNorm::backward does. Sequential calls them.
+template <class T>
+bool forward_conv_layernorm(const Layer<T>& conv, const Layer<T>& ln, CMap<T> x, Mat<T>& y_conv, Cache<T>& c_conv,
+                            Mat<T>& y_ln, Cache<T>& c_ln);
+template <class T>
+bool backward_conv_layernorm(Layer<T>& conv, Layer<T>& ln, CMap<T> x, const Mat<T>& y_conv, const Mat<T>& y_ln,
+                             const Mat<T>& dy, Mat<T>* dx, Cache<T>& c_conv, Cache<T>& c_ln);
+
 // 2-D convolution (cross-correlation, as PyTorch) via im2col + GEMM.
 // W: (out_channels, k*k*in_channels) with column index (ky*k + kx)*in_channels + c; b: (out, 1).
 template <class T>
@@ -95,6 +112,11 @@ class Conv2d : public Layer<T> {
  private:
   // samples [b0, b1) only: col holds their patches from column 0; dx is sized for the batch
   void im2col(CMap<T> x, Mat<T>& col, Eigen::Index b0, Eigen::Index b1) const;
+  template <class U>
+  friend bool forward_conv_layernorm(const Layer<U>&, const Layer<U>&, CMap<U>, Mat<U>&, Cache<U>&, Mat<U>&, Cache<U>&);
+  template <class U>
+  friend bool backward_conv_layernorm(Layer<U>&, Layer<U>&, CMap<U>, const Mat<U>&, const Mat<U>&, const Mat<U>&,
+                                      Mat<U>*, Cache<U>&, Cache<U>&);
   void col2im(const Mat<T>& col, Mat<T>& dx, Eigen::Index b0, Eigen::Index b1) const;
   ImageShape in_, out_;
   int k_, stride_, pad_;
@@ -124,6 +146,18 @@ class LayerNorm : public Layer<T> {
   Param<T>& beta() { return beta_; }
 
  private:
+  // Sizes y and the cache (the mean and 1/sqrt(var + eps) of each group) for input x.
+  void prepare(CMap<T> x, Mat<T>& y, Cache<T>& c) const;
+  // Groups [j0, j1) of the forward / backward pass; x, y, dy and dx point at group j0, the
+  // cache holds every group. backward_groups adds dL/dgamma, dL/dbeta into dgamma, dbeta.
+  void forward_groups(const T* x, T* y, Cache<T>& c, Eigen::Index j0, Eigen::Index j1) const;
+  void backward_groups(const T* x, const T* y, const T* dy, T* dx, T* dgamma, T* dbeta, const Cache<T>& c,
+                       Eigen::Index j0, Eigen::Index j1) const;
+  template <class U>
+  friend bool forward_conv_layernorm(const Layer<U>&, const Layer<U>&, CMap<U>, Mat<U>&, Cache<U>&, Mat<U>&, Cache<U>&);
+  template <class U>
+  friend bool backward_conv_layernorm(Layer<U>&, Layer<U>&, CMap<U>, const Mat<U>&, const Mat<U>&, const Mat<U>&,
+                                      Mat<U>*, Cache<U>&, Cache<U>&);
   Eigen::Index size_, channels_;
   T eps_;
   bool relu_;

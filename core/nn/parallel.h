@@ -22,12 +22,17 @@ void set_pool_threads(int n);
 // a worker, or on the caller when no worker has claimed them yet) and waits for all.
 void run_on_pool(const std::function<void(int)>& task);
 
+// How many chunks parallel_chunks(n, min_chunk, f) cuts [0, n) into (1: it runs serially).
+inline int chunk_count(Eigen::Index n, Eigen::Index min_chunk) {
+  return int(std::max<Eigen::Index>(1, std::min<Eigen::Index>(nn_threads(), n / std::max<Eigen::Index>(1, min_chunk))));
+}
+
 // Runs f(chunk, begin, end) on [0, n) cut into at most nn_threads() chunks, each at least
 // min_chunk long (chunk < nn_threads(): the index of its scratch and partial sums), serially as
 // f(0, 0, n) when that leaves one chunk.
 template <class F>
 void parallel_chunks(Eigen::Index n, Eigen::Index min_chunk, F&& f) {
-  const int t = int(std::min<Eigen::Index>(nn_threads(), n / std::max<Eigen::Index>(1, min_chunk)));
+  const int t = chunk_count(n, min_chunk);
   if (t <= 1) {
     f(0, Eigen::Index(0), n);
     return;

@@ -31,6 +31,11 @@ const Mat<T>& Sequential<T>::forward(CMap<T> x, Workspace& ws, size_t first) con
   ws.first = first;
   for (size_t i = first; i < n; ++i) {
     CMap<T> xi = i == first ? x : cmap(ws.out[i - 1]);
+    if (i + 1 < n && forward_conv_layernorm(*layers_[i], *layers_[i + 1], xi, ws.out[i], ws.cache[i], ws.out[i + 1],
+                                            ws.cache[i + 1])) {
+      ++i;  // the pair ran as one pass (layers.h)
+      continue;
+    }
     layers_[i]->forward(xi, ws.out[i], ws.cache[i]);
   }
   return ws.out.back();
@@ -45,6 +50,17 @@ const Mat<T>* Sequential<T>::backward(const Mat<T>& dy, Workspace& ws, bool want
     throw ShapeError(name_ + ": output gradient shape differs from output");
   const Mat<T>* g = &dy;
   for (size_t i = n; i-- > first;) {
+    if (i > first) {  // layer i - 1 and i as one pass, when they are a conv + LayerNorm pair (layers.h)
+      const size_t j = i - 1;
+      CMap<T> xj = j == first ? CMap<T>(ws.in_data, ws.in_rows, ws.in_cols) : cmap(ws.out[j - 1]);
+      Mat<T>* dx = (j > first || want_dx) ? &ws.grad[j] : nullptr;
+      if (backward_conv_layernorm(*layers_[j], *layers_[i], xj, ws.out[j], ws.out[i], *g, dx, ws.cache[j],
+                                  ws.cache[i])) {
+        g = dx;
+        i = j;
+        continue;
+      }
+    }
     CMap<T> xi = i == first ? CMap<T>(ws.in_data, ws.in_rows, ws.in_cols) : cmap(ws.out[i - 1]);
     Mat<T>* dx = (i > first || want_dx) ? &ws.grad[i] : nullptr;
     layers_[i]->backward(xi, ws.out[i], *g, dx, ws.cache[i]);
