@@ -344,28 +344,54 @@ void LayerNorm<T>::init(std::mt19937&) {
 
 namespace {
 
+// x / C for the LayerNorm's means: x * (1 / C) when C is a power of two, which is the same
+// number (scaling by a power of two is exact, so both round the same quotient) without a
+// division on each pixel's dependency chain.
+template <class T>
+struct DivideByChannels {
+  explicit DivideByChannels(Eigen::Index c) : c(T(c)), inv(T(1) / T(c)), pow2((c & (c - 1)) == 0) {}
+  T operator()(T x) const { return pow2 ? x * inv : x / c; }
+  T c, inv;
+  bool pow2;
+};
+
 // n columns of a (C, N) LayerNorm (every pointer at the first of them). CC is C when it is a
 // compile-time constant (the conv encoders' 32 channels: Eigen then unrolls and vectorizes each
-// column), else Eigen::Dynamic.
+// column), else Eigen::Dynamic. Blocks of 16 columns: their means and squared deviations first,
+// then the 16 square roots and reciprocals as vector instructions (correctly rounded, as the
+// scalar ones: the same bits), then the outputs; a column at a time, the division and square
+// root chain of each column stalled the loop.
 template <class T, int CC, bool RELU>
 void layernorm_forward_cols(const T* x, T* mu, T* rstd, T* y, const T* gamma, const T* beta, Eigen::Index C, T eps,
                             Eigen::Index n) {
   using Vec = Eigen::Matrix<T, CC, 1>;
+  using Block = Eigen::Array<T, 16, 1>;
   const Eigen::Map<const Vec> g(gamma, C), bt(beta, C);
+  const DivideByChannels<T> per_channel(C);
   Vec hj(C);
-  for (Eigen::Index j = 0; j < n; ++j) {
-    const Eigen::Map<const Vec> xj(x + j * C, C);
-    Eigen::Map<Vec> yj(y + j * C, C);
-    const T mean = xj.sum() / T(C);
-    hj = xj.array() - mean;
-    const T r = T(1) / std::sqrt(hj.squaredNorm() / T(C) + eps);
-    mu[j] = mean;
-    rstd[j] = r;
-    hj *= r;
-    if constexpr (RELU)
-      yj = (hj.cwiseProduct(g) + bt).cwiseMax(T(0));
-    else
-      yj = hj.cwiseProduct(g) + bt;
+  Block ss = Block::Zero(), r;
+  for (Eigen::Index j0 = 0; j0 < n; j0 += 16) {
+    const Eigen::Index m = std::min<Eigen::Index>(16, n - j0);
+    for (Eigen::Index i = 0; i < m; ++i) {
+      const Eigen::Map<const Vec> xj(x + (j0 + i) * C, C);
+      const T mean = per_channel(xj.sum());
+      mu[j0 + i] = mean;
+      hj = xj.array() - mean;
+      ss[i] = per_channel(hj.squaredNorm());
+    }
+    r = T(1) / (ss + eps).sqrt();
+    for (Eigen::Index i = 0; i < m; ++i) {
+      const Eigen::Index j = j0 + i;
+      const Eigen::Map<const Vec> xj(x + j * C, C);
+      Eigen::Map<Vec> yj(y + j * C, C);
+      rstd[j] = r[i];
+      hj = xj.array() - mu[j];
+      hj *= r[i];
+      if constexpr (RELU)
+        yj = (hj.cwiseProduct(g) + bt).cwiseMax(T(0));
+      else
+        yj = hj.cwiseProduct(g) + bt;
+    }
   }
 }
 
@@ -380,6 +406,7 @@ void layernorm_backward_cols(const T* dy_in, const T* x, const T* y, const T* mu
   using Vec = Eigen::Matrix<T, CC, 1>;
   const Eigen::Map<const Vec> g(gamma, C);
   Eigen::Map<Vec> dgv(dg, C), dbv(dbeta, C);
+  const DivideByChannels<T> per_channel(C);
   Vec dxh(C), dyr(C), hj(C);
   for (Eigen::Index j = 0; j < n; ++j) {
     if constexpr (RELU)
@@ -393,7 +420,7 @@ void layernorm_backward_cols(const T* dy_in, const T* x, const T* y, const T* mu
     dbv += dyj;
     if (!dx) continue;
     dxh = dyj.cwiseProduct(g);
-    const T m1 = dxh.sum() / T(C), m2 = dxh.dot(hj) / T(C);
+    const T m1 = per_channel(dxh.sum()), m2 = per_channel(dxh.dot(hj));
     Eigen::Map<Vec>(dx + j * C, C) = rstd[j] * (dxh.array() - m1 - hj.array() * m2).matrix();
   }
 }
