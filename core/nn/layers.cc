@@ -515,25 +515,25 @@ bool forward_conv_layernorm(const Layer<T>& conv_layer, const Layer<T>& ln_layer
   if constexpr (!std::is_same_v<T, float>) {
     return false;
   } else {
-  const auto* conv = dynamic_cast<const Conv2d<T>*>(&conv_layer);
-  const auto* ln = dynamic_cast<const LayerNorm<T>*>(&ln_layer);
-  if (!conv || !ln) return false;
-  const kernels::ConvGeom g = conv_geom(conv->in_, conv->out_, conv->k_, conv->stride_);
-  if (!conv_layernorm_pair(g, conv->pad_, ln->channels_, ln->size_, false)) return false;
-  check_input("conv2d", x.rows(), conv->in_size());
-  const Eigen::Index B = x.cols(), P = Eigen::Index(g.Ho) * g.Wo, in = g.in_size(), out = g.out_size();
-  y_conv.resize(out, B);
-  ln->prepare(cmap(y_conv), y_ln, c_ln);
-  const Eigen::Index G = fused_group(out);
-  parallel_chunks(B, 1 + kMinWork / (P * conv->w_.value.cols() * g.Co), [&](int, Eigen::Index b, Eigen::Index e) {
-    for (Eigen::Index s0 = b; s0 < e; s0 += G) {
-      const Eigen::Index s1 = std::min(e, s0 + G);
-      kernels::conv_forward_direct(g, x.data() + s0 * in, conv->w_.value.data(), conv->b_.value.data(),
-                                   y_conv.data() + s0 * out, 0, s1 - s0);
-      ln->forward_groups(y_conv.data() + s0 * out, y_ln.data() + s0 * out, c_ln, s0 * P, s1 * P);
-    }
-  });
-  return true;
+    const auto* conv = dynamic_cast<const Conv2d<T>*>(&conv_layer);
+    const auto* ln = dynamic_cast<const LayerNorm<T>*>(&ln_layer);
+    if (!conv || !ln) return false;
+    const kernels::ConvGeom g = conv_geom(conv->in_, conv->out_, conv->k_, conv->stride_);
+    if (!conv_layernorm_pair(g, conv->pad_, ln->channels_, ln->size_, false)) return false;
+    check_input("conv2d", x.rows(), conv->in_size());
+    const Eigen::Index B = x.cols(), P = Eigen::Index(g.Ho) * g.Wo, in = g.in_size(), out = g.out_size();
+    y_conv.resize(out, B);
+    ln->prepare(cmap(y_conv), y_ln, c_ln);
+    const Eigen::Index G = fused_group(out);
+    parallel_chunks(B, 1 + kMinWork / (P * conv->w_.value.cols() * g.Co), [&](int, Eigen::Index b, Eigen::Index e) {
+      for (Eigen::Index s0 = b; s0 < e; s0 += G) {
+        const Eigen::Index s1 = std::min(e, s0 + G);
+        kernels::conv_forward_direct(g, x.data() + s0 * in, conv->w_.value.data(), conv->b_.value.data(),
+                                     y_conv.data() + s0 * out, 0, s1 - s0);
+        ln->forward_groups(y_conv.data() + s0 * out, y_ln.data() + s0 * out, c_ln, s0 * P, s1 * P);
+      }
+    });
+    return true;
   }
 }
 
@@ -543,55 +543,55 @@ bool backward_conv_layernorm(Layer<T>& conv_layer, Layer<T>& ln_layer, CMap<T> x
   if constexpr (!std::is_same_v<T, float>) {
     return false;
   } else {
-  auto* conv = dynamic_cast<Conv2d<T>*>(&conv_layer);
-  auto* ln = dynamic_cast<LayerNorm<T>*>(&ln_layer);
-  if (!conv || !ln) return false;
-  const kernels::ConvGeom g = conv_geom(conv->in_, conv->out_, conv->k_, conv->stride_);
-  if (!conv_layernorm_pair(g, conv->pad_, ln->channels_, ln->size_, dx != nullptr)) return false;
-  const Eigen::Index B = dy.cols(), P = Eigen::Index(g.Ho) * g.Wo, N = B * P, in = g.in_size(), out = g.out_size();
-  const Eigen::Index Co = g.Co, K = conv->w_.value.cols();
-  // The fused pass cuts the batch into the conv's sample chunks; LayerNorm::backward cuts the N
-  // pixels into its own. Their gamma/beta partial sums are the same bits only when the cuts
-  // coincide (a batch the threads divide, e.g. 128 on 2).
-  const Eigen::Index min_conv = 1 + kMinWork / (P * K * Co), min_ln = 1 + kMinWork / (4 * Co);
-  const int t_conv = chunk_count(B, min_conv), t_ln = chunk_count(N, min_ln);
-  if (t_conv != t_ln) return false;
-  for (int i = 1; i < t_conv; ++i)
-    if ((B * i / t_conv) * P != N * i / t_conv) return false;
-  const int nt = nn_threads();
-  c_conv.parts.resize(4 * size_t(nt));
-  c_ln.parts.resize(2 * size_t(nt));
-  for (int i = 0; i < nt; ++i) {
-    c_conv.parts[nt + i].setZero(Co, K);
-    c_conv.parts[2 * nt + i].setZero(Co, 1);
-    c_ln.parts[size_t(i)].setZero(Co, 1);
-    c_ln.parts[size_t(nt + i)].setZero(Co, 1);
-  }
-  if (dx) {
-    dx->resize(in, B);
-    c_conv.m0.resize(K * Co, 1);
-    kernels::conv_transpose_weights(g, conv->w_.value.data(), c_conv.m0.data());
-  }
-  const Eigen::Index G = fused_group(out);
-  parallel_chunks(B, min_conv, [&](int t, Eigen::Index b, Eigen::Index e) {
-    Mat<T>& d_conv = c_conv.parts[3 * nt + t];  // dL/d(conv output) of one group
-    d_conv.resize(out, G);
-    for (Eigen::Index s0 = b; s0 < e; s0 += G) {
-      const Eigen::Index s1 = std::min(e, s0 + G), n = s1 - s0;
-      ln->backward_groups(y_conv.data() + s0 * out, y_ln.data() + s0 * out, dy.data() + s0 * out, d_conv.data(),
-                          c_ln.parts[size_t(t)].data(), c_ln.parts[size_t(nt + t)].data(), c_ln, s0 * P, s1 * P);
-      kernels::conv_backward_weights_direct(g, x.data() + s0 * in, d_conv.data(), c_conv.parts[nt + t].data(),
-                                            c_conv.parts[2 * nt + t].data(), 0, n);
-      if (dx) kernels::conv_backward_input_direct(g, d_conv.data(), c_conv.m0.data(), dx->data() + s0 * in, 0, n);
+    auto* conv = dynamic_cast<Conv2d<T>*>(&conv_layer);
+    auto* ln = dynamic_cast<LayerNorm<T>*>(&ln_layer);
+    if (!conv || !ln) return false;
+    const kernels::ConvGeom g = conv_geom(conv->in_, conv->out_, conv->k_, conv->stride_);
+    if (!conv_layernorm_pair(g, conv->pad_, ln->channels_, ln->size_, dx != nullptr)) return false;
+    const Eigen::Index B = dy.cols(), P = Eigen::Index(g.Ho) * g.Wo, N = B * P, in = g.in_size(), out = g.out_size();
+    const Eigen::Index Co = g.Co, K = conv->w_.value.cols();
+    // The fused pass cuts the batch into the conv's sample chunks; LayerNorm::backward cuts the N
+    // pixels into its own. Their gamma/beta partial sums are the same bits only when the cuts
+    // coincide (a batch the threads divide, e.g. 128 on 2).
+    const Eigen::Index min_conv = 1 + kMinWork / (P * K * Co), min_ln = 1 + kMinWork / (4 * Co);
+    const int t_conv = chunk_count(B, min_conv), t_ln = chunk_count(N, min_ln);
+    if (t_conv != t_ln) return false;
+    for (int i = 1; i < t_conv; ++i)
+      if ((B * i / t_conv) * P != N * i / t_conv) return false;
+    const int nt = nn_threads();
+    c_conv.parts.resize(4 * size_t(nt));
+    c_ln.parts.resize(2 * size_t(nt));
+    for (int i = 0; i < nt; ++i) {
+      c_conv.parts[nt + i].setZero(Co, K);
+      c_conv.parts[2 * nt + i].setZero(Co, 1);
+      c_ln.parts[size_t(i)].setZero(Co, 1);
+      c_ln.parts[size_t(nt + i)].setZero(Co, 1);
     }
-  });
-  for (int i = 0; i < nt; ++i) {
-    ln->gamma_.grad.col(0) += c_ln.parts[size_t(i)];
-    ln->beta_.grad.col(0) += c_ln.parts[size_t(nt + i)];
-    conv->w_.grad += c_conv.parts[nt + i];
-    conv->b_.grad += c_conv.parts[2 * nt + i];
-  }
-  return true;
+    if (dx) {
+      dx->resize(in, B);
+      c_conv.m0.resize(K * Co, 1);
+      kernels::conv_transpose_weights(g, conv->w_.value.data(), c_conv.m0.data());
+    }
+    const Eigen::Index G = fused_group(out);
+    parallel_chunks(B, min_conv, [&](int t, Eigen::Index b, Eigen::Index e) {
+      Mat<T>& d_conv = c_conv.parts[3 * nt + t];  // dL/d(conv output) of one group
+      d_conv.resize(out, G);
+      for (Eigen::Index s0 = b; s0 < e; s0 += G) {
+        const Eigen::Index s1 = std::min(e, s0 + G), n = s1 - s0;
+        ln->backward_groups(y_conv.data() + s0 * out, y_ln.data() + s0 * out, dy.data() + s0 * out, d_conv.data(),
+                            c_ln.parts[size_t(t)].data(), c_ln.parts[size_t(nt + t)].data(), c_ln, s0 * P, s1 * P);
+        kernels::conv_backward_weights_direct(g, x.data() + s0 * in, d_conv.data(), c_conv.parts[nt + t].data(),
+                                              c_conv.parts[2 * nt + t].data(), 0, n);
+        if (dx) kernels::conv_backward_input_direct(g, d_conv.data(), c_conv.m0.data(), dx->data() + s0 * in, 0, n);
+      }
+    });
+    for (int i = 0; i < nt; ++i) {
+      ln->gamma_.grad.col(0) += c_ln.parts[size_t(i)];
+      ln->beta_.grad.col(0) += c_ln.parts[size_t(nt + i)];
+      conv->w_.grad += c_conv.parts[nt + i];
+      conv->b_.grad += c_conv.parts[2 * nt + i];
+    }
+    return true;
   }
 }
 
