@@ -30,8 +30,6 @@ void register_actor_config(Config& cfg, ActorConfig* c) {
   cfg.add("actor.resend_timeout_s", &c->resend_timeout_s, 0.01, 60.0, "resend a record not acked this long");
   cfg.add("actor.sync_with_learner", &c->sync_with_learner, "pace env steps to the learner's updates");
   cfg.add("actor.max_lead_steps", &c->max_lead_steps, 1, int64_t(1) << 40, "steps an actor may run ahead of the learner");
-  cfg.add("actor.sync_with_embedder", &c->sync_with_embedder,
-          "pace env steps to the embedder's training rounds (E2C: the embedder's model is the policy)");
   cfg.add("actor.seed_steps", &c->seed_steps, 0, int64_t(1) << 40,
           "MoDem seeding: the run's first env steps act with the (BC) policy's mean + Gaussian noise (0 = off)");
   cfg.add("actor.seed_noise", &c->seed_noise, 0.0, 10.0, "std of the seeding-phase action noise (MoDem 0.05)");
@@ -45,16 +43,17 @@ void register_actor_config(Config& cfg, ActorConfig* c) {
   cfg.add("learner.utd", &c->utd, 0.0, 1000.0, "learner updates per env step (0: unlimited, no pacing)");
   cfg.add("learner.learning_starts", &c->warmup_steps, 0, int64_t(1) << 40, "env steps before the first update");
   cfg.add("embedder.embed_every", &c->embed_every, 1, 100000000, "env steps between training rounds");
-  cfg.add("embedder.onnx_model", &c->onnx_model, "onnx features: the one file an E2C planner's features may name");
+  cfg.add("embedder.serve_lag", &c->serve_lag, -1.0, 1.0,
+          "each round's model serves this fraction of embed_every env steps after the round starts; the actors "
+          "wait for a late one (-1: unpaced)");
   cfg.set_borrowing(false);
 }
 
-double actor_step_limit(const ActorConfig& c, int64_t learner_updates, int64_t embedder_rounds) {
+double actor_step_limit(const ActorConfig& c, int64_t learner_updates, int64_t embedder_pace) {
   double limit = std::numeric_limits<double>::infinity();
   if (c.sync_with_learner && c.utd > 0)
     limit = (double(c.warmup_steps) + double(learner_updates) / c.utd) / c.count + double(c.max_lead_steps);
-  if (c.sync_with_embedder)
-    limit = std::min(limit, (double(embedder_rounds) + 1) * double(c.embed_every) / c.count + double(c.max_lead_steps));
+  if (c.serve_lag >= 0) limit = std::min(limit, double(embedder_pace) / c.count);
   return limit;
 }
 
@@ -85,15 +84,15 @@ ActorService::ActorService(Node& node, std::unique_ptr<Env> env, const ActorConf
                                channel::kSmallQueue);
   node_.subscribe<control_t>(channel::kControl, [this](const control_t& c) { on_control(c); }, channel::kSmallQueue);
   node_.subscribe<stats_t>(channel::kStats, [this](const stats_t& s) { on_learner_stats(s); }, channel::kSmallQueue);
-  if (cfg.sync_with_embedder)
+  if (cfg.serve_lag >= 0)
     node_.subscribe<embedder_status_t>(channel::kEmbedder, [this](const embedder_status_t& s) {
-      // Rounds ended so far, served or rejected (a rejected one must not stall the pace). Values
-      // no run reaches (negative, or past 2^40 rounds) are ignored: they would overflow the pace.
-      constexpr int64_t kMaxRounds = int64_t(1) << 40;
-      if (s.model_version < 0 || s.rejected_models < 0 || s.model_version > kMaxRounds || s.rejected_models > kMaxRounds)
-        return;
-      embedder_rounds_ = std::max(embedder_rounds_, s.model_version + s.rejected_models);
+      // The pace only grows; a value no run reaches (past 2^40 steps) is ignored, and so is a
+      // negative one (an unpaced embedder).
+      constexpr int64_t kMaxPace = int64_t(1) << 40;
+      if (s.pace_steps >= 0 && s.pace_steps <= kMaxPace) embedder_pace_ = std::max(embedder_pace_, s.pace_steps);
     }, channel::kSmallQueue);
+  // The first round's serve point, as the embedder computes it (embedder_config.cc).
+  if (cfg.serve_lag >= 0) embedder_pace_ = cfg.embed_every + std::llround(cfg.serve_lag * double(cfg.embed_every));
   n_.env_steps = cfg.start_steps;
   heartbeat_.set_state("running");
 }
@@ -203,7 +202,7 @@ void ActorService::wait_for_learner() {
   double t0 = mono_s();
   while (!stop_requested() && !shutdown_) {
     bool full = outbox_.full();
-    const bool ahead = double(n_.env_steps) >= actor_step_limit(cfg_, learner_updates_, embedder_rounds_);
+    const bool ahead = double(n_.env_steps) >= actor_step_limit(cfg_, learner_updates_, embedder_pace_);
     // MoDem's seeding is acted by the (BC) policy only: no training step before one arrives.
     const bool no_policy = cfg_.seed_steps > 0 && !has_policy();
     if (!full && !ahead && !paused_ && !no_policy) break;

@@ -44,9 +44,10 @@ struct ActorConfig {
   int outbox_capacity = 4096;
   double resend_timeout_s = 0.5;
   bool sync_with_learner = true; // pace the env to the learner's updates (update-to-data ratio)
-  // E2C: pace the env to the embedder's training rounds instead (LANE_EMBEDDER status): at most
-  // (rounds + 1) * embed_every run steps before the embedder ends its next round.
-  bool sync_with_embedder = false;
+  // Pace the env to the embedder's serve points (embedder.serve_lag >= 0): at most the pace its
+  // status announces (LANE_EMBEDDER pace_steps; before one arrives, the first round's:
+  // embed_every x (1 + serve_lag)), this actor's share of it.
+  double serve_lag = -1;
   int64_t embed_every = 300;     // embedder.embed_every: run env steps between its rounds
   std::string onnx_model;        // embedder.onnx_model: the only ONNX file an E2C planner may open
   double utd = 1.0;              // learner updates per env step (learner.utd)
@@ -73,9 +74,10 @@ int64_t actor_step_share(int64_t run_steps, int count, int id);
 
 // The env steps one actor may have taken before it waits: its share (1 / count) of the run's
 // pace plus max_lead_steps. The learner paces (sync_with_learner, utd > 0) at learning_starts +
-// updates / utd run steps; the embedder (sync_with_embedder) at (rounds + 1) * embed_every;
-// with both, the lower limit holds; with neither, +infinity.
-double actor_step_limit(const ActorConfig& c, int64_t learner_updates, int64_t embedder_rounds);
+// updates / utd run steps; the embedder (serve_lag >= 0) at the pace it announces, with no
+// lead: its next model serves at exactly that step; with both, the lower limit holds; with
+// neither, +infinity.
+double actor_step_limit(const ActorConfig& c, int64_t learner_updates, int64_t embedder_pace);
 
 struct ActorCounters {
   int64_t env_steps = 0;         // training steps taken (published)
@@ -135,7 +137,7 @@ class ActorService {
   std::optional<embedder::E2cPolicy> e2c_;  // or the embedder's E2C planner (variant e2c)
   int64_t policy_version_ = -1;
   int64_t learner_updates_ = 0;
-  int64_t embedder_rounds_ = 0;  // rounds the embedder ended (served or rejected), from its status
+  int64_t embedder_pace_ = 0;    // run env steps the embedder allows (its status), see serve_lag
   bool learner_seen_ = false;
   bool eval_requested_ = false;
   bool paused_ = false;

@@ -25,6 +25,7 @@ Embedder::Embedder(const EmbedderOptions& o)
       training_(model_spec_for(o, extractor_->dim()), seeded(rng_)),
       trainer_(training_, o.train, o.seed * 7919u + 17u) {
   o_.model.feature_dim = extractor_->dim();
+  next_round_at_ = o_.embed_every;
   nn::copy_params(training_.params(), serving_.params());
   views_.resize(size_t(cache_.views()) * size_t(cache_.feature_dim()));
 }
@@ -130,23 +131,37 @@ std::vector<BonusEntry> Embedder::bonus_now(const std::vector<int64_t>& records)
 }
 
 bool Embedder::round_due() const {
-  return !trainer_.active() && int64_t(cache_.n_transitions()) >= 1 &&
-         env_steps_ - steps_at_round_ >= o_.embed_every;
+  return !trainer_.active() && !held_ && int64_t(cache_.n_transitions()) >= 1 && env_steps_ >= next_round_at_;
+}
+
+int64_t Embedder::pace_steps() const {
+  if (o_.serve_lag < 0) return -1;
+  return (trainer_.active() || held_ ? round_at_ : next_round_at_) + o_.serve_lag;
 }
 
 bool Embedder::work(int max_steps) {
-  if (!trainer_.active()) {
+  if (!trainer_.active() && !held_) {
     if (!round_due()) return false;
-    steps_at_round_ = env_steps_;
+    // Paced, a round belongs to its schedule point (the actors' pace counts on it); unpaced, to
+    // the last multiple of embed_every passed, so a late round does not queue up the ones it missed.
+    round_at_ = o_.serve_lag >= 0 ? next_round_at_ : env_steps_ / o_.embed_every * o_.embed_every;
+    next_round_at_ = round_at_ + o_.embed_every;
     if (o_.capacity > 0) evicted_ += int64_t(cache_.evict_oldest_online(size_t(o_.capacity)));
     // Until a model is served, every round trains from the initial parameters: run it to
     // embed_iters (the plateau stop cut reach's first models at 300 steps with an unused latent:
     // spread 0.06-0.11, 83-96% of transitions "near" the demo; docs/EMBEDDER.md).
     trainer_.begin_round(status_.model_version == 0);
   }
-  for (int i = 0; i < max_steps && trainer_.step(cache_); ++i) {
+  if (trainer_.active()) {
+    for (int i = 0; i < max_steps && trainer_.step(cache_); ++i) {
+    }
+    if (trainer_.active()) return false;
+    held_ = o_.serve_lag >= 0;
   }
-  if (trainer_.active()) return false;
+  if (held_) {
+    if (!serve_due()) return false;
+    held_ = released_ = false;
+  }
   // Round over: the trained parameters become the serving model (only if finite and not
   // collapsed); otherwise the next round starts again from the serving model.
   bool finite = true;
@@ -207,7 +222,9 @@ void Embedder::count_cached_steps() { env_steps_ = std::max(env_steps_, online_t
 void Embedder::restore(int64_t model_version, int64_t env_steps) {
   nn::copy_params(training_.params(), serving_.params());
   status_.model_version = model_version;
-  env_steps_ = steps_at_round_ = env_steps;
+  env_steps_ = env_steps;
+  next_round_at_ = (env_steps / o_.embed_every + 1) * o_.embed_every;
+  round_at_ = next_round_at_ - o_.embed_every;
 }
 
 }  // namespace lane::embedder

@@ -29,6 +29,13 @@ struct EmbedderOptions {
   BonusParams bonus;
   int aug_views = 2;    // augmented views cached per record (plus the unaugmented one)
   int embed_every = 300;  // env steps (non-demo transitions) between training rounds
+  // Each round starts at a multiple r * embed_every of the env steps and its model is served
+  // (relabel, bonuses) at exactly r * embed_every + serve_lag env steps, however fast the round
+  // trains: a model done early is held, actors paced to pace_steps() wait for a late one. So the
+  // bonuses' timing in env steps does not depend on the machine's speed (docs/DECISIONS.md,
+  // "The embedder's serve point"). In env steps (embedder.serve_lag x embed_every); -1: serve
+  // each model when its round ends, the actors unpaced.
+  int64_t serve_lag = -1;
   // Online transitions trained on: at each round's start the oldest beyond this leave the cache
   // (the paper trains on the replay's FIFO buffer; 0 = keep all).
   int64_t capacity = 0;
@@ -82,11 +89,22 @@ class Embedder {
   // model); only records with step > 0.
   std::vector<BonusEntry> bonus_now(const std::vector<int64_t>& records);
 
-  // True when a training round should start (enough new env steps and transitions).
+  // True when a training round should start (its schedule point reached, no round in progress).
   bool round_due() const;
+  // A round's training ended and its model waits for its serve point (serve_lag >= 0).
+  bool holding() const { return held_; }
+  // True when a held model's serve point is reached (or release_hold() was called).
+  bool serve_due() const { return held_ && (released_ || env_steps_ >= round_at_ + o_.serve_lag); }
+  // Serve the held model at the next work() call, before its serve point (the service's way out
+  // of a run whose env steps stopped short of it: a lost actor).
+  void release_hold() { released_ = held_; }
+  // The run env steps the actors may take before the next model is served: its round's schedule
+  // point + serve_lag (the round in progress or held, else the next one). -1 with serve_lag < 0.
+  int64_t pace_steps() const;
   // Runs up to max_steps training steps, starting a round when due (first dropping the oldest
   // online records beyond the capacity: cache indices held before the call are then invalid).
-  // Returns true when a round ended in this call: the serving model was replaced; call relabel() next.
+  // Returns true when a round ended in this call (served at its serve point): the serving model
+  // was replaced, or the round rejected; call relabel() next.
   bool work(int max_steps);
   // Recomputes the demo latents, epsilon and the bonus of every cached transition (Eq. 11-13)
   // with the serving model; updates the status.
@@ -123,7 +141,10 @@ class Embedder {
   DemoLatents demo_;
   double epsilon_ = 0;
   EmbedderStatus status_;
-  int64_t env_steps_ = 0, steps_at_round_ = 0;
+  int64_t env_steps_ = 0;
+  int64_t round_at_ = 0;       // schedule point of the round in progress / held / last served
+  int64_t next_round_at_ = 0;  // schedule point of the next round (set in the constructor)
+  bool held_ = false, released_ = false;
   int64_t online_transitions_ = 0;  // non-demo transitions added (evicted ones included)
   int64_t evicted_ = 0;             // online records dropped at the capacity
   std::vector<float> views_;

@@ -39,6 +39,12 @@ void register_config(Config& cfg, EmbedderConfig& c) {
   cfg.add("embedder.plateau", &c.plateau, 0.0, 1.0, "early stop: relative recon improvement per 100 steps below this");
   cfg.add("embedder.batch", &c.batch, 1, 65536, "training batch size");
   cfg.add("embedder.embed_every", &c.embed_every, 1, 100000000, "env steps between training rounds");
+  cfg.add("embedder.serve_lag", &c.serve_lag, -1.0, 1.0,
+          "each round's model serves exactly this fraction of embed_every env steps after the round starts, "
+          "the actors waiting for a late one (0: the authors' synchronous schedule, 1: at the next round's "
+          "start; -1: when trained, actors unpaced; docs/DECISIONS.md)");
+  cfg.add("embedder.hold_timeout_s", &c.hold_timeout_s, 1.0, 1e6,
+          "serve a held model early once no env step arrived for this long (an actor lost)");
   cfg.set_borrowing(true);
   cfg.add("replay.capacity", &c.capacity, 1, int64_t(1) << 40,
           "online tuples the replay keeps (FIFO); the embedder trains on as many, dropping the oldest as it does");
@@ -88,6 +94,8 @@ EmbedderOptions to_options(const EmbedderConfig& c) {
   o.features.state_dim = c.state_dim;
   if (c.features == "onnx" && c.onnx_model.empty()) throw ConfigError("embedder.onnx_model: required with features=onnx");
   if (c.features == "state" && c.state_dim <= 0) throw ConfigError("embedder.state_dim: required with features=state");
+  if (c.serve_lag < 0 && c.serve_lag != -1)
+    throw ConfigError("embedder.serve_lag: " + std::to_string(c.serve_lag) + " (a fraction in [0, 1], or -1)");
   o.model.latent_dim = c.latent_dim;
   o.model.action_dim = c.action_dim;
   o.model.hidden.assign(size_t(c.layers), c.hidden);
@@ -111,6 +119,7 @@ EmbedderOptions to_options(const EmbedderConfig& c) {
   o.bonus.kind = c.bonus == "none" ? BonusKind::kNone : c.bonus == "l2_inverse" ? BonusKind::kL2Inverse : BonusKind::kProgress;
   o.aug_views = c.aug_views;
   o.embed_every = c.embed_every;
+  o.serve_lag = c.serve_lag < 0 ? -1 : std::llround(c.serve_lag * c.embed_every);
   o.capacity = c.capacity;
   o.min_spread = c.min_spread;
   o.seed = uint32_t(c.seed);

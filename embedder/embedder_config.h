@@ -28,6 +28,8 @@ struct EmbedderConfig {
   double lr = 1e-3, lambda = 1.0, stop_mse = 0.0, plateau = 0.005, min_spread = 0.02;
   int batch = 128, embed_every = 300, embed_iters = 1000;
   int64_t capacity = 100000;  // replay.capacity: online transitions cached, FIFO as the replay's buffer
+  double serve_lag = -1;         // a round's model serves this fraction of embed_every after its start (-1: when trained)
+  double hold_timeout_s = 60;    // a held model serves anyway once no env step came for this long
   // Bonus (Eq. 13).
   double alpha = 0.98, r_e = 1.0, epsilon_scale = 1.0;
   std::string bonus = "progress";  // | l2_inverse | none

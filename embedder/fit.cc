@@ -4,16 +4,6 @@
 
 namespace lane::embedder {
 
-namespace {
-void run_round(Embedder& e, FitReport& r, const std::function<void(const EmbedderStatus&)>& on_round) {
-  while (!e.work(std::numeric_limits<int>::max())) {
-  }
-  e.relabel();
-  ++r.rounds;
-  if (on_round) on_round(e.status());
-}
-}  // namespace
-
 FitReport fit_records(Embedder& e, RecordDb& db, const std::function<void(const EmbedderStatus&)>& on_round) {
   FitReport r;
   db.for_each([&](int64_t, const transition_t& t) {
@@ -22,7 +12,13 @@ FitReport fit_records(Embedder& e, RecordDb& db, const std::function<void(const 
     } catch (const FeatureError&) {
       ++r.rejected;
     }
-    if (e.round_due()) run_round(e, r, on_round);
+    // A due round trains to its end at once; its model serves now, or (embedder.serve_lag)
+    // when the records reach its serve point, as in the service.
+    if ((e.round_due() || e.serve_due()) && e.work(std::numeric_limits<int>::max())) {
+      e.relabel();
+      ++r.rounds;
+      if (on_round) on_round(e.status());
+    }
     return true;
   });
   r.status = e.status();

@@ -21,8 +21,10 @@ struct FitReport {
 };
 
 // Feeds every record of db to e (in id order), running each due round to its end and
-// relabelling after it; on_round is called after every round. Records after the last round
-// (fewer than embed_every env steps) are cached but not trained on, as in the service.
+// relabelling after it is served (at once, or at its serve point: embedder.serve_lag);
+// on_round is called after every round. Records after the last round (fewer than embed_every env
+// steps) are cached but not trained on, and a model whose serve point the file does not reach is
+// not served, as in the service.
 FitReport fit_records(Embedder& e, RecordDb& db, const std::function<void(const EmbedderStatus&)>& on_round);
 
 }  // namespace lane::embedder

@@ -192,7 +192,11 @@ void EmbedderService::step(int timeout_ms) {
   ingest_pending();
   publish_planner(false);
   const auto& st = emb_->status();
-  if (st.model_version + st.rejected_models > 0 && mono_s() >= next_status_s_) publish_status();
+  // Re-sent every 5 s: after the first round (E2C actors), and from the start when the actors are
+  // paced to the serve points (a restarted actor learns the pace).
+  if ((st.model_version + st.rejected_models > 0 || emb_->pace_steps() >= 0) && mono_s() >= next_status_s_)
+    publish_status();
+  release_stalled_hold();
   if (cfg_.rescan_s > 0 && emb_->status().model_version > 0 && mono_s() >= next_rescan_s_) {
     rescan();
     next_rescan_s_ = mono_s() + cfg_.rescan_s;
@@ -200,7 +204,8 @@ void EmbedderService::step(int timeout_ms) {
   const double until = mono_s() + cfg_.slice_ms / 1000.0;
   bool ended = false;
   const int64_t rejected = emb_->status().rejected_models;
-  while (!ended && mono_s() < until && (emb_->training() || emb_->round_due())) ended = emb_->work(10);
+  while (!ended && mono_s() < until && (emb_->training() || emb_->round_due() || emb_->serve_due()))
+    ended = emb_->work(10);
   if (ended && emb_->status().rejected_models > rejected) {
     const auto& s = emb_->status();
     spdlog::warn("round rejected: the trained latent collapsed (spread {:.4f} < embedder.min_spread {}); "
@@ -221,6 +226,20 @@ void EmbedderService::step(int timeout_ms) {
                  s.loss.recon_mse, s.epsilon, s.near_fraction, s.spread, s.n_transitions, s.n_demos,
                  emb_->evicted_records());
   }
+}
+
+void EmbedderService::release_stalled_hold() {
+  const double now = mono_s();
+  if (emb_->env_steps() != last_env_steps_ || !emb_->holding()) {
+    last_env_steps_ = emb_->env_steps();
+    last_step_s_ = now;
+    return;
+  }
+  if (emb_->serve_due() || now - last_step_s_ < cfg_.hold_timeout_s) return;
+  spdlog::warn("no env step for {:.0f} s at {} of the {} the held model waits for (an actor lost?): serving it now",
+               now - last_step_s_, emb_->env_steps(), emb_->pace_steps());
+  emb_->release_hold();
+  ++stats_.early_serves;
 }
 
 void EmbedderService::run() {
@@ -264,6 +283,7 @@ void EmbedderService::publish_status() {
   m.train_iters = s.train_iters;
   m.latent_spread = float(s.spread);
   m.rejected_models = s.rejected_models;
+  m.pace_steps = emb_->pace_steps();
   if (node_.publish(channel::kEmbedder, m) == 0) ++stats_.status_messages;
 }
 

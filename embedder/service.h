@@ -24,6 +24,7 @@ Checkpoint make_checkpoint(Embedder& e);
 struct ServiceStats {
   uint64_t records = 0, rejected = 0, duplicates = 0, bonus_messages = 0, status_messages = 0, rounds = 0;
   uint64_t rescans = 0, rescan_stale = 0, rescan_fetched = 0;  // rescan(): tuples found stale, tuples fetched
+  uint64_t early_serves = 0;  // held models served before their serve point (hold_timeout_s)
 };
 
 class EmbedderService {
@@ -51,6 +52,8 @@ class EmbedderService {
   void publish_bonuses(const std::vector<BonusEntry>& b);
   void publish_status();
   void save_checkpoint();
+  // A held model waits for env steps that stopped coming (hold_timeout_s): serve it.
+  void release_stalled_hold();
   // publish_planner: the serving model + goal latent (embedder/e2c.h) when there is a trained
   // model and demos; `force` sends it now, else only when planner_republish_s has passed.
   void publish_planner(bool force);
@@ -65,6 +68,8 @@ class EmbedderService {
   std::unique_ptr<PolicyPublisher> planner_pub_;
   double next_planner_s_ = 0;
   std::vector<uint8_t> planner_bytes_;  // the serving model's LNE2 payload, encoded once per round
+  int64_t last_env_steps_ = -1;
+  double last_step_s_ = 0;  // when the env-step count last changed (release_stalled_hold)
   double next_status_s_ = 0;  // the status is re-sent every 5 s (E2C actors pace to its rounds)
 };
 

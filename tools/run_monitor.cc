@@ -207,7 +207,8 @@ void RunMonitor::on_embedder(const embedder_status_t& e) {
       return;
     }
   const std::pair<int64_t, int64_t> round{e.model_version, e.rejected_models};
-  if (round == embedder_round_) return;  // a re-send of a status already recorded
+  // A re-send of a status already recorded, or one before any round (the pace, re-sent).
+  if (round == embedder_round_ || e.model_version + e.rejected_models == 0) return;
   embedder_round_ = round;
   epsilon_ = e.epsilon;
   tb_scalar("embedder/epsilon", e.epsilon);

@@ -245,21 +245,23 @@ TEST(ActorService, SeedsWithTheModelsPolicyThenPlans) {
 }
 
 // The pace, by hand. Learner: (learning_starts 100 + 300 updates / utd 0.5) / 2 actors + lead 20
-// = 370. Embedder: (3 rounds + 1) * 300 / 2 + 20 = 620. Both: the lower. Neither: no limit.
+// = 370. Embedder: the pace it announces, 1,500 run steps, / 2 actors = 750, no lead (its model
+// serves at exactly that step). Both: the lower. Neither: no limit.
 TEST(ActorService, StepLimitPacesToTheLearnerOrTheEmbedder) {
   ActorConfig c;
   c.count = 2, c.max_lead_steps = 20, c.utd = 0.5, c.warmup_steps = 100, c.embed_every = 300;
-  c.sync_with_learner = true, c.sync_with_embedder = false;
-  EXPECT_DOUBLE_EQ(actor_step_limit(c, 300, 3), 370.0);
-  c.sync_with_learner = false, c.sync_with_embedder = true;
-  EXPECT_DOUBLE_EQ(actor_step_limit(c, 300, 3), 620.0);
-  EXPECT_DOUBLE_EQ(actor_step_limit(c, 300, 0), 170.0);  // before the first round: one round's steps
+  c.sync_with_learner = true, c.serve_lag = -1;
+  EXPECT_DOUBLE_EQ(actor_step_limit(c, 300, 1500), 370.0);
+  c.sync_with_learner = false, c.serve_lag = 1;
+  EXPECT_DOUBLE_EQ(actor_step_limit(c, 300, 1500), 750.0);
+  EXPECT_DOUBLE_EQ(actor_step_limit(c, 300, 601), 300.5);  // an odd pace: the two shares reach 602 >= 601
   c.sync_with_learner = true;
-  EXPECT_DOUBLE_EQ(actor_step_limit(c, 300, 3), 370.0);
-  c.sync_with_learner = false, c.sync_with_embedder = false;
-  EXPECT_TRUE(std::isinf(actor_step_limit(c, 300, 3)));
+  EXPECT_DOUBLE_EQ(actor_step_limit(c, 300, 1500), 370.0);
+  EXPECT_DOUBLE_EQ(actor_step_limit(c, 2000, 600), 300.0);
+  c.sync_with_learner = false, c.serve_lag = -1;
+  EXPECT_TRUE(std::isinf(actor_step_limit(c, 300, 1500)));
   c.sync_with_learner = true, c.utd = 0;  // utd 0: the learner runs unpaced
-  EXPECT_TRUE(std::isinf(actor_step_limit(c, 300, 3)));
+  EXPECT_TRUE(std::isinf(actor_step_limit(c, 300, 1500)));
 }
 
 // The embedder's E2C planner (LNE2, embedder/e2c.h) on `state` features of state_dim values.

@@ -130,6 +130,7 @@ inline std::map<std::string, std::vector<uint8_t>> all_samples() {
   e.train_iters = 300;
   e.latent_spread = 0.875f;
   e.rejected_models = 2;
+  e.pace_steps = 900;
   s["embedder_status_t"] = encode(e);
   episode_t ep;
   ep.header = sample_header(8);

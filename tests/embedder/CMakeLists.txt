@@ -1,6 +1,6 @@
 lane_add_test(lane_embedder_test
   SOURCES test_kl.cc test_model.cc test_features.cc test_relabel.cc test_service.cc test_collapse_guard.cc test_tools.cc
-          test_e2c.cc test_feature_cache.cc
+          test_e2c.cc test_feature_cache.cc test_serve_point.cc
   DEPS lane_embedder lane_replay TIMEOUT 240)
 # The point-maze acceptance checks train models for minutes on one core each: their own ctest
 # entries (the binary's tests split by filter), so they run beside each other and the rest of the
