@@ -38,7 +38,7 @@ int main(int argc, char** argv) {
     lane::apply_config(cfg, common);
     actor_cfg.id = id;
     actor_cfg.start_steps = start_steps;
-    if (lane::config_check_only(common, "lane-actor")) return 0;
+    if (lane::config_check_only(common, cfg, "lane-actor")) return 0;
     lane::init_logging("actor-" + std::to_string(id), common.log_level);
     lane::install_stop_handlers();
     auto key = lane::bus_key(security, "lane-actor");

@@ -50,7 +50,7 @@ int main(int argc, char** argv) {
     lane::EnvConfig ec;
     lane::register_env_config(cfg, &ec);
     lane::apply_config(cfg, common);
-    if (lane::config_check_only(common, "lane-bench-env")) return 0;
+    if (lane::config_check_only(common, cfg, "lane-bench-env")) return 0;
     char conf[160];
     std::snprintf(conf, sizeof conf, "%s %dx%d 2 cameras policy %.0f Hz physics %.0f Hz",
                   ec.task.c_str(), ec.image_size, ec.image_size, ec.policy_hz, ec.physics_hz);

@@ -79,7 +79,7 @@ int main(int argc, char** argv) {
     cfg.set_borrowing(false);
     lane::apply_config(cfg, common);
     if (!task.empty()) cfg.set("env.task=" + task);  // validated against the task list
-    if (lane::config_check_only(common, "lane-env")) return 0;
+    if (lane::config_check_only(common, cfg, "lane-env")) return 0;
     std::unique_ptr<lane::Env> env;
     try {
       if (response->parsed()) {  // its own env without cameras

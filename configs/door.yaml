@@ -2,7 +2,7 @@
 # 0.3 rad) from pixels. The LaNE authors' run: 10 demos (lane train --demos 10), 100,000 env steps
 # (--steps 100000), 80-step episodes (the task's limit, the paper's Table 3), 10 Hz control.
 # Not tuned on this task: every value not about the task is lift's (configs/lift.yaml). Values not
-# listed take the defaults every binary prints with --help.
+# listed take the defaults every binary prints with --print-config.
 run:
   seed: 0
 env:
@@ -24,8 +24,11 @@ learner:
   critic_layernorm: true  # as lift (DECISIONS.md)
   publish_every: 50
   checkpoint_every: 250
+  bf16: true              # bfloat16 conv kernels (AVX-512 BF16 hosts; fp32 elsewhere): a lift run 1.14x faster, train success 0.59 vs 0.57 in fp32 (5 seeds, RESULTS lift_lane_paced)
 embedder:
   embed_every: 300        # the authors' code; the paper says every 5,000 env steps (DECISIONS)
+  serve_lag: 1            # each model serves one round after its round starts, the actors waiting for a late one: bonus timing independent of speed (DECISIONS)
+  bf16: true              # as learner.bf16 (checked together)
   embed_iters: 1000
   alpha: 0.98
   r_e: 1.0                # |r_e| <= |r_live|

@@ -1,7 +1,7 @@
 # Drawer (not one of the paper's tasks: pull a drawer out 7 cm by hooking its handle bar) from
 # pixels, with lift's settings (configs/lift.yaml): 5 demos (lane train --demos 5), 30-step
 # episodes (the task's limit; demos ~21 steps at 20 Hz). Not tuned on this task. Values not
-# listed take the defaults every binary prints with --help.
+# listed take the defaults every binary prints with --print-config.
 run:
   seed: 0
 env:
@@ -23,8 +23,11 @@ learner:
   critic_layernorm: true  # as lift (DECISIONS.md)
   publish_every: 50
   checkpoint_every: 250
+  bf16: true              # bfloat16 conv kernels (AVX-512 BF16 hosts; fp32 elsewhere): a lift run 1.14x faster, train success 0.59 vs 0.57 in fp32 (5 seeds, RESULTS lift_lane_paced)
 embedder:
   embed_every: 300        # the authors' code; the paper says every 5,000 env steps (DECISIONS)
+  serve_lag: 1            # each model serves one round after its round starts, the actors waiting for a late one: bonus timing independent of speed (DECISIONS)
+  bf16: true              # as learner.bf16 (checked together)
   embed_iters: 1000
   alpha: 0.98
   r_e: 1.0                # |r_e| <= |r_live|

@@ -1,5 +1,5 @@
 # Lift from pixels with 5 demonstrations. Values not listed take the
-# defaults every binary prints with --help; the paper's settings are noted where we differ.
+# defaults every binary prints with --print-config; the paper's settings are noted where we differ.
 run:
   seed: 0
 env:
@@ -21,9 +21,11 @@ learner:
   critic_layernorm: true  # LayerNorm in the critics (RLPD): LaNE 80% at 4,709 vs 5,358 steps (RESULTS.md)
   publish_every: 50
   checkpoint_every: 250
-  # bf16: true            # bfloat16 conv kernels (AVX-512 BF16 hosts): a lift run 1.14x faster; train success 0.60 vs 0.67 on 5 seeds, p = 0.11 (docs/RESULTS.md, lift_lane_bf16)
+  bf16: true              # bfloat16 conv kernels (AVX-512 BF16 hosts; fp32 elsewhere): a lift run 1.14x faster, train success 0.59 vs 0.57 in fp32 (5 seeds, RESULTS lift_lane_paced)
 embedder:
   embed_every: 300        # the authors' code; the paper says every 5,000 env steps (DECISIONS)
+  serve_lag: 1            # each model serves one round after its round starts, the actors waiting for a late one: bonus timing independent of speed (DECISIONS)
+  bf16: true              # as learner.bf16 (checked together)
   embed_iters: 1000
   alpha: 0.98
   r_e: 1.0                # |r_e| <= |r_live|

@@ -3,7 +3,7 @@
 # (lane train --demos 20), 250,000 env steps (--steps 250000), 120-step episodes (the task's
 # limit, the paper's Table 3), 10 Hz control. Not tuned on this task: every value not about the
 # task is lift's (configs/lift.yaml). Values not listed take the defaults every binary prints
-# with --help.
+# with --print-config.
 run:
   seed: 0
 env:
@@ -25,8 +25,11 @@ learner:
   critic_layernorm: true  # as lift (DECISIONS.md)
   publish_every: 50
   checkpoint_every: 250
+  bf16: true              # bfloat16 conv kernels (AVX-512 BF16 hosts; fp32 elsewhere): a lift run 1.14x faster, train success 0.59 vs 0.57 in fp32 (5 seeds, RESULTS lift_lane_paced)
 embedder:
   embed_every: 300        # the authors' code; the paper says every 5,000 env steps (DECISIONS)
+  serve_lag: 1            # each model serves one round after its round starts, the actors waiting for a late one: bonus timing independent of speed (DECISIONS)
+  bf16: true              # as learner.bf16 (checked together)
   embed_iters: 1000
   alpha: 0.98
   r_e: 1.0                # |r_e| <= |r_live|

@@ -1,5 +1,5 @@
 # Reach from pixels with 1 demonstration (the README's first run). Values not listed take the
-# defaults every binary prints with --help; the paper's settings are noted where we differ.
+# defaults every binary prints with --print-config; the paper's settings are noted where we differ.
 run:
   seed: 0
 env:
@@ -23,8 +23,11 @@ learner:
   alpha_lr: 1.0e-3        # temperature lr (DrQ's 1e-4 barely moves it in 2,000 updates; RESULTS.md)
   publish_every: 50
   checkpoint_every: 250
+  bf16: true              # bfloat16 conv kernels (AVX-512 BF16 hosts; fp32 elsewhere): a lift run 1.14x faster, train success 0.59 vs 0.57 in fp32 (5 seeds, RESULTS lift_lane_paced)
 embedder:
   embed_every: 300        # the authors' code; the paper says every 5,000 env steps (DECISIONS)
+  serve_lag: 1            # each model serves one round after its round starts, the actors waiting for a late one: bonus timing independent of speed (DECISIONS)
+  bf16: true              # as learner.bf16 (checked together)
   embed_iters: 1000
   alpha: 0.98
   r_e: 1.0                # |r_e| <= |r_live|

@@ -19,6 +19,7 @@ learner:
   checkpoint_every: 50
 embedder:
   embed_every: 100
+  serve_lag: 1
   embed_iters: 50
   hidden: 32
   batch: 32

@@ -14,6 +14,8 @@ void add_common_options(CLI::App& app, CommonOptions& o) {
   app.add_option("--config", o.config_path, "YAML config file (sections: run, env, actor, replay, ...)");
   app.add_option("--set", o.sets, "override one config key: section.key=value (repeatable)");
   app.add_flag("--check-config", o.check_config, "check the configuration (--config and --set), then exit 0 without starting");
+  app.add_flag("--print-config", o.print_config,
+               "print every config key this binary reads, its value after --config and --set, and its help; then exit 0");
   add_transport_options(app, o);
 }
 
@@ -28,10 +30,10 @@ void apply_config(Config& cfg, const CommonOptions& o) {
   cfg.set_all(o.sets);
 }
 
-bool config_check_only(const CommonOptions& o, const std::string& prog) {
-  if (!o.check_config) return false;
-  std::cout << prog << ": config OK\n";
-  return true;
+bool config_check_only(const CommonOptions& o, const Config& cfg, const std::string& prog) {
+  if (o.print_config) std::cout << cfg.help();
+  if (o.check_config) std::cout << prog << ": config OK\n";
+  return o.check_config || o.print_config;
 }
 
 std::string lcm_url(const CommonOptions& o) { return o.lcm_url.empty() ? default_lcm_url() : o.lcm_url; }

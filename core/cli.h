@@ -19,9 +19,10 @@ struct CommonOptions {
   std::string lcm_url;
   std::string log_level = "info";
   bool check_config = false;  // --check-config: validate the configuration, start nothing
+  bool print_config = false;  // --print-config: every key, its value and help, start nothing
 };
 
-// --config, --set, --check-config, --lcm-url, --log-level.
+// --config, --set, --check-config, --print-config, --lcm-url, --log-level.
 void add_common_options(CLI::App& app, CommonOptions& o);
 // Only --lcm-url and --log-level, for tools without a config.
 void add_transport_options(CLI::App& app, CommonOptions& o);
@@ -29,9 +30,10 @@ void add_transport_options(CLI::App& app, CommonOptions& o);
 // Loads o.config_path (when given) then applies o.sets; throws ConfigError.
 void apply_config(Config& cfg, const CommonOptions& o);
 
-// With --check-config: prints "<prog>: config OK" and returns true; the caller then exits 0
-// before opening any database or transport. Call it after the binary's own config checks.
-bool config_check_only(const CommonOptions& o, const std::string& prog);
+// With --check-config: prints "<prog>: config OK"; with --print-config: every key the binary
+// reads, its value after --config / --set, and its help. Either returns true; the caller then
+// exits 0 before opening any database or transport. Call it after the binary's own config checks.
+bool config_check_only(const CommonOptions& o, const Config& cfg, const std::string& prog);
 
 // The URL to use: --lcm-url, else $LCM_DEFAULT_URL, else the default.
 std::string lcm_url(const CommonOptions& o);

@@ -183,7 +183,7 @@ std::string Config::dump() const {
 
 std::string Config::help() const {
   std::ostringstream out;
-  for (auto& [k, e] : entries_) out << "  " << k << " = " << e.show() << "  # " << e.help << "\n";
+  for (auto& [k, e] : entries_) out << k << ": " << e.show() << "  # " << e.help << "\n";
   return out.str();
 }
 

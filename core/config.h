@@ -48,6 +48,7 @@ class Config {
   bool has(const std::string& key) const { return entries_.count(key) > 0; }
   // Current values as YAML, section by section (what the run used).
   std::string dump() const;
+  // One line per key: "section.key: value  # help" (--print-config).
   std::string help() const;
 
  private:

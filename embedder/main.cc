@@ -240,7 +240,7 @@ int main(int argc, char** argv) {
     } catch (const FeatureError& e) {
       throw ConfigError(std::string("embedder features: ") + e.what());
     }
-    if (config_check_only(common, "lane-embedder")) return 0;
+    if (config_check_only(common, cfg, "lane-embedder")) return 0;
     install_stop_handlers();
     auto key = bus_key(security, "lane-embedder");
     auto transport = make_lcm_transport(lcm_url(common));

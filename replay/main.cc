@@ -30,7 +30,7 @@ int main(int argc, char** argv) {
     lane::apply_config(cfg, common);
     o.width = o.height;  // square cameras (env.image_size)
     if (!db.empty()) o.db_path = db;
-    if (lane::config_check_only(common, "lane-replay")) return 0;
+    if (lane::config_check_only(common, cfg, "lane-replay")) return 0;
     lane::init_logging("replay", common.log_level);
     auto key = lane::bus_key(security, "lane-replay");
     lane::install_stop_handlers();

@@ -11,8 +11,9 @@ The block lies between the markers <!-- results.py NAME N demos S steps begin --
 end -->; only that text is replaced, so prose around it stays. A section with the block's heading
 but without the markers (written by hand) is never overwritten: the block then goes to
 docs/results/NAME_section.md. The PNG is not overwritten when a variant of the table has no curve
-(a row carried over from before the record), since that would drop the curves drawn when its
-runs still existed; the new plot then goes to results/NAME_curves_new.png.
+(a row carried over from before the record) that the existing plot may have drawn while its runs
+still existed (its block does not say the curve is missing); the new plot then goes to
+results/NAME_curves_new.png.
 Usage: results.py --task T --demos N --steps S --out docs [--variants A,B] [--name NAME]
                   [--command TEXT] [--record-only] [runs/bench-T-<variant>-s<seed> ...]
        results.py --task T --demos N --steps S --out docs --recorded RUN
@@ -76,9 +77,14 @@ def fewer_steps(x, y):  # steps to 80%: -1 (never) is the worst
     return higher(never_last(y), never_last(x))
 
 
+def missing_note(variants):
+    return "No curve recorded for " + ", ".join(variants) + " (rows from before the record): not in the plot."
+
+
 def comparison(by_variant):
-    """lane against every other variant, and each other lane_* variant (LaNE with a change) against
-    the variants that are not LaNE (its ablations and baselines)."""
+    """lane against every other variant, each other lane_* variant (LaNE with a change) against
+    the variants that are not LaNE (its ablations and baselines), and the lane_* variants against
+    each other (in name order: a one-sided test for the first)."""
     refs = [r for r in by_variant if r == "lane"] + sorted(r for r in by_variant if r.startswith("lane_"))
     if not refs:
         return []
@@ -88,7 +94,7 @@ def comparison(by_variant):
     values = lambda v, k: [s[k] for _, _, s in by_variant[v]]
     for ref in refs:
         for v in by_variant:
-            if v == ref or (ref != "lane" and v.startswith("lane")):
+            if v == ref or (ref != "lane" and v.startswith("lane") and (v == "lane" or v < ref)):
                 continue
             parts = []
             for k, name, better in [("train_success", "train success", higher),
@@ -154,7 +160,14 @@ def main():
     by_variant = {v: by_variant[v] for v in sorted(by_variant, key=order)}
     png = f"results/{block_name}_curves.png"
     missing_curves = [v for v, rs in by_variant.items() if all(c is None for _, c, _ in rs)]
-    if missing_curves and os.path.exists(os.path.join(a.out, png)):
+    key = f"{block_name} {a.demos} demos {a.steps} steps"
+    begin, end = f"<!-- results.py {key} begin -->", f"<!-- results.py {key} end -->"
+    path = os.path.join(a.out, "RESULTS.md")
+    text = open(path).read() if os.path.exists(path) else "# Results\n\n"
+    i, j = text.find(begin), text.find(end)
+    # The PNG drawn last time lacked the same variants' curves (its block says so): nothing of it is lost.
+    drawn_without = i >= 0 and j > i and missing_note(missing_curves) in text[i:j]
+    if missing_curves and os.path.exists(os.path.join(a.out, png)) and not drawn_without:
         png = f"results/{block_name}_curves_new.png"
     fig, ax = plt.subplots(figsize=(7, 4))
     heading = f"## {a.task}" if block_name == a.task else f"### {a.task} ({block_name})"
@@ -209,15 +222,9 @@ def main():
     fig.savefig(os.path.join(a.out, png), dpi=100)
     lines += comparison(by_variant)
     if missing_curves:
-        lines += ["", "No curve recorded for " + ", ".join(missing_curves) + " (rows from before the record): "
-                  "not in the plot."]
+        lines += ["", missing_note(missing_curves)]
     lines += ["", f"![{block_name} curves]({png})", ""]
-    key = f"{block_name} {a.demos} demos {a.steps} steps"
-    begin, end = f"<!-- results.py {key} begin -->", f"<!-- results.py {key} end -->"
     block = begin + "\n" + "\n".join(lines) + "\n" + end + "\n"
-    path = os.path.join(a.out, "RESULTS.md")
-    text = open(path).read() if os.path.exists(path) else "# Results\n\n"
-    i, j = text.find(begin), text.find(end)
     if i >= 0 and j > i:
         text = text[:i] + block + text[j + len(end) + 1:]
     elif re.search(rf"^{re.escape(lines[0])}$", text, re.M):

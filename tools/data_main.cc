@@ -44,7 +44,7 @@ int main(int argc, char** argv) {
     lane::EnvConfig ec;
     lane::register_env_config(cfg, &ec);
     lane::apply_config(cfg, common);
-    if (lane::config_check_only(common, "lane-data")) return 0;
+    if (lane::config_check_only(common, cfg, "lane-data")) return 0;
     if (exp->parsed()) {
       lane::ExportOptions opt;
       opt.online = online;

@@ -241,6 +241,11 @@ Eigen::Index conv_block(Eigen::Index K, Eigen::Index P) {
 // own scratch (forward and again in backward), which costs less memory traffic than writing and
 // re-reading a batch-sized im2col buffer (about 2x the input).
 template <class T>
+Eigen::Index Conv2d<T>::min_chunk() const {
+  return 1 + kMinWork / (Eigen::Index(out_.height) * out_.width * w_.value.cols() * out_.channels);
+}
+
+template <class T>
 void Conv2d<T>::forward(CMap<T> x, Mat<T>& y, Cache<T>& c) const {
   check_input("conv2d", x.rows(), in_size());
   const Eigen::Index B = x.cols(), P = Eigen::Index(out_.height) * out_.width, K = w_.value.cols();
@@ -248,7 +253,7 @@ void Conv2d<T>::forward(CMap<T> x, Mat<T>& y, Cache<T>& c) const {
     const kernels::ConvGeom g = conv_geom(in_, out_, k_, stride_);
     if (kernels::conv_direct_supported(g, pad_)) {
       y.resize(out_size(), B);
-      parallel_chunks(B, 1 + kMinWork / (P * K * out_.channels), [&](int, Eigen::Index b, Eigen::Index e) {
+      parallel_chunks(B, min_chunk(), [&](int, Eigen::Index b, Eigen::Index e) {
         kernels::conv_forward_direct(g, x.data(), w_.value.data(), b_.value.data(), y.data(), b, e);
       });
       return;
@@ -259,7 +264,7 @@ void Conv2d<T>::forward(CMap<T> x, Mat<T>& y, Cache<T>& c) const {
   c.parts.resize(4 * size_t(nt));
   y.resize(out_size(), B);
   MMap<T> yv(y.data(), out_.channels, B * P);  // HWC output: channels fastest
-  parallel_chunks(B, 1 + kMinWork / (P * K * out_.channels), [&](int t, Eigen::Index b, Eigen::Index e) {
+  parallel_chunks(B, min_chunk(), [&](int t, Eigen::Index b, Eigen::Index e) {
     Mat<T>& col = c.parts[t];
     col.resize(K, sb * P);
     for (Eigen::Index s0 = b; s0 < e; s0 += sb) {
@@ -292,7 +297,7 @@ void Conv2d<T>::backward(CMap<T> x, const Mat<T>&, const Mat<T>& dy, Mat<T>* dx,
         c.m0.resize(K * Co, 1);
         kernels::conv_transpose_weights(g, w_.value.data(), c.m0.data());
       }
-      parallel_chunks(B, 1 + kMinWork / (P * K * Co), [&](int t, Eigen::Index b, Eigen::Index e) {
+      parallel_chunks(B, min_chunk(), [&](int t, Eigen::Index b, Eigen::Index e) {
         kernels::conv_backward_weights_direct(g, x.data(), dy.data(), c.parts[nt + t].data(), c.parts[2 * nt + t].data(),
                                               b, e);
         if (dx) kernels::conv_backward_input_direct(g, dy.data(), c.m0.data(), dx->data(), b, e);
@@ -305,7 +310,7 @@ void Conv2d<T>::backward(CMap<T> x, const Mat<T>&, const Mat<T>& dy, Mat<T>* dx,
     }
   }
   // per thread: partial dW = dy col^T and db over its samples; dcol = W^T dy and col2im for them
-  parallel_chunks(B, 1 + kMinWork / (P * K * Co), [&](int t, Eigen::Index b, Eigen::Index e) {
+  parallel_chunks(B, min_chunk(), [&](int t, Eigen::Index b, Eigen::Index e) {
     Mat<T>& col = c.parts[t];
     Mat<T>& dcol = c.parts[3 * nt + t];
     col.resize(K, sb * P);
@@ -457,10 +462,15 @@ void LayerNorm<T>::forward_groups(const T* x, T* y, Cache<T>& c, Eigen::Index j0
 }
 
 template <class T>
+Eigen::Index LayerNorm<T>::min_chunk() const {
+  return 1 + kMinWork / (4 * channels_);
+}
+
+template <class T>
 void LayerNorm<T>::forward(CMap<T> x, Mat<T>& y, Cache<T>& c) const {
   prepare(x, y, c);
   const Eigen::Index C = channels_;
-  parallel_chunks(x.size() / C, 1 + kMinWork / (4 * C), [&](int, Eigen::Index j0, Eigen::Index j1) {
+  parallel_chunks(x.size() / C, min_chunk(), [&](int, Eigen::Index j0, Eigen::Index j1) {
     forward_groups(x.data() + j0 * C, y.data() + j0 * C, c, j0, j1);
   });
 }
@@ -481,7 +491,7 @@ void LayerNorm<T>::backward(CMap<T> x, const Mat<T>& y, const Mat<T>& dy, Mat<T>
   const int nt = nn_threads();
   c.parts.resize(2 * size_t(nt));
   for (auto& p : c.parts) p.setZero(C, 1);
-  parallel_chunks(N, 1 + kMinWork / (4 * C), [&](int t, Eigen::Index j0, Eigen::Index j1) {
+  parallel_chunks(N, min_chunk(), [&](int t, Eigen::Index j0, Eigen::Index j1) {
     backward_groups(x.data() + j0 * C, y.data() + j0 * C, dy.data() + j0 * C, dx ? dx->data() + j0 * C : nullptr,
                     c.parts[size_t(t)].data(), c.parts[size_t(nt + t)].data(), c, j0, j1);
   });
@@ -511,7 +521,7 @@ bool conv_layernorm_pair(const kernels::ConvGeom& g, int pad, Eigen::Index ln_ch
 
 template <class T>
 bool forward_conv_layernorm(const Layer<T>& conv_layer, const Layer<T>& ln_layer, CMap<T> x, Mat<T>& y_conv,
-                            Cache<T>&, Mat<T>& y_ln, Cache<T>& c_ln) {
+                            Mat<T>& y_ln, Cache<T>& c_ln) {
   if constexpr (!std::is_same_v<T, float>) {
     return false;
   } else {
@@ -525,7 +535,7 @@ bool forward_conv_layernorm(const Layer<T>& conv_layer, const Layer<T>& ln_layer
     y_conv.resize(out, B);
     ln->prepare(cmap(y_conv), y_ln, c_ln);
     const Eigen::Index G = fused_group(out);
-    parallel_chunks(B, 1 + kMinWork / (P * conv->w_.value.cols() * g.Co), [&](int, Eigen::Index b, Eigen::Index e) {
+    parallel_chunks(B, conv->min_chunk(), [&](int, Eigen::Index b, Eigen::Index e) {
       for (Eigen::Index s0 = b; s0 < e; s0 += G) {
         const Eigen::Index s1 = std::min(e, s0 + G);
         kernels::conv_forward_direct(g, x.data() + s0 * in, conv->w_.value.data(), conv->b_.value.data(),
@@ -553,7 +563,7 @@ bool backward_conv_layernorm(Layer<T>& conv_layer, Layer<T>& ln_layer, CMap<T> x
     // The fused pass cuts the batch into the conv's sample chunks; LayerNorm::backward cuts the N
     // pixels into its own. Their gamma/beta partial sums are the same bits only when the cuts
     // coincide (a batch the threads divide, e.g. 128 on 2).
-    const Eigen::Index min_conv = 1 + kMinWork / (P * K * Co), min_ln = 1 + kMinWork / (4 * Co);
+    const Eigen::Index min_conv = conv->min_chunk(), min_ln = ln->min_chunk();
     const int t_conv = chunk_count(B, min_conv), t_ln = chunk_count(N, min_ln);
     if (t_conv != t_ln) return false;
     for (int i = 1; i < t_conv; ++i)
@@ -596,9 +606,9 @@ bool backward_conv_layernorm(Layer<T>& conv_layer, Layer<T>& ln_layer, CMap<T> x
 }
 
 template bool forward_conv_layernorm<float>(const Layer<float>&, const Layer<float>&, CMap<float>, Mat<float>&,
-                                            Cache<float>&, Mat<float>&, Cache<float>&);
+                                            Mat<float>&, Cache<float>&);
 template bool forward_conv_layernorm<double>(const Layer<double>&, const Layer<double>&, CMap<double>, Mat<double>&,
-                                             Cache<double>&, Mat<double>&, Cache<double>&);
+                                             Mat<double>&, Cache<double>&);
 template bool backward_conv_layernorm<float>(Layer<float>&, Layer<float>&, CMap<float>, const Mat<float>&,
                                              const Mat<float>&, const Mat<float>&, Mat<float>*, Cache<float>&,
                                              Cache<float>&);

@@ -82,8 +82,8 @@ enum class Padding { kValid, kSame };  // kSame: pad (k-1)/2 on each side (odd k
 // other channels, or (backward) a batch whose cut into threads would sum gamma's and beta's
 // gradients over other pixel ranges than LayerNorm::backward does. Sequential calls them.
 template <class T>
-bool forward_conv_layernorm(const Layer<T>& conv, const Layer<T>& ln, CMap<T> x, Mat<T>& y_conv, Cache<T>& c_conv,
-                            Mat<T>& y_ln, Cache<T>& c_ln);
+bool forward_conv_layernorm(const Layer<T>& conv, const Layer<T>& ln, CMap<T> x, Mat<T>& y_conv, Mat<T>& y_ln,
+                            Cache<T>& c_ln);
 template <class T>
 bool backward_conv_layernorm(Layer<T>& conv, Layer<T>& ln, CMap<T> x, const Mat<T>& y_conv, const Mat<T>& y_ln,
                              const Mat<T>& dy, Mat<T>* dx, Cache<T>& c_conv, Cache<T>& c_ln);
@@ -112,8 +112,10 @@ class Conv2d : public Layer<T> {
  private:
   // samples [b0, b1) only: col holds their patches from column 0; dx is sized for the batch
   void im2col(CMap<T> x, Mat<T>& col, Eigen::Index b0, Eigen::Index b1) const;
+  // Fewest samples a thread's chunk takes (parallel_chunks); the fused pair cuts as the layer does.
+  Eigen::Index min_chunk() const;
   template <class U>
-  friend bool forward_conv_layernorm(const Layer<U>&, const Layer<U>&, CMap<U>, Mat<U>&, Cache<U>&, Mat<U>&, Cache<U>&);
+  friend bool forward_conv_layernorm(const Layer<U>&, const Layer<U>&, CMap<U>, Mat<U>&, Mat<U>&, Cache<U>&);
   template <class U>
   friend bool backward_conv_layernorm(Layer<U>&, Layer<U>&, CMap<U>, const Mat<U>&, const Mat<U>&, const Mat<U>&,
                                       Mat<U>*, Cache<U>&, Cache<U>&);
@@ -153,8 +155,10 @@ class LayerNorm : public Layer<T> {
   void forward_groups(const T* x, T* y, Cache<T>& c, Eigen::Index j0, Eigen::Index j1) const;
   void backward_groups(const T* x, const T* y, const T* dy, T* dx, T* dgamma, T* dbeta, const Cache<T>& c,
                        Eigen::Index j0, Eigen::Index j1) const;
+  // Fewest groups a thread's chunk takes (parallel_chunks); the fused pair cuts as the layer does.
+  Eigen::Index min_chunk() const;
   template <class U>
-  friend bool forward_conv_layernorm(const Layer<U>&, const Layer<U>&, CMap<U>, Mat<U>&, Cache<U>&, Mat<U>&, Cache<U>&);
+  friend bool forward_conv_layernorm(const Layer<U>&, const Layer<U>&, CMap<U>, Mat<U>&, Mat<U>&, Cache<U>&);
   template <class U>
   friend bool backward_conv_layernorm(Layer<U>&, Layer<U>&, CMap<U>, const Mat<U>&, const Mat<U>&, const Mat<U>&,
                                       Mat<U>*, Cache<U>&, Cache<U>&);

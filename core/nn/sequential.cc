@@ -31,8 +31,7 @@ const Mat<T>& Sequential<T>::forward(CMap<T> x, Workspace& ws, size_t first) con
   ws.first = first;
   for (size_t i = first; i < n; ++i) {
     CMap<T> xi = i == first ? x : cmap(ws.out[i - 1]);
-    if (i + 1 < n && forward_conv_layernorm(*layers_[i], *layers_[i + 1], xi, ws.out[i], ws.cache[i], ws.out[i + 1],
-                                            ws.cache[i + 1])) {
+    if (i + 1 < n && forward_conv_layernorm(*layers_[i], *layers_[i + 1], xi, ws.out[i], ws.out[i + 1], ws.cache[i + 1])) {
       ++i;  // the pair ran as one pass (layers.h)
       continue;
     }

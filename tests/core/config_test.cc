@@ -42,6 +42,17 @@ TEST(Config, DefaultsThenFileThenOverrides) {
   EXPECT_NO_THROW(r.cfg.set("learner.lr=0.1"));
 }
 
+// --print-config: one line per key, its value after the overrides and its help.
+TEST(Config, HelpListsEveryKeyWithItsValue) {
+  ReplayLike r;
+  r.cfg.set("replay.capacity=500");
+  EXPECT_EQ(r.cfg.help(),
+            "replay.capacity: 500  # online tuples kept\n"
+            "replay.demo_fraction: 0.15  # p_d\n"
+            "replay.mode: uniform  # sampling\n"
+            "replay.prioritized: false  # PER\n");
+}
+
 TEST(Config, UnknownKeyNamesIt) {
   ReplayLike r;
   EXPECT_EQ(error_of([&] { r.cfg.load_string("replay:\n  capacty: 5\n", "x.yaml"); }),

@@ -30,6 +30,13 @@ for b in "$bin"/lane-*; do
     check "$name" 2 --config "$tmp/missing.yaml"
   fi
 done
+# The services and env tools list the keys they read, with the values --set gave them.
+for pair in lane-replay:replay.capacity lane-learner:learner.publish_every lane-embedder:embedder.embed_every \
+            lane-actor:actor.eval_every lane-env:env.image_size lane-bench-env:env.image_size; do
+  name=${pair%%:*} key=${pair#*:}
+  check "$name" 0 --config configs/lift.yaml --set "$key=48" --print-config
+  grep -q "^$key: 48  # " "$tmp/out" || { echo "FAIL $name --print-config: no '$key: 48' line"; fail=1; }
+done
 [ $n -gt 0 ] || { echo "no binaries found in $bin"; exit 1; }
 # run.* and security.* are read by every service and checked by the learner: a typo there stops it.
 check lane-learner 2 --set run.sede=1
