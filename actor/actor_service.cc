@@ -46,6 +46,7 @@ void register_actor_config(Config& cfg, ActorConfig* c) {
   cfg.add("embedder.serve_lag", &c->serve_lag, -1.0, 1.0,
           "each round's model serves this fraction of embed_every env steps after the round starts; the actors "
           "wait for a late one (-1: unpaced)");
+  cfg.add("embedder.onnx_model", &c->onnx_model, "onnx features: the one file an E2C planner's features may name");
   cfg.set_borrowing(false);
 }
 

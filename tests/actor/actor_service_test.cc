@@ -19,6 +19,7 @@
 #include "actor/actor_service.h"
 #include "actor/learned_policy.h"
 #include "core/channels.h"
+#include "core/config.h"
 #include "core/policy_transfer.h"
 #include "core/control.h"
 #include "core/policy_store.h"
@@ -262,6 +263,17 @@ TEST(ActorService, StepLimitPacesToTheLearnerOrTheEmbedder) {
   EXPECT_TRUE(std::isinf(actor_step_limit(c, 300, 1500)));
   c.sync_with_learner = true, c.utd = 0;  // utd 0: the learner runs unpaced
   EXPECT_TRUE(std::isinf(actor_step_limit(c, 300, 1500)));
+}
+
+// The embedder's keys the actor borrows: its pace and the one ONNX file a planner may name.
+TEST(ActorConfig, BorrowsTheEmbeddersPaceAndOnnxFile) {
+  Config cfg;
+  ActorConfig c;
+  register_actor_config(cfg, &c);
+  cfg.set_all({"embedder.serve_lag=0.5", "embedder.embed_every=200", "embedder.onnx_model=/m/dino.onnx"});
+  EXPECT_DOUBLE_EQ(c.serve_lag, 0.5);
+  EXPECT_EQ(c.embed_every, 200);
+  EXPECT_EQ(c.onnx_model, "/m/dino.onnx");
 }
 
 // The embedder's E2C planner (LNE2, embedder/e2c.h) on `state` features of state_dim values.
