@@ -1,5 +1,5 @@
 lane_add_library(lane_core
-  SOURCES transport.cc signals.cc chunking.cc mac.cc envelope.cc node.cc bus_security.cc config.cc cli.cc log.cc sqlite.cc heartbeat.cc record_db.cc batch_codec.cc batch_client.cc outbox.cc control.cc policy_store.cc tb_events.cc
+  SOURCES transport.cc signals.cc chunking.cc mac.cc envelope.cc node.cc bus_security.cc config.cc cli.cc log.cc sqlite.cc heartbeat.cc record_db.cc batch_codec.cc batch_client.cc shm_slots.cc outbox.cc control.cc policy_store.cc tb_events.cc
   DEPS lane_lcmtypes lcm::lcm Eigen3::Eigen yaml-cpp spdlog::spdlog SQLite::SQLite3 PkgConfig::SODIUM Threads::Threads)
 add_subdirectory(nn)
 # lane_policy: the actor's policy from LANE_POLICY bytes (core/policy.h) and its chunked, signed

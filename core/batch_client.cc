@@ -31,6 +31,9 @@ int64_t BatchClient::send_new(int8_t scan_mode, int64_t scan_after, int64_t bonu
   p.req.scan_after_id = scan_after;
   p.req.bonus_below = bonus_below;
   p.req.n_missing = 0;
+  p.slot = scan ? -1 : take_slot(now_s);
+  p.req.shm_name = p.slot >= 0 ? shm_->name() : std::string();
+  p.req.shm_slot = p.slot;
   node_.publish(channel::kBatchRequest, p.req);
   ++stats_.requests;
   int64_t id = p.req.request_id;
@@ -82,6 +85,7 @@ void BatchClient::on_chunk(const batch_chunk_t& c) {
   if (c.client != o_.client) return;
   auto it = pending_.find(c.request_id);
   if (it == pending_.end()) return;  // late duplicate of a finished or abandoned request
+  if (c.in_shm) return on_shm_notice(c, it->second);
   if (c.size != static_cast<int32_t>(c.data.size())) {
     ++stats_.bad_payloads;
     return;
@@ -99,18 +103,98 @@ void BatchClient::on_chunk(const batch_chunk_t& c) {
   }
   ++stats_.chunks;
   std::vector<uint8_t> bytes = reasm_.take(c.request_id);
-  bool scan = it->second.scan;
+  const int slot = it->second.slot;
+  if (!complete(c.request_id, it->second, bytes.data(), bytes.size(), now)) return;
+  if (slot >= 0 && shm_) {
+    // The replay could not use the slot: another host, a segment it refused or lost (it was
+    // restarted after the name was removed), or a batch larger than a slot.
+    ++stats_.shm_fallbacks;
+    drop_shm(shm_->linked() ? o_.shm_retry_s : 0);
+  }
+}
+
+void BatchClient::on_shm_notice(const batch_chunk_t& c, Pending& p) {
+  if (p.slot < 0 || !shm_ || p.req.shm_name != shm_->name()) return;  // not ours (any more): re-sent on timeout
+  const double now = mono_s();
+  p.last_chunk_s = now;
+  std::optional<Batch> b;
+  bool bad = false;
+  size_t bytes = 0;
+  const bool whole = shm_->read(p.slot, c.request_id, [&](const uint8_t* data, size_t size) {
+    bytes = size;
+    try {
+      b = decode_batch(data, size);
+    } catch (const BatchFormatError&) {
+      bad = true;
+    }
+  });
+  if (!whole) {
+    ++stats_.shm_torn;  // the timeout re-sends the request
+    p.last_chunk_s = -1;
+    return;
+  }
+  ++stats_.chunks;
+  shm_->unlink();  // the replay has it mapped: no name left behind if this process is killed
+  if (bad || b->seq_len != p.seq_len) {
+    ++stats_.bad_payloads;
+    p.last_chunk_s = -1;
+    p.sent_s = now;
+    return;
+  }
+  largest_payload_ = std::max(largest_payload_, bytes);
+  done_.emplace(c.request_id, std::move(*b));
+  ++stats_.completed;
+  ++stats_.shm_batches;
+  pending_.erase(c.request_id);
+}
+
+bool BatchClient::complete(int64_t id, Pending& p, const uint8_t* data, size_t size, double now_s) {
   try {
-    Batch b = decode_batch(bytes);
-    if (b.seq_len != it->second.seq_len) throw BatchFormatError("batch: not the requested seq_len");
-    (scan ? scan_done_ : done_).emplace(c.request_id, std::move(b));
+    Batch b = decode_batch(data, size);
+    if (b.seq_len != p.seq_len) throw BatchFormatError("batch: not the requested seq_len");
+    if (!p.scan) largest_payload_ = std::max(largest_payload_, size);
+    (p.scan ? scan_done_ : done_).emplace(id, std::move(b));
     ++stats_.completed;
-    pending_.erase(it);
+    pending_.erase(id);
+    return true;
   } catch (const BatchFormatError&) {
     ++stats_.bad_payloads;  // left pending: the request timeout re-sends it
-    it->second.last_chunk_s = -1;
-    it->second.sent_s = now;
+    p.last_chunk_s = -1;
+    p.sent_s = now_s;
+    return false;
   }
+}
+
+int BatchClient::take_slot(double now_s) {
+  if (!o_.shared_memory || largest_payload_ == 0) return -1;  // sized by the first batch over the bus
+  if (!shm_) {
+    if (now_s < shm_retry_at_s_) return -1;
+    try {
+      shm_ = ShmSlots::create(std::max(1, o_.prefetch), largest_payload_ + largest_payload_ / 8 + 4096);
+    } catch (const ShmError&) {
+      shm_retry_at_s_ = now_s + o_.shm_retry_s;  // e.g. /dev/shm full: the bus meanwhile
+      return -1;
+    }
+  }
+  std::vector<bool> used(size_t(shm_->slots()), false);
+  for (auto& [id, p] : pending_)
+    if (p.slot >= 0) used[size_t(p.slot)] = true;
+  for (int i = 0; i < shm_->slots(); ++i)
+    if (!used[size_t(i)]) return i;
+  return -1;
+}
+
+void BatchClient::drop_shm(double retry_in_s) {
+  // Pending requests that named the segment are not re-sent: a notice for one is ignored and its
+  // timeout re-sends it over the bus.
+  for (auto& [id, p] : pending_)
+    if (p.slot >= 0) {
+      p.slot = -1;
+      p.req.shm_name.clear();
+      p.req.shm_slot = -1;
+    }
+  shm_.reset();
+  shm_retry_at_s_ = mono_s() + retry_in_s;
 }
 
 std::optional<Batch> BatchClient::try_take() {

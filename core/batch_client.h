@@ -14,6 +14,7 @@
 #include "core/batch_codec.h"
 #include "core/chunking.h"
 #include "core/node.h"
+#include "core/shm_slots.h"
 #include "lane/batch_chunk_t.hpp"
 #include "lane/batch_request_t.hpp"
 
@@ -32,6 +33,12 @@ struct BatchClientOptions {
   double chunk_timeout_s = 0.1;    // partial batch silent this long -> re-request missing chunks
   double request_timeout_s = 0.5;  // no chunk at all this long -> re-send the request
   int max_retries = 30;            // then the request is abandoned (counted) and replaced
+  // Batches (not scans) from a replay on this host through shared memory (core/shm_slots.h):
+  // after the first batch over the bus, a segment of `prefetch` slots sized for it is made and
+  // each request names a slot; a replay on another host answers over the bus, and the segment
+  // is dropped (a new one tried after shm_retry_s).
+  bool shared_memory = false;
+  double shm_retry_s = 30;
 };
 
 struct BatchClientStats {
@@ -42,6 +49,9 @@ struct BatchClientStats {
   uint64_t completed = 0;
   uint64_t abandoned = 0;
   uint64_t bad_payloads = 0;    // reassembled but undecodable (or not the requested seq_len), or inconsistent chunks
+  uint64_t shm_batches = 0;     // completed through a shared-memory slot
+  uint64_t shm_fallbacks = 0;   // requests that named a slot but were answered over the bus
+  uint64_t shm_torn = 0;        // notices whose slot did not hold the request (left pending)
 };
 
 class BatchClient {
@@ -81,6 +91,8 @@ class BatchClient {
   const BatchClientStats& stats() const { return stats_; }
   size_t in_flight() const { return pending_.size(); }
   size_t ready() const { return done_.size(); }
+  // The shared-memory segment batch requests name now (nullptr: over the bus).
+  const ShmSlots* shared_memory() const { return shm_ ? &*shm_ : nullptr; }
 
  private:
   struct Pending {
@@ -90,11 +102,18 @@ class BatchClient {
     double sent_s = 0;
     double last_chunk_s = -1;  // < 0: nothing received yet
     int retries = 0;
+    int slot = -1;  // slot of shm_ named in req (-1: over the bus)
   };
   // scan_mode < 0: a batch in the configured mode.
   int64_t send_new(int8_t scan_mode, int64_t scan_after, int64_t bonus_below, int size, double now_s);
   std::optional<Batch> wait_scan(int64_t request_id, double timeout_s);
   void on_chunk(const batch_chunk_t& c);
+  void on_shm_notice(const batch_chunk_t& c, Pending& p);
+  // A finished batch: decoded, checked, stored; false (left pending, re-sent on timeout) when bad.
+  bool complete(int64_t id, Pending& p, const uint8_t* data, size_t size, double now_s);
+  // A free slot of shm_ (making the segment when due), or -1.
+  int take_slot(double now_s);
+  void drop_shm(double retry_in_s);
 
   Node& node_;
   int subscription_ = 0;
@@ -105,6 +124,9 @@ class BatchClient {
   std::map<int64_t, Batch> scan_done_;  // scan mode
   Reassembler reasm_;
   BatchClientStats stats_;
+  std::optional<ShmSlots> shm_;
+  size_t largest_payload_ = 0;  // of the batches so far: what a slot must hold
+  double shm_retry_at_s_ = 0;
 };
 
 }  // namespace lane

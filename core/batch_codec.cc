@@ -34,8 +34,10 @@ void check_windows(const Batch& b) {
   }
 }
 
+// Writes into memory the caller sized with encoded_batch_size (a vector or a shared-memory slot).
 class Writer {
  public:
+  explicit Writer(uint8_t* out) : p_(out) {}
   template <class T>
   void put(T v) {
     raw(&v, sizeof v);
@@ -46,11 +48,60 @@ class Writer {
     raw(v.data(), v.size() * sizeof(T));
   }
   void raw(const void* p, size_t n) {
-    const auto* b = static_cast<const uint8_t*>(p);
-    out.insert(out.end(), b, b + n);  // no zero-fill before the copy
+    if (n) std::memcpy(p_, p, n);
+    p_ += n;
   }
-  explicit Writer(std::vector<uint8_t>& o) : out(o) { out.clear(); }
-  std::vector<uint8_t>& out;
+
+ private:
+  uint8_t* p_;
+};
+
+// The encoding, field by field, for a writer (Writer) or a byte counter (Counter).
+template <class W>
+void write_batch(const Batch& b, W& w) {
+  w.put(kMagic);
+  w.put(kVersion);
+  w.put(b.request_id);
+  w.put(b.mode);
+  w.put(b.demo_fraction);
+  w.put(b.bonus_version);
+  w.put(uint8_t(b.scan_end));
+  w.put(b.store_tuples);
+  w.put(b.n_cameras);
+  w.put(b.height);
+  w.put(b.width);
+  w.put(b.action_dim);
+  w.put(b.proprio_dim);
+  w.put(b.seq_len);
+  w.put(uint64_t(b.size()));
+  w.vec(b.ids);
+  w.vec(b.actor_id);
+  w.vec(b.episode_id);
+  w.vec(b.step);
+  w.vec(b.obs);
+  w.vec(b.next_obs);
+  w.vec(b.proprio);
+  w.vec(b.next_proprio);
+  w.vec(b.actions);
+  w.vec(b.reward);
+  w.vec(b.bonus);
+  w.vec(b.reward_dense);
+  w.vec(b.terminal);
+  w.vec(b.truncated);
+  w.vec(b.is_demo);
+  w.vec(b.weights);
+}
+
+struct Counter {
+  size_t n = 0;
+  template <class T>
+  void put(T) {
+    n += sizeof(T);
+  }
+  template <class T>
+  void vec(const std::vector<T>& v) {
+    n += sizeof(uint64_t) + v.size() * sizeof(T);
+  }
 };
 
 class Reader {
@@ -126,41 +177,20 @@ std::vector<uint8_t> encode_batch(const Batch& b) {
   return out;
 }
 
-void encode_batch(const Batch& b, std::vector<uint8_t>& out) {
-  const uint64_t n = b.size();
+size_t encoded_batch_size(const Batch& b) {
+  Counter c;
+  write_batch(b, c);
+  return c.n;
+}
+
+void encode_batch(const Batch& b, uint8_t* out) {
   Writer w(out);
-  w.out.reserve(128 + n * (2 * b.image_bytes() + 64 + 4 * (b.action_dim + 2 * b.proprio_dim)));
-  w.put(kMagic);
-  w.put(kVersion);
-  w.put(b.request_id);
-  w.put(b.mode);
-  w.put(b.demo_fraction);
-  w.put(b.bonus_version);
-  w.put<uint8_t>(b.scan_end);
-  w.put(b.store_tuples);
-  w.put(b.n_cameras);
-  w.put(b.height);
-  w.put(b.width);
-  w.put(b.action_dim);
-  w.put(b.proprio_dim);
-  w.put(b.seq_len);
-  w.put(n);
-  w.vec(b.ids);
-  w.vec(b.actor_id);
-  w.vec(b.episode_id);
-  w.vec(b.step);
-  w.vec(b.obs);
-  w.vec(b.next_obs);
-  w.vec(b.proprio);
-  w.vec(b.next_proprio);
-  w.vec(b.actions);
-  w.vec(b.reward);
-  w.vec(b.bonus);
-  w.vec(b.reward_dense);
-  w.vec(b.terminal);
-  w.vec(b.truncated);
-  w.vec(b.is_demo);
-  w.vec(b.weights);
+  write_batch(b, w);
+}
+
+void encode_batch(const Batch& b, std::vector<uint8_t>& out) {
+  out.resize(encoded_batch_size(b));  // a reused buffer of the same size is not filled again
+  encode_batch(b, out.data());
 }
 
 Batch decode_batch(const uint8_t* data, size_t size) {

@@ -62,6 +62,9 @@ struct Batch {
 std::vector<uint8_t> encode_batch(const Batch& b);
 // The same into `out`, reusing its capacity (a service encoding batch after batch).
 void encode_batch(const Batch& b, std::vector<uint8_t>& out);
+// The same into encoded_batch_size(b) bytes at `out` (a shared-memory slot, core/shm_slots.h).
+size_t encoded_batch_size(const Batch& b);
+void encode_batch(const Batch& b, uint8_t* out);
 // Throws BatchFormatError on anything inconsistent (bad magic, sizes, truncation; for windows:
 // size() not a multiple of seq_len, keys not consecutive steps of one episode, an episode end
 // before the last element, demo and online tuples mixed, a window in a scan mode).

@@ -35,6 +35,9 @@ void register_options(lane::Config& cfg, lane::learner::LearnerOptions& o, std::
   cfg.add("learner.bc_steps", &o.bc_steps, 0, 1 << 30, "MoDem BC pretraining updates on demos before RL (0: off)");
   cfg.add("learner.stats_period_s", &o.stats_period_s, 0.01, 3600.0, "LANE_STATS / metrics period");
   cfg.add("learner.prefetch", &o.prefetch, 1, 64, "batch requests kept in flight");
+  cfg.add("learner.batch_shm", &o.batch_shm,
+          "batches from a replay on this host through shared memory (/dev/shm, mode 0600), the bus carrying "
+          "only their notices; from another host over the bus either way (docs/REPLAY.md)");
   cfg.add("learner.threads", threads, 1, 64, "threads of the numeric kernels");
   cfg.add("learner.bf16", bf16,
           "bfloat16 operands with fp32 sums in the conv forward and input-gradient kernels (AVX-512 BF16 "

@@ -37,6 +37,7 @@ LearnerService::LearnerService(Node& node, Db& db, std::unique_ptr<Trainer> trai
   bo.batch_size = trainer_->batch_size();
   bo.seq_len = trainer_->seq_len();
   bo.prefetch = o.prefetch;
+  bo.shared_memory = o.batch_shm;
   bo.mode = o.prioritized ? batch_request_t::MODE_PRIORITIZED : batch_request_t::MODE_UNIFORM;
   bo.demo_fraction = trainer_->bc_updates() < o.bc_steps ? 1.f : o.demo_fraction;
   client_ = std::make_unique<BatchClient>(node, bo);
@@ -228,6 +229,9 @@ std::vector<std::pair<std::string, double>> LearnerService::stats_snapshot(doubl
       {"batches_completed", double(bs.completed)},
       {"batches_abandoned", double(bs.abandoned)},
       {"batch_rerequests", double(bs.rerequests)},
+      {"batches_shm", double(bs.shm_batches)},
+      {"batch_shm_fallbacks", double(bs.shm_fallbacks)},
+      {"batch_shm_torn", double(bs.shm_torn)},
       {"diverged", diverged_ ? 1.0 : 0.0},
   };
   for (auto& kv : m_.averages()) out.push_back(kv);

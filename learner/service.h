@@ -48,6 +48,7 @@ struct LearnerOptions {
   double stats_period_s = 1.0;     // LANE_STATS + metrics rows
   double bad_batch_pause_s = 0.2;  // no batch taken this long after one the trainer refused
   int prefetch = 2;
+  bool batch_shm = true;           // batches from a replay on this host through shared memory
 };
 
 class LearnerService {

@@ -110,6 +110,7 @@ void ReplayService::send_chunks(const std::string& client, int64_t id, const std
   m.request_id = id;
   m.count = static_cast<int32_t>(ranges.size());
   m.total_size = static_cast<int64_t>(payload.size());
+  m.in_shm = 0;
   auto send = [&](size_t i) {
     m.index = static_cast<int32_t>(i);
     m.data.assign(payload.begin() + ranges[i].first, payload.begin() + ranges[i].second);
@@ -128,6 +129,45 @@ void ReplayService::send_chunks(const std::string& client, int64_t id, const std
   }
 }
 
+ShmSlots* ReplayService::segment_for(const batch_request_t& q) {
+  if (q.shm_name.empty()) return nullptr;
+  auto it = shm_.find(q.client);
+  if (it != shm_.end() && it->second.name() == q.shm_name) return &it->second;
+  auto r = shm_refused_.find(q.client);
+  if (r != shm_refused_.end() && r->second == q.shm_name) return nullptr;
+  std::string err;
+  std::optional<ShmSlots> s = ShmSlots::open(q.shm_name, &err);
+  if (!s) {
+    ++c_.shm_refused;
+    if (shm_refused_.size() >= 64) shm_refused_.clear();  // bounded: client names come from the bus
+    shm_refused_[q.client] = q.shm_name;
+    const double now = mono_s();
+    if (now - last_shm_log_s_ < 1.0) return nullptr;  // names come from the bus: a bounded log
+    last_shm_log_s_ = now;
+    spdlog::info("client '{}' named shared-memory segment '{}': {}; its batches go over the bus", printable(q.client),
+                 printable(q.shm_name), err);
+    return nullptr;
+  }
+  if (it != shm_.end()) shm_.erase(it);  // the client's earlier segment (it was restarted)
+  if (shm_.size() >= 16) shm_.erase(shm_.begin());
+  spdlog::info("client '{}': batches through shared memory ({} slots of {} bytes)", printable(q.client), s->slots(),
+               s->capacity());
+  return &shm_.emplace(q.client, std::move(*s)).first->second;
+}
+
+void ReplayService::send_shm_notice(const batch_request_t& q, size_t size) {
+  batch_chunk_t m;
+  m.client = q.client;
+  m.request_id = q.request_id;
+  m.index = 0;
+  m.count = 1;
+  m.total_size = static_cast<int64_t>(size);
+  m.in_shm = 1;
+  m.size = 0;
+  node_.publish(channel::kBatch, m);
+  ++c_.chunks_sent;
+}
+
 void ReplayService::serve(const batch_request_t& q) {
   auto sit = sent_.find(q.client);
   if (sit == sent_.end())
@@ -144,6 +184,11 @@ void ReplayService::serve(const batch_request_t& q) {
     return;
   }
   if (q.n_missing > 0) return;  // chunks of a payload we no longer hold: the client gives up
+  ShmSlots* seg = segment_for(q);
+  if (seg && seg->holds(q.shm_slot, q.request_id)) {  // a re-request whose batch is in place
+    send_shm_notice(q, 0);
+    return;
+  }
   std::string err;
   if (!store_.build_batch(q, &batch_, &err)) {
     ++c_.bad_requests;
@@ -157,6 +202,15 @@ void ReplayService::serve(const batch_request_t& q) {
       last_bad_log_s_ = now;
     }
     return;
+  }
+  if (seg) {
+    const size_t n = encoded_batch_size(batch_);
+    if (seg->write(q.shm_slot, q.request_id, n, [&](uint8_t* dst) { encode_batch(batch_, dst); })) {
+      send_shm_notice(q, n);
+      ++c_.batches_served;
+      ++c_.batches_shm;
+      return;
+    }
   }
   std::vector<uint8_t> payload = std::move(spare_);
   encode_batch(batch_, payload);
@@ -199,6 +253,8 @@ std::vector<std::pair<std::string, double>> ReplayService::stats() const {
       {"chunks_sent", double(c_.chunks_sent)},
       {"chunks_resent", double(c_.chunks_resent)},
       {"bad_requests", double(c_.bad_requests)},
+      {"batches_shm", double(c_.batches_shm)},
+      {"shm_refused", double(c_.shm_refused)},
   };
 }
 

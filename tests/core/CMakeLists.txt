@@ -5,6 +5,7 @@ lane_add_test(core_node_test SOURCES node_test.cc DEPS lane_core)
 lane_add_test(core_lcmtypes_test SOURCES lcmtypes_test.cc DEPS lane_core)
 lane_add_test(core_record_db_test SOURCES record_db_test.cc DEPS lane_core)
 lane_add_test(core_tb_events_test SOURCES tb_events_test.cc DEPS lane_core)
+lane_add_test(core_shm_slots_test SOURCES shm_slots_test.cc DEPS lane_core)
 
 lane_add_executable(lane-lcm-probe SOURCES lcm_probe_main.cc DEPS lane_core)
 lane_add_executable(lane-lcm-samples SOURCES lcm_samples_main.cc DEPS lane_core)

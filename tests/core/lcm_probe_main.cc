@@ -51,6 +51,7 @@ int serve(Node& node, size_t bytes, size_t chunk, double max_s) {
           c.index = i;
           c.count = static_cast<int32_t>(ranges.size());
           c.total_size = static_cast<int64_t>(p.size());
+          c.in_shm = 0;
           c.data.assign(p.begin() + ranges[i].first, p.begin() + ranges[i].second);
           c.size = static_cast<int32_t>(c.data.size());
           node.publish(channel::kBatch, c);

@@ -85,6 +85,8 @@ inline std::map<std::string, std::vector<uint8_t>> all_samples() {
   r.seq_len = 0;
   r.n_missing = 2;
   r.missing = {3, 9};
+  r.shm_name = "";
+  r.shm_slot = -1;
   s["batch_request_t"] = encode(r);
   batch_chunk_t c;
   c.header = sample_header(4);
@@ -93,6 +95,7 @@ inline std::map<std::string, std::vector<uint8_t>> all_samples() {
   c.index = 1;
   c.count = 3;
   c.total_size = 10;
+  c.in_shm = 0;
   c.data = {1, 2, 3, 4};
   c.size = 4;
   s["batch_chunk_t"] = encode(c);

@@ -51,6 +51,7 @@ struct FakeReplay {
     auto r = chunk_ranges(bytes.size(), 4000);
     c.count = int32_t(r.size());
     c.total_size = int64_t(bytes.size());
+    c.in_shm = 0;
     for (size_t i = 0; i < r.size(); ++i) {
       c.index = int32_t(i);
       c.data.assign(bytes.begin() + r[i].first, bytes.begin() + r[i].second);
