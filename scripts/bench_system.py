@@ -8,6 +8,8 @@ sampled every 0.5 s through /proc, and its figures:
   cpu_s_per_1k_steps      CPU seconds (user + system) each role used per 1,000 online env steps,
                           one line per role (learner, embedder, replay, actors, monitor, other);
                           busy_cores = the role's CPU seconds / the stepping wall time
+  embedder_iters          the embedder's gradient steps over the run (its rounds stop at a plateau,
+                          so its work varies from run to run), with its CPU ms per step
 The baseline in the same run: lane-bench-learner's pure update rate on this build (the learner's
 networks and batch with nothing else on the bus), the upper bound of updates/s at utd 1.
 Run it inside a private network namespace (scripts/bench system does), on a quiet machine.
@@ -17,6 +19,7 @@ Run it inside a private network namespace (scripts/bench system does), on a quie
 import argparse
 import json
 import os
+import re
 import sqlite3
 import subprocess
 import sys
@@ -121,6 +124,16 @@ def main():
         emit("cpu_s_per_1k_steps", 1000 * c / n, "cpu-s", role=role, busy_cores=round(c / wall, 3))
     emit("cpu_s_per_1k_steps", 1000 * sum(by_role.values()) / n, "cpu-s", role="all",
          busy_cores=round(sum(by_role.values()) / wall, 3))
+    # The embedder's work varies between runs (each round stops when its reconstruction plateaus):
+    # its gradient steps, to tell a change of speed from a change of work.
+    iters = 0
+    try:
+        with open(os.path.join(run, "logs", "embedder.log")) as f:
+            iters = sum(int(m.group(1)) for m in re.finditer(r"model \d+: (\d+) iters", f.read()))
+    except OSError:
+        pass
+    c = by_role.get("embedder", 0.0)
+    emit("embedder_iters", iters, "steps", cpu_ms_per_iter=round(1000 * c / iters, 2) if iters else -1)
     err.close()
     if not a.keep:
         subprocess.run(["rm", "-rf", run, os.path.join(ROOT, "runs", name + ".err")], check=False)

@@ -268,6 +268,7 @@ void conv_forward_direct(const ConvGeom& g, const float* x, const float* w, cons
 
 void conv_backward_weights_direct(const ConvGeom& g, const float* x, const float* dy, float* dw, float* db, Idx b0,
                                   Idx b1) {
+  if (g_bf16 && bf16::backward_weights(g, x, dy, dw, db, b0, b1)) return;
   by_channels<BackwardWeights>(g.Co, g, x, dy, dw, db, b0, b1);
 }
 

@@ -142,6 +142,85 @@ void backward_input_v(const ConvGeom& g, const float* dy, const float* wt, float
   }
 }
 
+// The permutation that turns [a[0..15] | b[0..15]] (16-bit elements) into (a[i], b[i]) pairs.
+inline __m512i pair_index() {
+  return _mm512_set_epi16(31, 15, 30, 14, 29, 13, 28, 12, 27, 11, 26, 10, 25, 9, 24, 8, 23, 7, 22, 6, 21, 5, 20, 4,
+                          19, 3, 18, 2, 17, 1, 16, 0);
+}
+
+// n floats of two rows into n (a[i], b[i]) bfloat16 pairs (b null: zeros, the missing pixel of an
+// odd tile): the operand layout vdpbf16ps sums in pairs. idx = pair_index().
+inline void pack_pairs(const float* a, const float* b, int n, uint32_t* out, __m512i idx) {
+  int j = 0;
+  for (; j + 16 <= n; j += 16) {
+    const __m512 va = _mm512_loadu_ps(a + j), vb = b ? _mm512_loadu_ps(b + j) : _mm512_setzero_ps();
+    _mm512_storeu_si512(out + j, _mm512_permutexvar_epi16(idx, (__m512i)_mm512_cvtne2ps_pbh(vb, va)));
+  }
+  if (j < n) {
+    const __mmask16 m = __mmask16((1u << (n - j)) - 1);
+    const __m512 va = _mm512_maskz_loadu_ps(m, a + j), vb = b ? _mm512_maskz_loadu_ps(m, b + j) : _mm512_setzero_ps();
+    _mm512_mask_storeu_epi32(out + j, m, _mm512_permutexvar_epi16(idx, (__m512i)_mm512_cvtne2ps_pbh(vb, va)));
+  }
+}
+
+// dW rows [kk0, kk0 + KB) over a tile's pixel pairs: lane co of a dy vector holds the pair
+// (dy[2 q][co], dy[2 q + 1][co]), the broadcast (x[2 q][kk], x[2 q + 1][kk]).
+template <int V, int KB>
+inline void dw_block(const uint32_t* xp, int K, const uint32_t* dyp, int pairs, float* dw) {
+  constexpr int Co = 16 * V;
+  __m512 acc[KB][V];
+  for (int r = 0; r < KB; ++r)
+    for (int v = 0; v < V; ++v) acc[r][v] = _mm512_loadu_ps(dw + Idx(r) * Co + 16 * v);
+  for (int q = 0; q < pairs; ++q) {
+    __m512bh d[V];
+    for (int v = 0; v < V; ++v) d[v] = (__m512bh)_mm512_loadu_si512(dyp + Idx(q) * Co + 16 * v);
+    const uint32_t* xq = xp + Idx(q) * K;
+    for (int r = 0; r < KB; ++r) {
+      const __m512bh xs = (__m512bh)_mm512_set1_epi32(int32_t(xq[r]));
+      for (int v = 0; v < V; ++v) acc[r][v] = _mm512_dpbf16_ps(acc[r][v], xs, d[v]);
+    }
+  }
+  for (int r = 0; r < KB; ++r)
+    for (int v = 0; v < V; ++v) _mm512_storeu_ps(dw + Idx(r) * Co + 16 * v, acc[r][v]);
+}
+
+template <int V>
+void backward_weights_v(const ConvGeom& g, const float* x, const float* dy, float* dw, float* db, Idx b0, Idx b1) {
+  constexpr int Co = 16 * V, KB = 12 / V;
+  constexpr int kTile = 128;  // output pixels per tile, as the fp32 kernel: 64 pairs
+  const int kC = g.k * g.C, K = g.k * kC;
+  const Idx P = Idx(g.Ho) * g.Wo, row = Idx(g.W) * g.C;
+  thread_local std::vector<uint32_t> xp, dyp;  // [pair][kk], [pair][co]: (even, odd pixel) bf16
+  xp.resize(size_t(kTile / 2) * K);
+  dyp.resize(size_t(kTile / 2) * Co);
+  const __m512i idx = pair_index();
+  __m512 bacc[V];
+  for (int v = 0; v < V; ++v) bacc[v] = _mm512_loadu_ps(db + 16 * v);
+  auto origin = [&](Idx p) { return (p / g.Wo * g.stride * g.W + p % g.Wo * g.stride) * g.C; };
+  for (Idx b = b0; b < b1; ++b) {
+    const float* xb = x + b * g.in_size();
+    const float* dyb = dy + b * g.out_size();
+    for (Idx p0 = 0; p0 < P; p0 += kTile) {
+      const int n = int(std::min<Idx>(kTile, P - p0)), pairs = (n + 1) / 2;
+      for (int i = 0; i < n; ++i)  // the bias gradient in fp32, in the fp32 kernel's order
+        for (int v = 0; v < V; ++v) bacc[v] = _mm512_add_ps(bacc[v], _mm512_loadu_ps(dyb + (p0 + i) * Co + 16 * v));
+      for (int q = 0; q < pairs; ++q) {
+        const Idx pa = p0 + 2 * q, pb = pa + 1;
+        const bool odd = 2 * q + 1 >= n;
+        pack_pairs(dyb + pa * Co, odd ? nullptr : dyb + pb * Co, Co, dyp.data() + Idx(q) * Co, idx);
+        const float* xa = xb + origin(pa);
+        const float* xbp = odd ? nullptr : xb + origin(pb);
+        for (int ky = 0; ky < g.k; ++ky)  // a kernel row of a patch is k * C consecutive floats
+          pack_pairs(xa + ky * row, odd ? nullptr : xbp + ky * row, kC, xp.data() + Idx(q) * K + Idx(ky) * kC, idx);
+      }
+      for_blocks<KB>(K, [&](int kk, auto rows) {
+        dw_block<V, decltype(rows)::value>(xp.data() + kk, K, dyp.data(), pairs, dw + Idx(kk) * Co);
+      });
+    }
+  }
+  for (int v = 0; v < V; ++v) _mm512_storeu_ps(db + 16 * v, bacc[v]);
+}
+
 }  // namespace
 
 bool available() {
@@ -153,6 +232,12 @@ bool forward(const ConvGeom& g, const float* x, const float* w, const float* bia
   if ((g.k * g.C) % 2 != 0) return false;
   if (g.Co == 16) return forward_v<1>(g, x, w, bias, y, b0, b1), true;
   if (g.Co == 32) return forward_v<2>(g, x, w, bias, y, b0, b1), true;
+  return false;
+}
+
+bool backward_weights(const ConvGeom& g, const float* x, const float* dy, float* dw, float* db, Idx b0, Idx b1) {
+  if (g.Co == 16) return backward_weights_v<1>(g, x, dy, dw, db, b0, b1), true;
+  if (g.Co == 32) return backward_weights_v<2>(g, x, dy, dw, db, b0, b1), true;
   return false;
 }
 
@@ -168,6 +253,7 @@ bool backward_input(const ConvGeom& g, const float* dy, const float* wt, float* 
 bool available() { return false; }
 bool forward(const ConvGeom&, const float*, const float*, const float*, float*, Idx, Idx) { return false; }
 bool backward_input(const ConvGeom&, const float*, const float*, float*, Idx, Idx) { return false; }
+bool backward_weights(const ConvGeom&, const float*, const float*, float*, float*, Idx, Idx) { return false; }
 
 #endif
 

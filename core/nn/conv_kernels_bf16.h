@@ -1,7 +1,8 @@
-// The bfloat16 versions of two direct conv kernels (conv_kernels.h): forward and input gradient,
-// with the operands rounded to bfloat16 (round to nearest even) and every product summed in fp32
-// (AVX-512 BF16's vdpbf16ps, two products per lane per instruction). Internal to lane_nn:
-// conv_kernels.cc calls them when kernels::set_bf16(true) is on. The weight gradient stays fp32.
+// The bfloat16 versions of the direct conv kernels (conv_kernels.h): forward, input gradient and
+// weight gradient, with the operands rounded to bfloat16 (round to nearest even) and every product
+// summed in fp32 (AVX-512 BF16's vdpbf16ps, two products per lane per instruction). Internal to
+// lane_nn: conv_kernels.cc calls them when kernels::set_bf16(true) is on. The bias gradient stays
+// fp32 (a sum of dy, no products).
 #pragma once
 
 #include <cstddef>
@@ -29,5 +30,9 @@ bool forward(const ConvGeom& g, const float* x, const float* w, const float* bia
              std::ptrdiff_t b1);
 bool backward_input(const ConvGeom& g, const float* dy, const float* wt, float* dx, std::ptrdiff_t b0,
                     std::ptrdiff_t b1);
+// As conv_backward_weights_direct, the products of pixel pairs (dy and the patch rounded to
+// bfloat16) summed in fp32; db in fp32 as there. False (nothing written) unless Co is 16 or 32.
+bool backward_weights(const ConvGeom& g, const float* x, const float* dy, float* dw, float* db, std::ptrdiff_t b0,
+                      std::ptrdiff_t b1);
 
 }  // namespace lane::nn::kernels::bf16

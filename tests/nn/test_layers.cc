@@ -395,27 +395,35 @@ TEST(Bf16, RoundsToNearestEven) {
 // bfloat16 (nearest even) moves each by at most u = 2^-9 of itself, so each product by at most
 // 2u + u^2 of itself; a product of two bfloat16 values is exact in fp32, and the fp32 sum of n
 // terms (the bias included) adds at most n 2^-24 of the sum of their magnitudes S. So
-// |y - y_exact| <= (2^-8 + 2^-18 + n 2^-24) S, S = |b| + sum |x w|, and the same for dx with
-// S = sum |w dy|. A kernel that paired the wrong operands is off by a good part of S. The bound
-// is also checked to be reached in part (the results differ from fp32: bf16 did run), and dW,
-// which stays fp32, keeps the fp32 bits. Geometries without a bf16 kernel must give the fp32 bits.
+// |y - y_exact| <= (2^-8 + 2^-18 + n 2^-24) S, S = |b| + sum |x w|, the same for dx with
+// S = sum |w dy|, and for dW with S = sum |dy x| over every output pixel of every sample (n of
+// them). A kernel that paired the wrong operands is off by a good part of S. The bound is also
+// checked to be reached in part (the results differ from fp32: bf16 did run); the bias gradient,
+// a sum of dy alone, keeps the fp32 bits. Geometries without a bf16 kernel must give the fp32 bits.
+// want_dx false: no input gradient (an encoder's first layer; the direct dW kernel runs only when
+// dx is not needed or has a direct kernel too).
 void expect_bf16_within_bound(Layer<float>& f, Layer<double>& exact, Layer<double>& bound, int n_y, int n_dx,
-                              bool bf16_y, bool bf16_dx, const Matf& x, const Matf& dy, const std::string& what) {
+                              int n_dw, bool bf16_y, bool bf16_dx, bool bf16_dw, const Matf& x, const Matf& dy,
+                              const std::string& what, bool want_dx = true) {
   const Matd xe = x.cast<double>(), dye = dy.cast<double>(), xa = xe.cwiseAbs(), dya = dye.cwiseAbs();
   Matd y_exact, dx_exact, y_abs, dx_abs;
   Cache<double> ce, ca;
+  for (Layer<double>* l : {&exact, &bound})
+    for (auto* p : l->params()) p->grad.setZero();
   exact.forward(cmap(xe), y_exact, ce);
   exact.backward(cmap(xe), y_exact, dye, &dx_exact, ce);
   bound.forward(cmap(xa), y_abs, ca);
   bound.backward(cmap(xa), y_abs, dya, &dx_abs, ca);
-  Matf y[2], dx[2], dw[2];
+  const Matd dw_exact = exact.params()[0]->grad, dw_abs = bound.params()[0]->grad;
+  Matf y[2], dx[2], dw[2], db[2];
   for (int b16 : {0, 1}) {
     ASSERT_TRUE(kernels::set_bf16(b16));
     Cache<float> c;
-    f.params()[0]->grad.setZero();
+    for (auto* p : f.params()) p->grad.setZero();
     f.forward(cmap(x), y[b16], c);
-    f.backward(cmap(x), y[b16], dy, &dx[b16], c);
+    f.backward(cmap(x), y[b16], dy, want_dx ? &dx[b16] : nullptr, c);
     dw[b16] = f.params()[0]->grad;
+    db[b16] = f.params()[1]->grad;
   }
   kernels::set_bf16(false);
   auto check = [&](const Matf& got, const Matf& fp32, const Matd& ex, const Matd& abs, int n, bool bf16,
@@ -430,8 +438,9 @@ void expect_bf16_within_bound(Layer<float>& f, Layer<double>& exact, Layer<doubl
     EXPECT_GT((got - fp32).cwiseAbs().maxCoeff(), 1e-5 * abs.maxCoeff()) << what << " " << name << ": bf16 ran";
   };
   check(y[1], y[0], y_exact, y_abs, n_y, bf16_y, "y");
-  check(dx[1], dx[0], dx_exact, dx_abs, n_dx, bf16_dx, "dx");
-  EXPECT_EQ((dw[1] - dw[0]).cwiseAbs().maxCoeff(), 0.f) << what << " dW";
+  if (want_dx) check(dx[1], dx[0], dx_exact, dx_abs, n_dx, bf16_dx, "dx");
+  check(dw[1], dw[0], dw_exact, dw_abs, n_dw, bf16_dw, "dW");
+  EXPECT_EQ((db[1] - db[0]).cwiseAbs().maxCoeff(), 0.f) << what << " db";
 }
 
 template <class L>
@@ -465,13 +474,15 @@ TEST(Conv2d, Bf16KernelsStayWithinTheirRoundingBound) {
       const Matf x = random_mat(conv.in_size(), B, rng).cast<float>();
       const Matf dy = random_mat(conv.out_size(), B, rng).cast<float>();
       const bool bf16_y = (g.co == 16 || g.co == 32) && g.k * g.in.channels % 2 == 0;
-      const bool bf16_dx = g.in.channels == 16 || g.in.channels == 32;  // every case here has direct kernels
+      const bool bf16_dx = g.in.channels == 16 || g.in.channels == 32;
+      const bool direct_dx = bf16_dx || g.in.channels == 8;  // else no dx, as a first layer
       const std::string what = std::to_string(g.in.height) + "x" + std::to_string(g.in.width) + "x" +
                                std::to_string(g.in.channels) + " -> " + std::to_string(g.co) + " k" +
                                std::to_string(g.k) + " s" + std::to_string(g.stride) + " threads " +
                                std::to_string(threads);
-      expect_bf16_within_bound(conv, exact, bound, 1 + g.k * g.k * g.in.channels, g.k * g.k * g.co, bf16_y,
-                               bf16_dx, x, dy, what);
+      const int n_dw = B * conv.out_shape().height * conv.out_shape().width;
+      expect_bf16_within_bound(conv, exact, bound, 1 + g.k * g.k * g.in.channels, g.k * g.k * g.co, n_dw, bf16_y,
+                               bf16_dx, g.co == 16 || g.co == 32, x, dy, what, direct_dx);
     }
   }
   set_num_threads(1);
@@ -493,7 +504,9 @@ TEST(Linear, Bf16KernelsStayWithinTheirRoundingBound) {
       const Matf x = random_mat(in, cols, rng).cast<float>(), dy = random_mat(out, cols, rng).cast<float>();
       const std::string what = std::to_string(in) + " -> " + std::to_string(out) + " x " + std::to_string(cols) +
                                ", threads " + std::to_string(threads);
-      expect_bf16_within_bound(fc, exact, bound, 1 + in, out, in % 2 == 0, in == 16 || in == 32, x, dy, what);
+      const bool direct_dx = in == 8 || in == 16 || in == 32;  // else Eigen's dW and dx
+      expect_bf16_within_bound(fc, exact, bound, 1 + in, out, cols, in % 2 == 0, in == 16 || in == 32,
+                               (out == 16 || out == 32) && direct_dx, x, dy, what);
     }
   }
   set_num_threads(1);

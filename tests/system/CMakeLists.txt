@@ -7,11 +7,12 @@ set_tests_properties(system_configs PROPERTIES TIMEOUT 120 LABELS integration
   ENVIRONMENT "LANE_BIN=${CMAKE_BINARY_DIR}/bin")
 
 # The whole system headless in a private namespace (scripts/smoke): over udpm with the embedder on
-# a second host and 5% of the UDP datagrams dropped at each host (issue 24), over tcpq without
+# a second host and 5% of the UDP datagrams dropped at each host (issue 24), every batch over the
+# bus (the others take theirs through shared memory, docs/REPLAY.md), over tcpq without
 # loss, its demo given as robomimic HDF5 (lane train --demos-from); and recovery from kill -9 of each service
 # and of the monitor.
 add_test(NAME system_smoke_udpm COMMAND ${PROJECT_SOURCE_DIR}/scripts/smoke --transport udpm --loss 5 --steps 1500
-         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+           --set learner.batch_shm=false WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 add_test(NAME system_smoke_tcpq COMMAND ${PROJECT_SOURCE_DIR}/scripts/smoke --transport tcpq --steps 3000 --demos-via-hdf5
          WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 foreach(t udpm tcpq)
