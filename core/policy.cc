@@ -47,8 +47,27 @@ nn::Sequential<float> make_policy_actor(const PolicySpec& s, const std::string& 
 }
 
 void stack_cameras(const uint8_t* cams, int n_cameras, int height, int width, uint8_t* out) {
-  const size_t plane = size_t(height) * width * 3;
+  const size_t pixels = size_t(height) * width, plane = pixels * 3;
   const int c_out = 3 * n_cameras;
+  if (n_cameras == 2 && pixels >= 2) {
+    // Two cameras (every task's): a pixel's 6 bytes as one 8-byte store from two 4-byte loads
+    // (little-endian); the next pixel's store overwrites the 2 extra bytes, the last is by bytes.
+    const uint8_t* a = cams;
+    const uint8_t* b = cams + plane;
+    for (size_t px = 0; px + 1 < pixels; ++px) {
+      uint32_t ra, rb;
+      std::memcpy(&ra, a + 3 * px, 4);
+      std::memcpy(&rb, b + 3 * px, 4);
+      const uint64_t v = (uint64_t(ra) & 0xffffffu) | (uint64_t(rb) & 0xffffffu) << 24;
+      std::memcpy(out + 6 * px, &v, 8);
+    }
+    const size_t px = pixels - 1;
+    for (int c = 0; c < 3; ++c) {
+      out[6 * px + c] = a[3 * px + c];
+      out[6 * px + 3 + c] = b[3 * px + c];
+    }
+    return;
+  }
   for (int cam = 0; cam < n_cameras; ++cam) {
     const uint8_t* src = cams + cam * plane;
     for (size_t px = 0; px < size_t(height) * width; ++px) {

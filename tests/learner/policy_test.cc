@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <random>
 
 #include "core/channels.h"
 #include "core/node.h"
@@ -23,6 +24,24 @@ TEST(StackCameras, InterleavesCamerasPerPixel) {
   stack_cameras(cams, 2, 1, 2, out);
   const uint8_t want[12] = {1, 2, 3, 7, 8, 9, 4, 5, 6, 10, 11, 12};
   for (int i = 0; i < 12; ++i) EXPECT_EQ(out[i], want[i]) << i;
+}
+
+// The two-camera path (8-byte stores) against the per-byte rule, on sizes with odd pixel counts,
+// and the general path for 1 and 3 cameras.
+TEST(StackCameras, EveryCameraCountGivesTheRule) {
+  std::mt19937 rng(3);
+  for (int n : {1, 2, 3})
+    for (auto [h, w] : {std::pair<int, int>{1, 2}, {5, 7}, {64, 64}, {1, 1}}) {
+      std::vector<uint8_t> cams(size_t(n) * h * w * 3), out(cams.size() + 8, 0xab);
+      for (auto& c : cams) c = uint8_t(rng());
+      stack_cameras(cams.data(), n, h, w, out.data());
+      for (int px = 0; px < h * w; ++px)
+        for (int cam = 0; cam < n; ++cam)
+          for (int c = 0; c < 3; ++c)
+            ASSERT_EQ(out[size_t(px) * 3 * n + 3 * cam + c], cams[(size_t(cam) * h * w + px) * 3 + c])
+                << n << " cameras " << h << "x" << w << " pixel " << px;
+      for (size_t i = cams.size(); i < out.size(); ++i) ASSERT_EQ(out[i], 0xab) << "wrote past the end";
+    }
 }
 
 TEST(Policy, BytesRoundTripActsLikeTheLearner) {
