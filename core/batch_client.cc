@@ -104,7 +104,8 @@ void BatchClient::on_chunk(const batch_chunk_t& c) {
   ++stats_.chunks;
   std::vector<uint8_t> bytes = reasm_.take(c.request_id);
   const int slot = it->second.slot;
-  if (!complete(c.request_id, it->second, bytes.data(), bytes.size(), now)) return;
+  if (!complete(c.request_id, it->second, decode_checked(it->second, bytes.data(), bytes.size()), bytes.size(), now))
+    return;
   if (slot >= 0 && shm_) {
     // The replay could not use the slot: another host, a segment it refused or lost (it was
     // restarted after the name was removed), or a batch larger than a slot.
@@ -118,15 +119,10 @@ void BatchClient::on_shm_notice(const batch_chunk_t& c, Pending& p) {
   const double now = mono_s();
   p.last_chunk_s = now;
   std::optional<Batch> b;
-  bool bad = false;
   size_t bytes = 0;
   const bool whole = shm_->read(p.slot, c.request_id, [&](const uint8_t* data, size_t size) {
     bytes = size;
-    try {
-      b = decode_batch(data, size);
-    } catch (const BatchFormatError&) {
-      bad = true;
-    }
+    b = decode_checked(p, data, size);
   });
   if (!whole) {
     ++stats_.shm_torn;  // the timeout re-sends the request
@@ -135,34 +131,30 @@ void BatchClient::on_shm_notice(const batch_chunk_t& c, Pending& p) {
   }
   ++stats_.chunks;
   shm_->unlink();  // the replay has it mapped: no name left behind if this process is killed
-  if (bad || b->seq_len != p.seq_len) {
-    ++stats_.bad_payloads;
-    p.last_chunk_s = -1;
-    p.sent_s = now;
-    return;
-  }
-  largest_payload_ = std::max(largest_payload_, bytes);
-  done_.emplace(c.request_id, std::move(*b));
-  ++stats_.completed;
-  ++stats_.shm_batches;
-  pending_.erase(c.request_id);
+  if (complete(c.request_id, p, std::move(b), bytes, now)) ++stats_.shm_batches;
 }
 
-bool BatchClient::complete(int64_t id, Pending& p, const uint8_t* data, size_t size, double now_s) {
+std::optional<Batch> BatchClient::decode_checked(const Pending& p, const uint8_t* data, size_t size) {
   try {
     Batch b = decode_batch(data, size);
-    if (b.seq_len != p.seq_len) throw BatchFormatError("batch: not the requested seq_len");
-    if (!p.scan) largest_payload_ = std::max(largest_payload_, size);
-    (p.scan ? scan_done_ : done_).emplace(id, std::move(b));
-    ++stats_.completed;
-    pending_.erase(id);
-    return true;
+    if (b.seq_len == p.seq_len) return b;
   } catch (const BatchFormatError&) {
+  }
+  return std::nullopt;
+}
+
+bool BatchClient::complete(int64_t id, Pending& p, std::optional<Batch> b, size_t size, double now_s) {
+  if (!b) {
     ++stats_.bad_payloads;  // left pending: the request timeout re-sends it
     p.last_chunk_s = -1;
     p.sent_s = now_s;
     return false;
   }
+  if (!p.scan) largest_payload_ = std::max(largest_payload_, size);
+  (p.scan ? scan_done_ : done_).emplace(id, std::move(*b));
+  ++stats_.completed;
+  pending_.erase(id);
+  return true;
 }
 
 int BatchClient::take_slot(double now_s) {

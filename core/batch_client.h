@@ -109,8 +109,11 @@ class BatchClient {
   std::optional<Batch> wait_scan(int64_t request_id, double timeout_s);
   void on_chunk(const batch_chunk_t& c);
   void on_shm_notice(const batch_chunk_t& c, Pending& p);
-  // A finished batch: decoded, checked, stored; false (left pending, re-sent on timeout) when bad.
-  bool complete(int64_t id, Pending& p, const uint8_t* data, size_t size, double now_s);
+  // The payload as a batch of the request's seq_len, or nullopt.
+  static std::optional<Batch> decode_checked(const Pending& p, const uint8_t* data, size_t size);
+  // Stores a finished request's batch (its payload `size` bytes), or counts a bad payload and
+  // leaves the request pending, re-sent on timeout (false).
+  bool complete(int64_t id, Pending& p, std::optional<Batch> b, size_t size, double now_s);
   // A free slot of shm_ (making the segment when due), or -1.
   int take_slot(double now_s);
   void drop_shm(double retry_in_s);
