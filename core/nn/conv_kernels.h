@@ -29,8 +29,9 @@ bool conv_direct_input_supported(const ConvGeom& g);
 // the tests and benchmarks compare against. Not to be flipped while kernels run.
 void set_direct_conv(bool on);
 // Process-wide switch (default off): bfloat16 operands with fp32 sums for the forward, input- and
-// weight-gradient kernels where they exist (conv_kernels_bf16.h: 16 or 32 channels, AVX-512 BF16);
-// each output then differs from fp32 by at most about 2^-8 of sum |x w| (tests/nn). Returns false
+// weight-gradient kernels where they exist (conv_kernels_bf16.h: 16 or 32 channels, AVX-512 BF16;
+// and wide Linear layers' forward pass and weight gradient); each output then differs from the
+// exact sum by at most about 2^-7 of sum |x w| (tests/nn). Returns false
 // and stays off when this build or CPU has no BF16 kernels. Not to be flipped while kernels run.
 bool set_bf16(bool on);
 bool bf16_enabled();

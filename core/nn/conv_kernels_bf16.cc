@@ -41,20 +41,21 @@ inline __m512bh pair(const uint16_t* p) {
 inline __m512bh load(const uint16_t* p) { return (__m512bh)_mm512_loadu_si512(p); }
 
 // Output pixels x 16 V channels over kernel rows [ky0, ky1): lane co of a weight vector holds the
-// pair (w[2 j2][co], w[2 j2 + 1][co]) and the broadcast holds (x[2 j2], x[2 j2 + 1]).
+// pair (w[2 j2][co], w[2 j2 + 1][co]) and the broadcast holds (x[2 j2], x[2 j2 + 1]). ld: the
+// channels between one j2's weight pairs and the next's, and between one pixel's outputs and the
+// next's (the conv's Co; a Linear layer's output size, its 16 V channels a slice of them).
 template <int V, int NP>
 inline void forward_block(const uint16_t* x0, Idx row, Idx pstride, int kC2, int ky0, int ky1, const uint16_t* wp,
-                          const __m512* bias, float* y) {
-  constexpr int Co = 16 * V;
+                          const __m512* bias, float* y, Idx ld = 16 * V) {
   __m512 acc[NP][V];
   for (int p = 0; p < NP; ++p)
-    for (int v = 0; v < V; ++v) acc[p][v] = ky0 == 0 ? bias[v] : _mm512_loadu_ps(y + p * Co + 16 * v);
+    for (int v = 0; v < V; ++v) acc[p][v] = ky0 == 0 ? bias[v] : _mm512_loadu_ps(y + p * ld + 16 * v);
   for (int ky = ky0; ky < ky1; ++ky) {
     const uint16_t* r = x0 + ky * row;
-    const uint16_t* wk = wp + Idx(ky) * kC2 * Co * 2;
+    const uint16_t* wk = wp + Idx(ky) * kC2 * ld * 2;
     for (int j2 = 0; j2 < kC2; ++j2) {
       __m512bh wv[V];
-      for (int v = 0; v < V; ++v) wv[v] = load(wk + (Idx(j2) * Co + 16 * v) * 2);
+      for (int v = 0; v < V; ++v) wv[v] = load(wk + (Idx(j2) * ld + 16 * v) * 2);
       for (int p = 0; p < NP; ++p) {
         const __m512bh xs = pair(r + p * pstride + 2 * j2);
         for (int v = 0; v < V; ++v) acc[p][v] = _mm512_dpbf16_ps(acc[p][v], xs, wv[v]);
@@ -62,7 +63,7 @@ inline void forward_block(const uint16_t* x0, Idx row, Idx pstride, int kC2, int
     }
   }
   for (int p = 0; p < NP; ++p)
-    for (int v = 0; v < V; ++v) _mm512_storeu_ps(y + p * Co + 16 * v, acc[p][v]);
+    for (int v = 0; v < V; ++v) _mm512_storeu_ps(y + p * ld + 16 * v, acc[p][v]);
 }
 
 template <int V>
@@ -164,16 +165,16 @@ inline void pack_pairs(const float* a, const float* b, int n, uint32_t* out, __m
 }
 
 // dW rows [kk0, kk0 + KB) over a tile's pixel pairs: lane co of a dy vector holds the pair
-// (dy[2 q][co], dy[2 q + 1][co]), the broadcast (x[2 q][kk], x[2 q + 1][kk]).
+// (dy[2 q][co], dy[2 q + 1][co]), the broadcast (x[2 q][kk], x[2 q + 1][kk]). ld: the channels
+// of a dy pair row and of a dW row (the conv's Co; a Linear layer's output size).
 template <int V, int KB>
-inline void dw_block(const uint32_t* xp, int K, const uint32_t* dyp, int pairs, float* dw) {
-  constexpr int Co = 16 * V;
+inline void dw_block(const uint32_t* xp, Idx K, const uint32_t* dyp, int pairs, float* dw, Idx ld = 16 * V) {
   __m512 acc[KB][V];
   for (int r = 0; r < KB; ++r)
-    for (int v = 0; v < V; ++v) acc[r][v] = _mm512_loadu_ps(dw + Idx(r) * Co + 16 * v);
+    for (int v = 0; v < V; ++v) acc[r][v] = _mm512_loadu_ps(dw + Idx(r) * ld + 16 * v);
   for (int q = 0; q < pairs; ++q) {
     __m512bh d[V];
-    for (int v = 0; v < V; ++v) d[v] = (__m512bh)_mm512_loadu_si512(dyp + Idx(q) * Co + 16 * v);
+    for (int v = 0; v < V; ++v) d[v] = (__m512bh)_mm512_loadu_si512(dyp + Idx(q) * ld + 16 * v);
     const uint32_t* xq = xp + Idx(q) * K;
     for (int r = 0; r < KB; ++r) {
       const __m512bh xs = (__m512bh)_mm512_set1_epi32(int32_t(xq[r]));
@@ -181,7 +182,7 @@ inline void dw_block(const uint32_t* xp, int K, const uint32_t* dyp, int pairs, 
     }
   }
   for (int r = 0; r < KB; ++r)
-    for (int v = 0; v < V; ++v) _mm512_storeu_ps(dw + Idx(r) * Co + 16 * v, acc[r][v]);
+    for (int v = 0; v < V; ++v) _mm512_storeu_ps(dw + Idx(r) * ld + 16 * v, acc[r][v]);
 }
 
 template <int V>
@@ -221,6 +222,8 @@ void backward_weights_v(const ConvGeom& g, const float* x, const float* dy, floa
   for (int v = 0; v < V; ++v) _mm512_storeu_ps(db + 16 * v, bacc[v]);
 }
 
+constexpr int kLinearV = 2;  // a Linear layer's outputs in slices of 32 (two vectors)
+
 }  // namespace
 
 bool available() {
@@ -248,12 +251,65 @@ bool backward_input(const ConvGeom& g, const float* dy, const float* wt, float* 
   return false;
 }
 
+bool linear_supported(Idx in, Idx out) { return available() && out % (16 * kLinearV) == 0 && in % 2 == 0; }
+
+void linear_pack_weights(int in, int out, const float* w, uint32_t* wp) {
+  const __m512i idx = pair_index();
+  for (int j2 = 0; j2 < in / 2; ++j2)  // W's columns 2 j2 and 2 j2 + 1 are out consecutive floats each
+    pack_pairs(w + Idx(2 * j2) * out, w + Idx(2 * j2 + 1) * out, out, wp + Idx(j2) * out, idx);
+}
+
+void linear_forward(int in, int out, const uint32_t* wp, const float* x, const float* bias, float* y, Idx b0,
+                    Idx b1) {
+  constexpr int NP = 12 / kLinearV, Co = 16 * kLinearV;
+  std::vector<uint16_t>& xs = scratch(1);  // NP columns of x in bfloat16
+  xs.resize(size_t(NP) * in);
+  const uint16_t* w16 = reinterpret_cast<const uint16_t*>(wp);
+  for_blocks<NP>(int(b1 - b0), [&](int i, auto n) {
+    const Idx b = b0 + i;
+    to_bf16(x + b * in, Idx(n) * in, xs.data());
+    for (int co = 0; co < out; co += Co) {
+      __m512 bv[kLinearV];
+      for (int v = 0; v < kLinearV; ++v) bv[v] = _mm512_loadu_ps(bias + co + 16 * v);
+      forward_block<kLinearV, decltype(n)::value>(xs.data(), 0, in, in / 2, 0, 1, w16 + Idx(co) * 2, bv,
+                                                  y + b * out + co, out);
+    }
+  });
+}
+
+void linear_backward_weights(int in, int out, const float* x, const float* dy, float* dw, Idx b0, Idx b1) {
+  constexpr int KB = 12 / kLinearV, Co = 16 * kLinearV;
+  constexpr int kTile = 128;  // columns per tile: 64 pairs
+  thread_local std::vector<uint32_t> xp, dyp;  // [pair][j], [pair][co]: (even, odd column) bf16
+  xp.resize(size_t(kTile / 2) * in);
+  dyp.resize(size_t(kTile / 2) * out);
+  const __m512i idx = pair_index();
+  for (Idx c0 = b0; c0 < b1; c0 += kTile) {
+    const int n = int(std::min<Idx>(kTile, b1 - c0)), pairs = (n + 1) / 2;
+    for (int q = 0; q < pairs; ++q) {
+      const Idx a = c0 + 2 * q;
+      const bool odd = 2 * q + 1 >= n;
+      pack_pairs(dy + a * out, odd ? nullptr : dy + (a + 1) * out, out, dyp.data() + Idx(q) * out, idx);
+      pack_pairs(x + a * in, odd ? nullptr : x + (a + 1) * in, in, xp.data() + Idx(q) * in, idx);
+    }
+    for (int co = 0; co < out; co += Co)
+      for_blocks<KB>(in, [&](int j, auto rows) {
+        dw_block<kLinearV, decltype(rows)::value>(xp.data() + j, in, dyp.data() + co, pairs, dw + Idx(j) * out + co,
+                                                  out);
+      });
+  }
+}
+
 #else  // no AVX-512 BF16 in this build: the fp32 kernels run
 
 bool available() { return false; }
 bool forward(const ConvGeom&, const float*, const float*, const float*, float*, Idx, Idx) { return false; }
 bool backward_input(const ConvGeom&, const float*, const float*, float*, Idx, Idx) { return false; }
 bool backward_weights(const ConvGeom&, const float*, const float*, float*, float*, Idx, Idx) { return false; }
+bool linear_supported(Idx, Idx) { return false; }
+void linear_pack_weights(int, int, const float*, uint32_t*) {}
+void linear_forward(int, int, const uint32_t*, const float*, const float*, float*, Idx, Idx) {}
+void linear_backward_weights(int, int, const float*, const float*, float*, Idx, Idx) {}
 
 #endif
 

@@ -35,4 +35,19 @@ bool backward_input(const ConvGeom& g, const float* dy, const float* wt, float* 
 bool backward_weights(const ConvGeom& g, const float* x, const float* dy, float* dw, float* db, std::ptrdiff_t b0,
                       std::ptrdiff_t b1);
 
+// Wide Linear layers (Linear<float>, y = b + W x: W out x in column-major, x in x n, y out x n)
+// while the switch is on: the forward pass and the weight gradient with the operands rounded to
+// bfloat16 and the products summed in fp32, as the conv kernels. The input and bias gradients
+// stay fp32 (Linear::backward). Supported: this CPU runs the kernels, out a multiple of 32 and in
+// even (narrower layers go through the conv kernels as a 1 x 1 conv).
+bool linear_supported(std::ptrdiff_t in, std::ptrdiff_t out);
+// wp (out * in / 2 values): the pairs (W[co][2 j], W[co][2 j + 1]), the forward kernel's weight.
+void linear_pack_weights(int in, int out, const float* w, uint32_t* wp);
+// Columns [b0, b1) of y.
+void linear_forward(int in, int out, const uint32_t* wp, const float* x, const float* bias, float* y,
+                    std::ptrdiff_t b0, std::ptrdiff_t b1);
+// dw (out x in, the caller's accumulator) += dy x^T over columns [b0, b1).
+void linear_backward_weights(int in, int out, const float* x, const float* dy, float* dw, std::ptrdiff_t b0,
+                             std::ptrdiff_t b1);
+
 }  // namespace lane::nn::kernels::bf16

@@ -1,12 +1,17 @@
 #include "core/nn/layers.h"
 
 #include "core/nn/conv_kernels.h"
+#include "core/nn/conv_kernels_bf16.h"
 #include "core/nn/parallel.h"
 
 #include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <type_traits>
+
+#ifdef __AVX512F__
+#include <immintrin.h>
+#endif
 
 namespace lane::nn {
 
@@ -39,6 +44,12 @@ kernels::ConvGeom linear_geom(Eigen::Index in, Eigen::Index out, Eigen::Index co
   return {1, int(cols), int(in), 1, int(cols), int(out), 1, 1};
 }
 
+// Wide Linear layers (out a multiple of 32, in even) while the bf16 switch is on: the forward
+// pass and the weight gradient in bfloat16 with fp32 sums (conv_kernels_bf16.h).
+bool linear_bf16(Eigen::Index in, Eigen::Index out) {
+  return kernels::bf16_enabled() && kernels::bf16::linear_supported(in, out);
+}
+
 }  // namespace
 
 // ---------------------------------------------------------------- Linear
@@ -54,7 +65,7 @@ void Linear<T>::init(std::mt19937& rng) {
 }
 
 template <class T>
-void Linear<T>::forward(CMap<T> x, Mat<T>& y, Cache<T>&) const {
+void Linear<T>::forward(CMap<T> x, Mat<T>& y, Cache<T>& c) const {
   check_input("linear", x.rows(), in_size());
   y.resize(out_size(), x.cols());
   if constexpr (std::is_same_v<T, float>) {
@@ -62,6 +73,16 @@ void Linear<T>::forward(CMap<T> x, Mat<T>& y, Cache<T>&) const {
       parallel_chunks(x.cols(), 1 + kMinWork / (in_size() * out_size()), [&](int, Eigen::Index b, Eigen::Index e) {
         kernels::conv_forward_direct(linear_geom(in_size(), out_size(), e - b), x.data() + b * in_size(),
                                      w_.value.data(), b_.value.data(), y.data() + b * out_size(), 0, 1);
+      });
+      return;
+    }
+    if (linear_bf16(in_size(), out_size())) {
+      const int in = int(in_size()), out = int(out_size());
+      c.m0.resize(Eigen::Index(in) * out / 2, 1);  // W's bfloat16 pairs, 4 bytes each as a float
+      uint32_t* wp = reinterpret_cast<uint32_t*>(c.m0.data());
+      kernels::bf16::linear_pack_weights(in, out, w_.value.data(), wp);
+      parallel_chunks(x.cols(), 1 + kMinWork / (in_size() * out_size()), [&](int, Eigen::Index b, Eigen::Index e) {
+        kernels::bf16::linear_forward(in, out, wp, x.data(), b_.value.data(), y.data(), b, e);
       });
       return;
     }
@@ -81,6 +102,29 @@ void Linear<T>::forward(CMap<T> x, Mat<T>& y, Cache<T>&) const {
       yb.colwise() += b_.value.col(0);
     });
   }
+}
+
+// dL/dW in bfloat16 (linear_bf16), per chunk of columns; false (nothing done) when the layer
+// has no bf16 kernel or the switch is off.
+template <class T>
+bool Linear<T>::backward_weights_bf16(CMap<T> x, const Mat<T>& dy, Cache<T>& c) {
+  if constexpr (std::is_same_v<T, float>) {
+    if (!linear_bf16(in_size(), out_size())) return false;
+    const int in = int(in_size()), out = int(out_size());
+    const Eigen::Index min_chunk = 1 + kMinWork / (in_size() * dy.cols());
+    const int nc = chunk_count(dy.cols(), min_chunk);
+    c.parts.resize(size_t(nc));
+    if (nc > 1)
+      for (auto& p : c.parts) p.setZero(out, in);
+    parallel_chunks(dy.cols(), min_chunk, [&](int t, Eigen::Index b, Eigen::Index e) {
+      float* dw = nc > 1 ? c.parts[size_t(t)].data() : w_.grad.data();
+      kernels::bf16::linear_backward_weights(in, out, x.data(), dy.data(), dw, b, e);
+    });
+    if (nc > 1)
+      for (const auto& p : c.parts) w_.grad += p;
+    return true;
+  }
+  return false;
 }
 
 template <class T>
@@ -116,15 +160,17 @@ void Linear<T>::backward(CMap<T> x, const Mat<T>&, const Mat<T>& dy, Mat<T>* dx,
     }
   }
   const Eigen::Index work = in_size() * dy.cols();
-  // dL/dW = dy x^T, cut along the longer side of W (columns when equal: contiguous slices)
-  if (out_size() > in_size()) {
-    parallel_chunks(out_size(), 1 + kMinWork / work, [&](int, Eigen::Index b, Eigen::Index e) {
-      w_.grad.middleRows(b, e - b).noalias() += dy.middleRows(b, e - b) * x.transpose();
-    });
-  } else {
-    parallel_chunks(in_size(), 1 + kMinWork / (out_size() * dy.cols()), [&](int, Eigen::Index b, Eigen::Index e) {
-      w_.grad.middleCols(b, e - b).noalias() += dy * x.middleRows(b, e - b).transpose();
-    });
+  if (!backward_weights_bf16(x, dy, c)) {
+    // dL/dW = dy x^T, cut along the longer side of W (columns when equal: contiguous slices)
+    if (out_size() > in_size()) {
+      parallel_chunks(out_size(), 1 + kMinWork / work, [&](int, Eigen::Index b, Eigen::Index e) {
+        w_.grad.middleRows(b, e - b).noalias() += dy.middleRows(b, e - b) * x.transpose();
+      });
+    } else {
+      parallel_chunks(in_size(), 1 + kMinWork / (out_size() * dy.cols()), [&](int, Eigen::Index b, Eigen::Index e) {
+        w_.grad.middleCols(b, e - b).noalias() += dy * x.middleRows(b, e - b).transpose();
+      });
+    }
   }
   b_.grad.col(0) += dy.rowwise().sum();
   if (dx) {
@@ -360,6 +406,102 @@ struct DivideByChannels {
   bool pow2;
 };
 
+#ifdef __AVX512F__
+// Which column's packet goes in which slot of butterfly_sums (a 4 x 4 transpose: its own inverse).
+constexpr int kButterflySlot[16] = {0, 4, 8, 12, 1, 5, 9, 13, 2, 6, 10, 14, 3, 7, 11, 15};
+
+// Lane p of the result: the sum of the 16 lanes of v[slot of p], added in the order Eigen's
+// predux adds one packet's lanes (lanes i and i + 8, then i + 4, i + 2, i + 1), so each sum has
+// the bits of the column-by-column code; but the 16 columns' reductions share every shuffle and
+// add (15 x 3 instructions instead of 16 x 8 in dependent chains).
+inline __m512 butterfly_sums(__m512* v) {
+  constexpr int kLo = 0x44, kHi = 0xee;  // f32x4 lanes (0, 1 | 0, 1), (2, 3 | 2, 3)
+  constexpr int kEven = 0x88, kOdd = 0xdd;  // (0, 2 | 0, 2), (1, 3 | 1, 3)
+  for (int k = 0; k < 8; ++k)  // lanes i + (i + 8) of two columns in one vector
+    v[k] = _mm512_add_ps(_mm512_shuffle_f32x4(v[2 * k], v[2 * k + 1], kLo),
+                         _mm512_shuffle_f32x4(v[2 * k], v[2 * k + 1], kHi));
+  for (int k = 0; k < 4; ++k)  // + (i + 4): four columns
+    v[k] = _mm512_add_ps(_mm512_shuffle_f32x4(v[2 * k], v[2 * k + 1], kEven),
+                         _mm512_shuffle_f32x4(v[2 * k], v[2 * k + 1], kOdd));
+  for (int k = 0; k < 2; ++k)  // + (i + 2): eight
+    v[k] = _mm512_add_ps(_mm512_shuffle_ps(v[2 * k], v[2 * k + 1], kLo), _mm512_shuffle_ps(v[2 * k], v[2 * k + 1], kHi));
+  return _mm512_add_ps(_mm512_shuffle_ps(v[0], v[1], kEven), _mm512_shuffle_ps(v[0], v[1], kOdd));  // + (i + 1)
+}
+
+// 16 columns of 32 channels: mu[p] = (their sum) / 32 and ss[p] = (sum of squared deviations) / 32,
+// each operation as the column-by-column code compiles (the first add x[i] + x[i + 16]; the
+// squares fma(h[i + 16], h[i + 16], h[i]^2); scaling by 1/32 exact), so the same bits.
+inline void layernorm_moments_16x32(const float* x, float* mu, float* ss) {
+  __m512 v[16];
+  for (int k = 0; k < 16; ++k) {
+    const float* xc = x + kButterflySlot[k] * 32;
+    v[k] = _mm512_add_ps(_mm512_loadu_ps(xc), _mm512_loadu_ps(xc + 16));
+  }
+  const __m512 inv = _mm512_set1_ps(1.f / 32);
+  _mm512_storeu_ps(mu, _mm512_mul_ps(butterfly_sums(v), inv));
+  for (int k = 0; k < 16; ++k) {
+    const int p = kButterflySlot[k];
+    const __m512 m = _mm512_set1_ps(mu[p]);
+    const __m512 h0 = _mm512_sub_ps(_mm512_loadu_ps(x + p * 32), m), h1 = _mm512_sub_ps(_mm512_loadu_ps(x + p * 32 + 16), m);
+    v[k] = _mm512_fmadd_ps(h1, h1, _mm512_mul_ps(h0, h0));
+  }
+  _mm512_storeu_ps(ss, _mm512_mul_ps(butterfly_sums(v), inv));
+}
+
+// layernorm_backward_cols for 16 columns of 32 channels, with each operation as the column-by-column
+// code compiles it (dgamma += fma(dy, xhat, dgamma) column after column; the means of dxhat and
+// dxhat * xhat by butterfly_sums; dx = rstd * fnmadd(xhat, m2, dxhat - m1)): the same bits.
+template <bool RELU>
+void layernorm_backward_16x32(const float* dy, const float* x, const float* y, const float* mu, const float* rstd,
+                              const float* gamma, float* dx, float* dg, float* db) {
+  const __m512 g0 = _mm512_loadu_ps(gamma), g1 = _mm512_loadu_ps(gamma + 16);
+  __m512 dg0 = _mm512_loadu_ps(dg), dg1 = _mm512_loadu_ps(dg + 16), db0 = _mm512_loadu_ps(db),
+         db1 = _mm512_loadu_ps(db + 16);
+  __m512 h[16][2], dxh[16][2], s1[16], s2[16];  // by column; the packets to sum by slot
+  const __m512 zero = _mm512_setzero_ps();
+  for (int p = 0; p < 16; ++p) {
+    const float* dyp = dy + p * 32;
+    __m512 d0, d1;
+    if constexpr (RELU) {
+      d0 = _mm512_maskz_loadu_ps(_mm512_cmp_ps_mask(_mm512_loadu_ps(y + p * 32), zero, _CMP_GT_OQ), dyp);
+      d1 = _mm512_maskz_loadu_ps(_mm512_cmp_ps_mask(_mm512_loadu_ps(y + p * 32 + 16), zero, _CMP_GT_OQ), dyp + 16);
+    } else {
+      d0 = _mm512_loadu_ps(dyp);
+      d1 = _mm512_loadu_ps(dyp + 16);
+    }
+    const __m512 m = _mm512_set1_ps(mu[p]), r = _mm512_set1_ps(rstd[p]);
+    h[p][0] = _mm512_mul_ps(_mm512_sub_ps(_mm512_loadu_ps(x + p * 32), m), r);
+    h[p][1] = _mm512_mul_ps(_mm512_sub_ps(_mm512_loadu_ps(x + p * 32 + 16), m), r);
+    dg0 = _mm512_fmadd_ps(d0, h[p][0], dg0);
+    dg1 = _mm512_fmadd_ps(d1, h[p][1], dg1);
+    db0 = _mm512_add_ps(db0, d0);
+    db1 = _mm512_add_ps(db1, d1);
+    dxh[p][0] = _mm512_mul_ps(d0, g0);
+    dxh[p][1] = _mm512_mul_ps(d1, g1);
+  }
+  _mm512_storeu_ps(dg, dg0);
+  _mm512_storeu_ps(dg + 16, dg1);
+  _mm512_storeu_ps(db, db0);
+  _mm512_storeu_ps(db + 16, db1);
+  if (!dx) return;
+  for (int k = 0; k < 16; ++k) {
+    const int p = kButterflySlot[k];
+    s1[k] = _mm512_add_ps(dxh[p][0], dxh[p][1]);
+    s2[k] = _mm512_fmadd_ps(h[p][1], dxh[p][1], _mm512_mul_ps(h[p][0], dxh[p][0]));
+  }
+  const __m512 inv = _mm512_set1_ps(1.f / 32);
+  alignas(64) float m1[16], m2[16];
+  _mm512_store_ps(m1, _mm512_mul_ps(butterfly_sums(s1), inv));
+  _mm512_store_ps(m2, _mm512_mul_ps(butterfly_sums(s2), inv));
+  for (int p = 0; p < 16; ++p) {
+    const __m512 a = _mm512_set1_ps(m1[p]), b = _mm512_set1_ps(m2[p]), r = _mm512_set1_ps(rstd[p]);
+    for (int v = 0; v < 2; ++v)
+      _mm512_storeu_ps(dx + p * 32 + 16 * v,
+                       _mm512_mul_ps(_mm512_fnmadd_ps(h[p][v], b, _mm512_sub_ps(dxh[p][v], a)), r));
+  }
+}
+#endif
+
 // n columns of a (C, N) LayerNorm (every pointer at the first of them). CC is C when it is a
 // compile-time constant (the conv encoders' 32 channels: Eigen then unrolls and vectorizes each
 // column), else Eigen::Dynamic. Blocks of 16 columns: their means and squared deviations first,
@@ -377,7 +519,15 @@ void layernorm_forward_cols(const T* x, T* mu, T* rstd, T* y, const T* gamma, co
   Block ss = Block::Zero(), r;
   for (Eigen::Index j0 = 0; j0 < n; j0 += 16) {
     const Eigen::Index m = std::min<Eigen::Index>(16, n - j0);
-    for (Eigen::Index i = 0; i < m; ++i) {
+    bool done = false;
+#ifdef __AVX512F__
+    if constexpr (CC == 32 && std::is_same_v<T, float>)
+      if (m == 16) {
+        layernorm_moments_16x32(x + j0 * C, mu + j0, ss.data());
+        done = true;
+      }
+#endif
+    for (Eigen::Index i = 0; i < m && !done; ++i) {
       const Eigen::Map<const Vec> xj(x + (j0 + i) * C, C);
       const T mean = per_channel(xj.sum());
       mu[j0 + i] = mean;
@@ -413,7 +563,14 @@ void layernorm_backward_cols(const T* dy_in, const T* x, const T* y, const T* mu
   Eigen::Map<Vec> dgv(dg, C), dbv(dbeta, C);
   const DivideByChannels<T> per_channel(C);
   Vec dxh(C), dyr(C), hj(C);
-  for (Eigen::Index j = 0; j < n; ++j) {
+  Eigen::Index j = 0;
+#ifdef __AVX512F__
+  if constexpr (CC == 32 && std::is_same_v<T, float>)
+    for (; j + 16 <= n; j += 16)
+      layernorm_backward_16x32<RELU>(dy_in + j * C, x + j * C, y + j * C, mu + j, rstd + j, gamma,
+                                     dx ? dx + j * C : nullptr, dg, dbeta);
+#endif
+  for (; j < n; ++j) {
     if constexpr (RELU)
       dyr = (Eigen::Map<const Vec>(y + j * C, C).array() > T(0)).select(Eigen::Map<const Vec>(dy_in + j * C, C), T(0));
     else

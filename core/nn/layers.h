@@ -56,6 +56,7 @@ class Linear : public Layer<T> {
   const Param<T>& bias() const { return b_; }
 
  private:
+  bool backward_weights_bf16(CMap<T> x, const Mat<T>& dy, Cache<T>& c);
   Param<T> w_, b_;
 };
 

@@ -1,9 +1,11 @@
 #include <gtest/gtest.h>
 
 #include <thread>
+#include <utility>
 
 #include "core/nn/conv_kernels.h"
 #include "core/nn/conv_kernels_bf16.h"
+#include "core/nn/parallel.h"
 #include "tests/nn/gradcheck.h"
 
 namespace lane::nn {
@@ -149,6 +151,116 @@ TEST(LayerNorm, FusedReluEqualsLayerNormThenRelu) {
     EXPECT_TRUE(fused.gamma().grad.isApprox(plain.gamma().grad, 1e-5f));
     EXPECT_TRUE(fused.beta().grad.isApprox(plain.beta().grad, 1e-5f));
   }
+}
+
+// Eigen's order for the sum of 32 floats: t[i] = x[i] + x[i + 16], then the 16 halves in turn
+// (i + 8, i + 4, i + 2, i + 1). With w: the dot product, t[i] = fma(x[i + 16], w[i + 16], x[i] w[i]),
+// as the compiler contracts squaredNorm and dot.
+float eigen_sum32(const float* x, const float* w = nullptr) {
+  float t[16];
+  for (int i = 0; i < 16; ++i) {
+    volatile float lo = w ? x[i] * w[i] : x[i];  // rounded on its own (no contraction)
+    t[i] = w ? std::fma(x[i + 16], w[i + 16], float(lo)) : float(lo) + x[i + 16];
+  }
+  for (int w = 8; w >= 1; w /= 2)
+    for (int i = 0; i < w; ++i) t[i] = t[i] + t[i + w];
+  return t[0];
+}
+
+// The float 32-channel forward pass, whatever order it takes the columns in, gives each column the
+// bits of this column-by-column reference: mean = sum * (1/32), 1/std = 1/sqrt(sum of squared
+// deviations * (1/32) + eps) (the sqrt Eigen's 16-lane one, which under EIGEN_FAST_MATH is a
+// reciprocal-sqrt estimate and a Newton step), y = fma((x - mean) * (1/std), gamma, beta) (max 0), each operation
+// rounded in the order written (the sums in Eigen's order, eigen_sum32): a faster kernel cannot
+// change what is learned. 2,100 columns: blocks of 16 and 4 left over; 1 and 2 threads (the 2
+// threads' chunks start mid-block, at column 1,050). The same for the backward pass.
+TEST(LayerNorm, Float32KeepsTheColumnByColumnBits) {
+  std::mt19937 rng(19);
+  for (bool relu : {false, true})
+    for (int threads : {1, 2}) {
+      set_num_threads(threads);
+      const int C = 32, B = 700;
+      const float eps = 1e-5f;
+      LayerNorm<float> f(3 * C, C, eps, "ln", relu);
+      f.gamma().value = random_mat(C, 1, rng).cast<float>();
+      f.beta().value = random_mat(C, 1, rng).cast<float>();
+      Matf x = (random_mat(3 * C, B, rng) * 3.0).cast<float>();
+      x.col(4).array() += 100.f;
+      Matf y;
+      Cache<float> c;
+      f.forward(cmap(x), y, c);
+      const float* g = f.gamma().value.data();
+      const float* bt = f.beta().value.data();
+      int bad = 0;
+      for (Eigen::Index j = 0; j < 3 * B; ++j) {
+        const float* xj = x.data() + j * C;
+        const float mean = eigen_sum32(xj) * (1.f / 32);
+        float h[32];
+        for (int i = 0; i < C; ++i) h[i] = xj[i] - mean;
+        Eigen::Array<float, 16, 1> ss = Eigen::Array<float, 16, 1>::Ones();  // Eigen's vector sqrt (fast math)
+        ss[0] = eigen_sum32(h, h) * (1.f / 32);
+        const Eigen::Array<float, 16, 1> rs = 1.f / (ss + eps).sqrt();  // whole: packets, not one scalar
+        const float r = rs[0];
+        bool same = c.m0(0, j) == mean && c.m1(0, j) == r;
+        float worst = 0;
+        for (int i = 0; i < C; ++i) {
+          volatile float hr = h[i] * r;
+          float want = std::fma(float(hr), g[i], bt[i]);
+          if (relu) want = std::max(want, 0.f);
+          same = same && y(j * C + i) == want;
+          worst = std::max(worst, std::abs(y(j * C + i) - want));
+        }
+        if (!same && bad++ < 3)
+          ADD_FAILURE() << "column " << j << ": mean " << c.m0(0, j) - mean << ", 1/std " << c.m1(0, j) - r
+                        << ", outputs " << worst;
+      }
+      EXPECT_EQ(bad, 0) << "relu " << relu << ", threads " << threads;
+      // backward (dgamma and dbeta summed column after column from zero in each thread's chunk,
+      // the chunks' sums then added to the gradient in turn; LayerNorm's smallest chunk is 1,025 columns):
+      // dy through the ReLU's mask, xhat = (x - mean) * (1/std), dgamma = fma(dy, xhat, dgamma),
+      // dbeta += dy, dxhat = dy gamma, m1 = mean(dxhat), m2 = mean(dxhat xhat),
+      // dx = fma(-xhat, m2, dxhat - m1) * (1/std)
+      const Matf dy = random_mat(3 * C, B, rng).cast<float>();
+      Matf dx;
+      zero_grad(f.params());
+      f.backward(cmap(x), y, dy, &dx, c);
+      float dg[32] = {}, db[32] = {}, dg_all[32] = {}, db_all[32] = {};
+      const Eigen::Index N = 3 * B;
+      const int chunks = chunk_count(N, 1025);
+      bad = 0;
+      for (Eigen::Index j = 0; j < N; ++j) {
+        for (int t = 1; t < chunks; ++t)
+          if (j == N * t / chunks)
+            for (int i = 0; i < C; ++i) {  // a chunk ends
+              dg_all[i] += std::exchange(dg[i], 0.f);
+              db_all[i] += std::exchange(db[i], 0.f);
+            }
+        float d[32], h[32], dxh[32];
+        for (int i = 0; i < C; ++i) {
+          const Eigen::Index k = j * C + i;
+          d[i] = relu && !(y(k) > 0) ? 0.f : dy(k);
+          h[i] = (x(k) - c.m0(0, j)) * c.m1(0, j);
+          dg[i] = std::fma(d[i], h[i], dg[i]);
+          db[i] = db[i] + d[i];
+          volatile float p = d[i] * g[i];
+          dxh[i] = p;
+        }
+        const float m1 = eigen_sum32(dxh) * (1.f / 32), m2 = eigen_sum32(h, dxh) * (1.f / 32);
+        bool same = true;
+        for (int i = 0; i < C; ++i) {
+          volatile float centred = dxh[i] - m1;
+          same = same && dx(j * C + i) == std::fma(-h[i], m2, float(centred)) * c.m1(0, j);
+        }
+        if (!same && bad++ < 3) ADD_FAILURE() << "dx of column " << j;
+      }
+      EXPECT_EQ(bad, 0) << "dx, relu " << relu << ", threads " << threads;
+      EXPECT_EQ(chunks, threads);
+      for (int i = 0; i < C; ++i) {
+        EXPECT_EQ(f.gamma().grad(i), dg_all[i] + dg[i]) << i;
+        EXPECT_EQ(f.beta().grad(i), db_all[i] + db[i]) << i;
+      }
+    }
+  set_num_threads(1);
 }
 
 // The float 32-channel path (16 columns at a time with AVX-512, the rest one by one) against the
@@ -392,10 +504,11 @@ TEST(Bf16, RoundsToNearestEven) {
 }
 
 // The bfloat16 kernels (kernels::set_bf16) against the exact sums in double. Rounding x and w to
-// bfloat16 (nearest even) moves each by at most u = 2^-9 of itself, so each product by at most
-// 2u + u^2 of itself; a product of two bfloat16 values is exact in fp32, and the fp32 sum of n
-// terms (the bias included) adds at most n 2^-24 of the sum of their magnitudes S. So
-// |y - y_exact| <= (2^-8 + 2^-18 + n 2^-24) S, S = |b| + sum |x w|, the same for dx with
+// bfloat16 (nearest even, 8 significant bits) moves each by at most u = 2^-8 of itself (1.3409
+// becomes 1.34375 = 172/128), so each product by at most 2u + u^2 of itself; a product of two
+// bfloat16 values is exact in fp32, and the fp32 sum of n terms (the bias included) adds at most
+// n 2^-24 of the sum of their magnitudes S. So
+// |y - y_exact| <= (2^-7 + 2^-16 + n 2^-24) S, S = |b| + sum |x w|, the same for dx with
 // S = sum |w dy|, and for dW with S = sum |dy x| over every output pixel of every sample (n of
 // them). A kernel that paired the wrong operands is off by a good part of S. The bound is also
 // checked to be reached in part (the results differ from fp32: bf16 did run); the bias gradient,
@@ -432,7 +545,7 @@ void expect_bf16_within_bound(Layer<float>& f, Layer<double>& exact, Layer<doubl
       EXPECT_EQ((got - fp32).cwiseAbs().maxCoeff(), 0.f) << what << " " << name << ": no bf16 kernel, fp32 bits";
       return;
     }
-    const double rel = std::ldexp(1.0, -8) + std::ldexp(1.0, -18) + n * std::ldexp(1.0, -24);
+    const double rel = std::ldexp(1.0, -7) + std::ldexp(1.0, -16) + n * std::ldexp(1.0, -24);
     const Matd excess = (got.cast<double>() - ex).cwiseAbs() - rel * abs;
     EXPECT_LE(excess.maxCoeff(), 1e-12) << what << " " << name;
     EXPECT_GT((got - fp32).cwiseAbs().maxCoeff(), 1e-5 * abs.maxCoeff()) << what << " " << name << ": bf16 ran";
@@ -489,14 +602,19 @@ TEST(Conv2d, Bf16KernelsStayWithinTheirRoundingBound) {
 }
 
 // The same for narrow Linear layers (a 1 x 1 conv over the columns: the broadcast decoder's
-// 32 x 32 layer), and one with an odd input size, which has no bf16 forward kernel.
+// 32 x 32 layer), one with an odd input size, which has no bf16 forward kernel, and wide ones
+// (outputs a multiple of 32: the embedder's 1536 -> 256 first layer, an odd column count that
+// leaves a tile with a missing pair, an input size that is not a multiple of 16), whose forward
+// pass and weight gradient are bf16 and whose input gradient keeps the fp32 bits; a wide layer
+// with an odd input size stays fp32.
 TEST(Linear, Bf16KernelsStayWithinTheirRoundingBound) {
   if (!kernels::set_bf16(true)) GTEST_SKIP() << "this build or CPU has no AVX-512 BF16 kernels";
   kernels::set_bf16(false);
   std::mt19937 rng(15);
   for (int threads : {1, 2}) {
     set_num_threads(threads);
-    for (auto [in, out, cols] : {std::tuple<int, int, int>{32, 32, 3000}, {16, 32, 50}, {5, 16, 77}}) {
+    for (auto [in, out, cols] : {std::tuple<int, int, int>{32, 32, 3000}, {16, 32, 50}, {5, 16, 77}, {1536, 256, 131},
+                                 {50, 256, 300}, {256, 384, 7}, {57, 256, 40}}) {
       Linear<float> fc(in, out);
       Linear<double> exact(in, out), bound(in, out);
       fc.init(rng);
@@ -504,9 +622,10 @@ TEST(Linear, Bf16KernelsStayWithinTheirRoundingBound) {
       const Matf x = random_mat(in, cols, rng).cast<float>(), dy = random_mat(out, cols, rng).cast<float>();
       const std::string what = std::to_string(in) + " -> " + std::to_string(out) + " x " + std::to_string(cols) +
                                ", threads " + std::to_string(threads);
+      const bool narrow = out == 8 || out == 16 || out == 32, wide = out % 32 == 0 && in % 2 == 0 && !narrow;
       const bool direct_dx = in == 8 || in == 16 || in == 32;  // else Eigen's dW and dx
-      expect_bf16_within_bound(fc, exact, bound, 1 + in, out, cols, in % 2 == 0, in == 16 || in == 32,
-                               (out == 16 || out == 32) && direct_dx, x, dy, what);
+      expect_bf16_within_bound(fc, exact, bound, 1 + in, out, cols, (narrow || wide) && in % 2 == 0,
+                               narrow && (in == 16 || in == 32), (narrow && direct_dx) || wide, x, dy, what);
     }
   }
   set_num_threads(1);
