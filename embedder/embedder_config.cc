@@ -59,8 +59,8 @@ void register_config(Config& cfg, EmbedderConfig& c) {
   cfg.add("embedder.seed", &c.seed, 0, 2147483647, "RNG seed");
   cfg.add("embedder.threads", &c.threads, 1, 64, "threads of the numeric kernels");
   cfg.add("embedder.bf16", &c.bf16,
-          "bfloat16 operands with fp32 sums in the conv forward, input- and weight-gradient kernels (AVX-512 BF16 "
-          "builds; docs/NN.md)");
+          "bfloat16 operands with fp32 sums in the conv forward, input- and weight-gradient kernels and wide Linear "
+          "layers' forward pass and weight gradient (AVX-512 BF16 builds; docs/NN.md)");
   cfg.add("embedder.bonus_chunk", &c.bonus_chunk, 1, 100000, "bonuses per LANE_BONUS message");
   cfg.add("embedder.slice_ms", &c.slice_ms, 1, 10000, "training time slice between message handling (ms)");
   cfg.add("embedder.keep_checkpoints", &c.keep_checkpoints, 1, 1000, "checkpoints kept in the db");

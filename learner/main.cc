@@ -40,8 +40,8 @@ void register_options(lane::Config& cfg, lane::learner::LearnerOptions& o, std::
           "only their notices; from another host over the bus either way (docs/REPLAY.md)");
   cfg.add("learner.threads", threads, 1, 64, "threads of the numeric kernels");
   cfg.add("learner.bf16", bf16,
-          "bfloat16 operands with fp32 sums in the conv forward, input- and weight-gradient kernels (AVX-512 BF16 "
-          "builds; docs/NN.md)");
+          "bfloat16 operands with fp32 sums in the conv forward, input- and weight-gradient kernels and wide Linear "
+          "layers' forward pass and weight gradient (AVX-512 BF16 builds; docs/NN.md)");
   cfg.set_borrowing(true);
   cfg.add("actor.seed_steps", &o.seed_steps, 0, INT64_MAX,
           "MoDem seeding: the run's first env steps; no policy but the BC one is published before them");
