@@ -175,6 +175,9 @@ float eigen_sum32(const float* x, const float* w = nullptr) {
 // change what is learned. 2,100 columns: blocks of 16 and 4 left over; 1 and 2 threads (the 2
 // threads' chunks start mid-block, at column 1,050). The same for the backward pass.
 TEST(LayerNorm, Float32KeepsTheColumnByColumnBits) {
+#ifndef __AVX512F__
+  GTEST_SKIP() << "the reference is the order of the AVX-512 build's 16-float packets";
+#endif
   std::mt19937 rng(19);
   for (bool relu : {false, true})
     for (int threads : {1, 2}) {
