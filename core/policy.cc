@@ -156,14 +156,19 @@ Policy Policy::from_bytes(const uint8_t* data, size_t size) {
   return p;
 }
 
+const float* Policy::encode(const uint8_t* images) {
+  const PolicySpec& s = spec_;
+  if (!s.pixels()) throw nn::ShapeError("Policy::encode: a policy from state has no encoder");
+  stack_cameras(images, s.n_cameras, s.height, s.width, stacked_.data());
+  nn::images_to_batch(stacked_.data(), 1, s.image_bytes(), s.pixel_scale, s.pixel_offset, pixels_);
+  return encoder_.forward(pixels_, enc_ws_).data();
+}
+
 void Policy::act(const uint8_t* images, const float* proprio, bool deterministic, std::mt19937& rng, float* action) {
   const PolicySpec& s = spec_;
   int row = 0;
   if (s.pixels()) {
-    stack_cameras(images, s.n_cameras, s.height, s.width, stacked_.data());
-    nn::images_to_batch(stacked_.data(), 1, s.image_bytes(), s.pixel_scale, s.pixel_offset, pixels_);
-    const nn::Matf& h = encoder_.forward(pixels_, enc_ws_);
-    head_in_.topRows(s.feature_dim) = h;
+    head_in_.topRows(s.feature_dim) = Eigen::Map<const nn::Matf>(encode(images), s.feature_dim, 1);
     row = s.feature_dim;
   }
   for (int i = 0; i < s.proprio_dim; ++i) head_in_(row + i, 0) = proprio[i];

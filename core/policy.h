@@ -85,6 +85,9 @@ class Policy {
     act(images, proprio, deterministic, rng, a.data());
     return a;
   }
+  // The encoder's output for one observation (spec.feature_dim floats, valid until the next call;
+  // pixels() policies only): the learner's features, for the embedder's `policy` features.
+  const float* encode(const uint8_t* images);
 
  private:
   explicit Policy(const PolicySpec& s);

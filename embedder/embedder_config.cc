@@ -7,7 +7,10 @@
 namespace lane::embedder {
 
 void register_config(Config& cfg, EmbedderConfig& c) {
-  cfg.add("embedder.features", &c.features, "frozen features w: pixels | onnx | state", {"pixels", "onnx", "state"});
+  cfg.add("embedder.features", &c.features,
+          "frozen features w: pixels | onnx | state | policy (the conv encoder of a stored policy: the learner's "
+          "features)",
+          {"pixels", "onnx", "state", "policy"});
   cfg.add("embedder.cameras", &c.cameras, 1, 8, "cameras per observation (pixels, onnx)");
   cfg.add("embedder.camera", &c.camera, -1, 7,
           "camera the features use (pixels, onnx): -1 every camera, k only camera k (0 front, 1 wrist)");
@@ -18,6 +21,9 @@ void register_config(Config& cfg, EmbedderConfig& c) {
   cfg.add("embedder.onnx_input", &c.onnx_input, 1, 1024, "onnx: square input size");
   cfg.add("embedder.onnx_imagenet_norm", &c.onnx_imagenet_norm, "onnx: normalize with ImageNet mean/std");
   cfg.add("embedder.state_dim", &c.state_dim, 0, 4096, "state: proprio dims (tests)");
+  cfg.add("embedder.policy_db", &c.policy_db, "policy: run database (runs/<name>/lane.db) holding the policy");
+  cfg.add("embedder.policy_version", &c.policy_version, int64_t(-1), int64_t(1) << 40,
+          "policy: the stored policy version whose encoder is used (-1: the newest)");
   cfg.add("embedder.latent_dim", &c.latent_dim, 1, 256, "latent dims (paper: 16)");
   cfg.add("embedder.hidden", &c.hidden, 1, 4096, "hidden width of encoder, decoder, transition (paper: 512)");
   cfg.add("embedder.layers", &c.layers, 1, 8, "hidden layers of each MLP (paper: 3)");
@@ -35,6 +41,12 @@ void register_config(Config& cfg, EmbedderConfig& c) {
   cfg.add("embedder.lr", &c.lr, 1e-7, 1.0, "Adam learning rate (paper 4e-3: collapses here, docs/EMBEDDER.md; authors' code 1e-4)");
   cfg.add("embedder.min_spread", &c.min_spread, 0.0, 100.0, "reject a trained model whose latent spread is below this (collapse)");
   cfg.add("embedder.lambda", &c.lambda, 0.0, 1e3, "weight of the dynamics KL (Eq. 9)");
+  cfg.add("embedder.objective", &c.objective,
+          "training loss: adm (paper Eq. 9) | adm_contrastive (plus InfoNCE between two augmented views of each "
+          "record) | contrastive (InfoNCE and the KL prior only: a self-supervised encoder; docs/EMBEDDER.md)",
+          {"adm", "adm_contrastive", "contrastive"});
+  cfg.add("embedder.contrastive_tau", &c.contrastive_tau, 1e-3, 1e3,
+          "InfoNCE temperature: logits -||mu_i - mu+_j||^2 / tau");
   cfg.add("embedder.stop_mse", &c.stop_mse, 0.0, 1e3, "early stop: recon MSE per feature below this");
   cfg.add("embedder.plateau", &c.plateau, 0.0, 1.0, "early stop: relative recon improvement per 100 steps below this");
   cfg.add("embedder.batch", &c.batch, 1, 65536, "training batch size");
@@ -92,6 +104,9 @@ EmbedderOptions to_options(const EmbedderConfig& c) {
   o.features.onnx_input = c.onnx_input;
   o.features.onnx_imagenet_norm = c.onnx_imagenet_norm;
   o.features.state_dim = c.state_dim;
+  o.features.policy_db = c.policy_db;
+  o.features.policy_version = c.policy_version;
+  if (c.features == "policy" && c.policy_db.empty()) throw ConfigError("embedder.policy_db: required with features=policy");
   if (c.features == "onnx" && c.onnx_model.empty()) throw ConfigError("embedder.onnx_model: required with features=onnx");
   if (c.features == "state" && c.state_dim <= 0) throw ConfigError("embedder.state_dim: required with features=state");
   if (c.serve_lag < 0 && c.serve_lag != -1)
@@ -111,6 +126,12 @@ EmbedderOptions to_options(const EmbedderConfig& c) {
   o.train.max_iters = c.embed_iters;
   o.train.lr = c.lr;
   o.train.lambda = c.lambda;
+  o.train.adm = c.objective != "contrastive";
+  o.train.contrastive = c.objective == "adm" ? 0.0 : 1.0;
+  o.train.contrastive_tau = c.contrastive_tau;
+  if (c.objective != "adm" && (c.aug_views < 2 || c.aug_pad <= 0))
+    throw ConfigError("embedder.objective=" + c.objective +
+                      " contrasts two augmented views of a record: needs embedder.aug_views >= 2 and aug_pad > 0");
   o.train.stop_mse = c.stop_mse;
   o.train.plateau = c.plateau;
   o.bonus.alpha = c.alpha;
@@ -144,7 +165,8 @@ std::string encode_specs(const ModelSpec& m, const FeatureSpec& f) {
     << "\nlog_std_min=" << m.log_std_min << "\nlog_std_max=" << m.log_std_max << "\nfeatures=" << f.kind
     << "\ncameras=" << f.cameras << "\ncamera=" << f.camera << "\npixel_size=" << f.pixel_size << "\naug_pad=" << f.aug_pad
     << "\nonnx_model=" << f.onnx_path << "\nonnx_input=" << f.onnx_input
-    << "\nonnx_imagenet_norm=" << int(f.onnx_imagenet_norm) << "\nstate_dim=" << f.state_dim << "\n";
+    << "\nonnx_imagenet_norm=" << int(f.onnx_imagenet_norm) << "\nstate_dim=" << f.state_dim
+    << "\npolicy_db=" << f.policy_db << "\npolicy_version=" << f.policy_version << "\n";
   return s.str();
 }
 
@@ -198,6 +220,8 @@ void decode_specs(const std::string& text, ModelSpec& m, FeatureSpec& f) {
     f.onnx_input = std::stoi(get("onnx_input"));
     f.onnx_imagenet_norm = get("onnx_imagenet_norm") == "1";
     f.state_dim = std::stoi(get("state_dim"));
+    f.policy_db = kv.count("policy_db") ? kv["policy_db"] : "";  // older checkpoints: no policy features
+    f.policy_version = kv.count("policy_version") ? std::stoll(kv["policy_version"]) : -1;
   } catch (const std::logic_error& e) {
     throw ConfigError(std::string("checkpoint spec: bad value (") + e.what() + ")");
   }

@@ -10,7 +10,7 @@
 namespace lane::embedder {
 
 struct EmbedderConfig {
-  // Features (paper 4.2): pixels | onnx | state.
+  // Features (paper 4.2): pixels | onnx | state | policy.
   std::string features = "pixels";
   int cameras = 2, pixel_size = 16, aug_pad = 4, aug_views = 2;
   int camera = -1;  // -1: every camera; k: only camera k (pixels, onnx)
@@ -18,6 +18,8 @@ struct EmbedderConfig {
   int onnx_input = 224;
   bool onnx_imagenet_norm = true;
   int state_dim = 0;
+  std::string policy_db;        // policy: run database holding the policy whose encoder is used
+  int64_t policy_version = -1;  // policy: -1 the newest
   // Model (paper 7.10).
   int latent_dim = 16, hidden = 256, layers = 3, action_dim = 7;
   std::string dynamics = "locally_linear";  // | mlp (ablation)
@@ -26,6 +28,8 @@ struct EmbedderConfig {
   double transition_noise = 1e-3, recon_std = 0.1;
   // Training (paper 7.9, DESIGN.md 2).
   double lr = 1e-3, lambda = 1.0, stop_mse = 0.0, plateau = 0.005, min_spread = 0.02;
+  std::string objective = "adm";  // adm (paper Eq. 9) | adm_contrastive | contrastive (ours, trainer.h)
+  double contrastive_tau = 1.0;
   int batch = 128, embed_every = 300, embed_iters = 1000;
   int64_t capacity = 100000;  // replay.capacity: online transitions cached, FIFO as the replay's buffer
   double serve_lag = -1;         // a round's model serves this fraction of embed_every after its start (-1: when trained)

@@ -4,9 +4,14 @@
 #include <opencv2/imgproc.hpp>
 
 #include <cmath>
+#include <filesystem>
+#include <optional>
 #include <vector>
 
 #include "core/nn/augment.h"
+#include "core/policy.h"
+#include "core/policy_store.h"
+#include "core/sqlite.h"
 
 namespace lane::embedder {
 
@@ -149,13 +154,70 @@ class StateFeatures : public FeatureExtractor {
   FeatureSpec s_;
 };
 
+// The learner's conv encoder (core/policy.h), loaded once from a run database's `policies` table:
+// both cameras stacked, each randomly shifted when rng is given, encoded to the policy's
+// feature_dim (Linear -> LayerNorm). Frozen: it is the policy of one version.
+class PolicyFeatures : public FeatureExtractor {
+ public:
+  explicit PolicyFeatures(const FeatureSpec& s) : s_(s), policy_(load(s)) {
+    const PolicySpec& p = policy_.spec();
+    if (!p.pixels()) throw FeatureError("policy: the stored policy reads state, it has no image encoder");
+    if (p.n_cameras != s.cameras)
+      throw FeatureError("policy: the stored policy reads " + std::to_string(p.n_cameras) + " cameras, features expect " +
+                         std::to_string(s.cameras));
+    if (s.camera >= 0) throw FeatureError("policy: the encoder reads every camera (embedder.camera must be -1)");
+  }
+  std::string kind() const override { return "policy"; }
+  int dim() const override { return policy_.spec().feature_dim; }
+  void extract(const ObservationView& o, std::mt19937* rng, float* out) override {
+    check_images(o, s_.cameras);
+    const PolicySpec& p = policy_.spec();
+    if (o.height != p.height || o.width != p.width)
+      throw FeatureError("policy: observation images are " + std::to_string(o.height) + "x" + std::to_string(o.width) +
+                         ", the policy reads " + std::to_string(p.height) + "x" + std::to_string(p.width));
+    const uint8_t* images = o.images;
+    if (rng && s_.aug_pad > 0) {
+      const size_t bytes = size_t(o.height) * o.width * 3;
+      buf_.resize(bytes * size_t(o.n_cameras));
+      for (int c = 0; c < o.n_cameras; ++c)
+        nn::random_shift(o.images + bytes * c, buf_.data() + bytes * c, 1, o.height, o.width, 3, s_.aug_pad, *rng);
+      images = buf_.data();
+    }
+    const float* f = policy_.encode(images);
+    std::copy(f, f + dim(), out);
+    check_finite(out, dim(), "policy features");
+  }
+
+ private:
+  static Policy load(const FeatureSpec& s) {
+    if (s.policy_db.empty() || !std::filesystem::is_regular_file(s.policy_db))
+      throw FeatureError("policy: no run database '" + s.policy_db + "' (embedder.policy_db)");
+    try {
+      Db db(s.policy_db);
+      std::optional<PolicyRow> row = load_policy(db, s.policy_version);
+      if (!row)
+        throw FeatureError("policy: '" + s.policy_db + "' stores no policy" +
+                           (s.policy_version >= 0 ? " of version " + std::to_string(s.policy_version) : ""));
+      return Policy::from_bytes(row->payload);
+    } catch (const StorageError& e) {
+      throw FeatureError(std::string("policy: ") + e.what());
+    } catch (const nn::FormatError& e) {
+      throw FeatureError(std::string("policy: ") + e.what());
+    }
+  }
+  FeatureSpec s_;
+  Policy policy_;
+  std::vector<uint8_t> buf_;
+};
+
 }  // namespace
 
 std::unique_ptr<FeatureExtractor> make_feature_extractor(const FeatureSpec& spec) {
   if (spec.kind == "pixels") return std::make_unique<PixelFeatures>(spec);
   if (spec.kind == "onnx") return std::make_unique<OnnxFeatures>(spec);
   if (spec.kind == "state") return std::make_unique<StateFeatures>(spec);
-  throw FeatureError("unknown feature extractor '" + spec.kind + "' (pixels, onnx, state)");
+  if (spec.kind == "policy") return std::make_unique<PolicyFeatures>(spec);
+  throw FeatureError("unknown feature extractor '" + spec.kind + "' (pixels, onnx, state, policy)");
 }
 
 }  // namespace lane::embedder

@@ -1,7 +1,9 @@
 // Frozen feature extractors w = F(f(o)) of the LaNE embedder (paper Eq. 3), one interface chosen
 // in config: `pixels` (both cameras downsampled with OpenCV after the random shift), `onnx` (any
 // ONNX model OpenCV's DNN module runs, applied per camera, outputs concatenated, e.g. DINOv2) and
-// `state` (proprio / true state, for tests). An extractor is used by one thread at a time.
+// `state` (proprio / true state, for tests) and `policy` (the conv encoder of a policy stored in a
+// run database: the learner's own features, both cameras). An extractor is used by one thread at
+// a time.
 #pragma once
 
 #include <cstdint>
@@ -26,7 +28,7 @@ struct ObservationView {
 };
 
 struct FeatureSpec {
-  std::string kind = "pixels";  // pixels | onnx | state
+  std::string kind = "pixels";  // pixels | onnx | state | policy
   int cameras = 2;              // cameras every observation must carry (pixels, onnx)
   int camera = -1;              // pixels, onnx: -1 uses every camera, k only camera k (0 front, 1 wrist)
   int used_cameras() const { return camera < 0 ? cameras : 1; }
@@ -37,6 +39,8 @@ struct FeatureSpec {
   int onnx_input = 224;         // onnx: square input size (NCHW float RGB)
   bool onnx_imagenet_norm = true;  // onnx: (x/255 - mean) / std with ImageNet statistics
   int state_dim = 0;            // state: proprio dims expected (> 0)
+  std::string policy_db;        // policy: run database whose `policies` table holds the policy
+  int64_t policy_version = -1;  // policy: its version (-1: the newest)
 };
 
 class FeatureExtractor {
@@ -51,7 +55,7 @@ class FeatureExtractor {
   virtual void extract(const ObservationView& obs, std::mt19937* rng, float* out) = 0;
 };
 
-// Throws FeatureError (the ONNX model does not load, unknown kind, bad sizes).
+// Throws FeatureError (the ONNX model or the policy does not load, unknown kind, bad sizes).
 std::unique_ptr<FeatureExtractor> make_feature_extractor(const FeatureSpec& spec);
 
 // Throws FeatureError naming `what` when any of the n values is NaN or infinite.

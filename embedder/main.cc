@@ -93,6 +93,13 @@ int run_near(const std::string& model_path, const std::string& records, int64_t 
     std::printf("d <= %g eps %7.1f%% %13.1f%%   %27s %4.0f%% %5.0f%% %5.0f%% %6.0f%%\n", NearReport::kRadii[k],
                 100 * n.within[k], 100 * n.within_goal_episodes[k], "", 100 * n.phase[k][0], 100 * n.phase[k][1],
                 100 * n.phase[k][2], 100 * n.phase[k][3]);
+  std::printf("goal episodes' states near a demo state of their own phase (quarter of t/T), per phase "
+              "(states %lld / %lld / %lld / %lld):\n",
+              static_cast<long long>(n.goal_phase_states[0]), static_cast<long long>(n.goal_phase_states[1]),
+              static_cast<long long>(n.goal_phase_states[2]), static_cast<long long>(n.goal_phase_states[3]));
+  for (size_t k = 0; k < 2; ++k)
+    std::printf("d <= %g eps %47s %4.0f%% %5.0f%% %5.0f%% %6.0f%%\n", NearReport::kRadii[k], "",
+                100 * n.in_phase[k][0], 100 * n.in_phase[k][1], 100 * n.in_phase[k][2], 100 * n.in_phase[k][3]);
   return 0;
 }
 

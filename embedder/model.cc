@@ -90,13 +90,59 @@ void EmbedModel<T>::predict_mean(const MatT& z, const MatT& a, MatT& z_next, Enc
   }
 }
 
+namespace {
+
+// Symmetric InfoNCE with logits L_ij = -||x_i - y_j||^2 / tau (x, y: (k, n), positives on the
+// diagonal): loss = (1/2n) sum_i [logsumexp_j L_ij - L_ii] + (1/2n) sum_j [logsumexp_i L_ij - L_jj].
+// With G = (P + Q - 2 I) / (2n), P the row softmax and Q the column softmax of L:
+// dx = (-2/tau)(x diag(G 1) - y G^T), dy = (2/tau)(x G - y diag(G^T 1)).
+template <class T>
+double info_nce(const nn::Mat<T>& x, const nn::Mat<T>& y, T tau, nn::Mat<T>* dx, nn::Mat<T>* dy) {
+  using MatT = nn::Mat<T>;
+  const Eigen::Index n = x.cols();
+  const auto xn = x.colwise().squaredNorm(), yn = y.colwise().squaredNorm();
+  MatT l = (T(2) * (x.transpose() * y)).eval();
+  l.colwise() -= xn.transpose();
+  l.rowwise() -= yn;
+  l /= tau;  // l(i, j) = -||x_i - y_j||^2 / tau
+  MatT p = l, q = l;
+  double total = 0;
+  for (Eigen::Index i = 0; i < n; ++i) {  // row softmax: which y is x_i's positive
+    const T m = p.row(i).maxCoeff();
+    p.row(i) = (p.row(i).array() - m).exp().matrix();
+    const T z = p.row(i).sum();
+    p.row(i) /= z;
+    total += double(m + std::log(z) - l(i, i));
+  }
+  for (Eigen::Index j = 0; j < n; ++j) {  // column softmax: which x is y_j's positive
+    const T m = q.col(j).maxCoeff();
+    q.col(j) = (q.col(j).array() - m).exp().matrix();
+    const T z = q.col(j).sum();
+    q.col(j) /= z;
+    total += double(m + std::log(z) - l(j, j));
+  }
+  if (dx) {
+    MatT g = p + q;
+    g.diagonal().array() -= T(2);
+    g /= T(2 * n);
+    *dx = (T(-2) / tau) * (x * g.rowwise().sum().asDiagonal() - y * g.transpose());
+    *dy = (T(2) / tau) * (x * g - y * g.colwise().sum().transpose().asDiagonal());
+  }
+  return total / double(2 * n);
+}
+
+}  // namespace
+
 template <class T>
 LossTerms EmbedModel<T>::loss(const MatT& w, const MatT& a, const MatT& w_next, const MatT& eps,
-                              const LossWeights& lw, bool backward) {
+                              const LossWeights& lw, bool backward, const MatT* w_pos) {
   const Eigen::Index k = spec_.latent_dim, na = spec_.action_dim, n = w.cols();
   if (w.rows() != spec_.feature_dim || w_next.rows() != spec_.feature_dim || w_next.cols() != n ||
       a.rows() != na || a.cols() != n || eps.rows() != k || eps.cols() != n || n == 0)
     throw nn::ShapeError("EmbedModel::loss: inconsistent batch shapes");
+  const bool nce = lw.contrastive != 0;
+  if (nce && (w_pos == nullptr || w_pos->rows() != w.rows() || w_pos->cols() != n))
+    throw nn::ShapeError("EmbedModel::loss: the contrastive term needs a second view of the batch");
   const bool ll = spec_.dynamics == Dynamics::kLocallyLinear;
   const T inv_n = T(1) / T(n);
   const T rc = T(1) / (T(2) * T(spec_.recon_std) * T(spec_.recon_std));  // 1 / (2 sigma^2)
@@ -163,7 +209,13 @@ LossTerms EmbedModel<T>::loss(const MatT& w, const MatT& a, const MatT& w_next, 
     }
   }
   t.dynamics = dyn / double(n);
-  t.total = lw.recon * t.recon + lw.recon_next * t.recon_next + lw.kl_prior * t.kl_prior + lw.dynamics * t.dynamics;
+  MatT mu3, dnce_x, dnce_y;
+  if (nce) {
+    mu3 = enc_.forward(*w_pos, ws_e3_).topRows(k);
+    t.contrastive = info_nce<T>(mu, mu3, T(lw.contrastive_tau), backward ? &dnce_x : nullptr, backward ? &dnce_y : nullptr);
+  }
+  t.total = lw.recon * t.recon + lw.recon_next * t.recon_next + lw.kl_prior * t.kl_prior + lw.dynamics * t.dynamics +
+            lw.contrastive * t.contrastive;
   if (!backward) return t;
 
   const T wr = T(lw.recon), wr2 = T(lw.recon_next), wkl = T(lw.kl_prior), wd = T(lw.dynamics);
@@ -204,6 +256,7 @@ LossTerms EmbedModel<T>::loss(const MatT& w, const MatT& a, const MatT& w_next, 
   // z = mu + s eps.
   dmu += dz;
   dls += (dz.array() * s.array() * eps.array()).matrix();
+  if (nce) dmu += T(lw.contrastive) * dnce_x;
   // KL prior.
   dmu += (wkl * inv_n) * mu;
   dls += ((wkl * inv_n) * (s.array().square() - T(1))).matrix();
@@ -215,6 +268,11 @@ LossTerms EmbedModel<T>::loss(const MatT& w, const MatT& a, const MatT& w_next, 
   denc2.topRows(k) = dmu2;
   denc2.bottomRows(k) = (dls2.array() * dsq2.array()).matrix();
   enc_.backward(denc2, ws_e2_, false);
+  if (nce) {
+    MatT denc3 = MatT::Zero(2 * k, n);
+    denc3.topRows(k) = T(lw.contrastive) * dnce_y;
+    enc_.backward(denc3, ws_e3_, false);
+  }
   return t;
 }
 

@@ -32,9 +32,13 @@ struct ModelSpec {
   double log_std_min = -6, log_std_max = 2;  // encoder log-std squashing range (tanh, as DrQ)
 };
 
-// Weights of the four loss terms (1, 1, 1, lambda in Eq. 9); zero a term to check it alone.
+// Weights of the four loss terms (1, 1, 1, lambda in Eq. 9); zero a term to check it alone. A
+// fifth, contrastive, is ours (not the paper's; embedder.objective): InfoNCE between the latent
+// means of two augmented views of the same records, logits -||mu_i - mu+_j||^2 / tau, so the
+// Euclidean distance the bonus uses is the one trained; symmetric, the mean of both directions.
 struct LossWeights {
   double recon = 1, recon_next = 1, kl_prior = 1, dynamics = 1;
+  double contrastive = 0, contrastive_tau = 1;
 };
 
 // Per-sample means over the batch.
@@ -45,6 +49,7 @@ struct LossTerms {
   double kl_prior = 0;    // KL(q(z|w) || N(0, I))
   double dynamics = 0;    // KL(q(z_hat'|z, a) || q(z'|w'))
   double recon_mse = 0;   // mean squared error per feature of D(z) (early stopping)
+  double contrastive = 0; // InfoNCE of the two views (0 when its weight is 0)
 };
 
 template <class T>
@@ -74,9 +79,10 @@ class EmbedModel {
 
   // Loss of Eq. 9 on a batch of transitions (w, a, w'), with the reparameterization noise eps
   // (latent_dim, B) for z = mu + sigma * eps. With backward, accumulates dL/dparams (call
-  // zero_grad first). Throws nn::ShapeError on inconsistent shapes.
+  // zero_grad first). w_pos: another view of w's records, required when lw.contrastive > 0.
+  // Throws nn::ShapeError on inconsistent shapes.
   LossTerms loss(const MatT& w, const MatT& a, const MatT& w_next, const MatT& eps, const LossWeights& lw,
-                 bool backward);
+                 bool backward, const MatT* w_pos = nullptr);
   void zero_grad() { nn::zero_grad(params()); }
 
  private:
@@ -84,8 +90,8 @@ class EmbedModel {
   ModelSpec spec_;
   nn::Sequential<T> enc_, trans_;
   FeatureDecoder<T> dec_;
-  // Workspaces of the training loss (enc w, enc w', dec z, dec z_hat', transition).
-  typename nn::Sequential<T>::Workspace ws_e_, ws_e2_, ws_m_;
+  // Workspaces of the training loss (enc w, enc w', enc w_pos, transition, dec z, dec z_hat').
+  typename nn::Sequential<T>::Workspace ws_e_, ws_e2_, ws_e3_, ws_m_;
   typename FeatureDecoder<T>::Workspace ws_d_, ws_d2_;
 };
 

@@ -108,12 +108,18 @@ EmbeddedRecords embed_records(const LoadedModel& m, RecordDb& db, int64_t max_ot
     }
     const auto it = episode_index.emplace(std::make_pair(int(t.actor_id), int64_t(t.episode_id)),
                                           int64_t(episode_index.size())).first;
-    if (it->second == int64_t(r.episode_reached_goal.size())) r.episode_reached_goal.push_back(false);
+    if (it->second == int64_t(r.episode_reached_goal.size())) {
+      r.episode_reached_goal.push_back(false);
+      r.episode_length.push_back(0);
+    }
     if (t.terminal) r.episode_reached_goal[size_t(it->second)] = true;
+    int& length = r.episode_length[size_t(it->second)];
+    length = std::max(length, int(t.step));
     if (k++ % stride != 0) return true;
     m.extractor->extract(v, nullptr, w.col(filled++).data());
     r.others_episode.push_back(it->second);
     r.others_goal.push_back(t.terminal != 0);
+    r.others_step.push_back(int(t.step));
     if (filled == kBlock) flush();
     return true;
   });
@@ -146,7 +152,8 @@ NearReport near_report(const EmbeddedRecords& r) {
   nearest_demos(r.demos, r.others, near);
   std::vector<double> ratios;
   std::array<int64_t, 4> in{}, in_goal{};
-  std::array<std::array<int64_t, 4>, 4> phase{};
+  std::array<std::array<int64_t, 4>, 4> phase{}, in_phase{};
+  auto quarter_of = [](int t, int T) { return size_t(T > 0 ? std::clamp(4 * t / T, 0, 3) : 3); };
   for (size_t i = 0; i < near.size(); ++i) {
     if (r.others_goal[i] || near[i].column < 0) continue;
     const double d = double(near[i].dist);
@@ -154,13 +161,15 @@ NearReport near_report(const EmbeddedRecords& r) {
     ratios.push_back(ratio);
     const bool ge = r.episode_reached_goal[size_t(r.others_episode[i])];
     out.goal_episode_states += ge;
-    const int T = r.demos.length[size_t(near[i].demo)];
-    const size_t quarter = size_t(T > 0 ? std::min(3, 4 * near[i].t / T) : 3);
+    const size_t quarter = quarter_of(near[i].t, r.demos.length[size_t(near[i].demo)]);
+    const size_t own = quarter_of(r.others_step[i], r.episode_length[size_t(r.others_episode[i])]);
+    if (ge) ++out.goal_phase_states[own];
     for (size_t k = 0; k < NearReport::kRadii.size(); ++k)
       if (ratio <= NearReport::kRadii[k]) {
         ++in[k];
         in_goal[k] += ge;
         ++phase[k][quarter];
+        in_phase[k][own] += ge && quarter == own;
       }
   }
   out.states = int64_t(ratios.size());
@@ -168,7 +177,10 @@ NearReport near_report(const EmbeddedRecords& r) {
   for (size_t k = 0; k < 4; ++k) {
     out.within[k] = frac(in[k], out.states);
     out.within_goal_episodes[k] = frac(in_goal[k], out.goal_episode_states);
-    for (size_t q = 0; q < 4; ++q) out.phase[k][q] = frac(phase[k][q], in[k]);
+    for (size_t q = 0; q < 4; ++q) {
+      out.phase[k][q] = frac(phase[k][q], in[k]);
+      out.in_phase[k][q] = frac(in_phase[k][q], out.goal_phase_states[q]);
+    }
   }
   if (!ratios.empty()) {
     std::nth_element(ratios.begin(), ratios.begin() + ptrdiff_t(ratios.size() / 2), ratios.end());

@@ -52,6 +52,8 @@ struct EmbeddedRecords {
   nn::Matf others;                     // (latent_dim, n)
   std::vector<int64_t> others_episode;  // index into episode_reached_goal
   std::vector<bool> others_goal;       // terminal: a goal state (Eq. 13 gives it no bonus)
+  std::vector<int> others_step;        // step within its episode (0: the reset observation)
+  std::vector<int> episode_length;     // per non-demo episode: its last step
   std::vector<bool> episode_reached_goal;  // per non-demo episode, from all its records
 };
 EmbeddedRecords embed_records(const LoadedModel& m, RecordDb& db, int64_t max_others = -1, bool raw_features = false);
@@ -71,6 +73,11 @@ struct NearReport {
   // phase[k][q]: of the states with d <= kRadii[k], the fraction matched to quarter q of their
   // demo (t* / T_i*; the last quarter holds the goal)
   std::array<std::array<double, 4>, 4> phase{};
+  // in_phase[k][q]: of the goal episodes' states in quarter q of their own episode (t / T), the
+  // fraction with d <= kRadii[k] whose nearest demo state lies in the same quarter of its demo:
+  // how much of a successful episode's grasp (say) the bonus rewards for resembling the demos'.
+  std::array<std::array<double, 4>, 4> in_phase{};
+  std::array<int64_t, 4> goal_phase_states{};  // goal episodes' states per own quarter
 };
 NearReport near_report(const EmbeddedRecords& r);
 

@@ -48,10 +48,18 @@ bool Trainer::step(const FeatureCache& cache) {
   const int v = cache.views();
   std::uniform_int_distribution<int> view(v > 1 ? 1 : 0, v - 1);  // augmented views f(o)
   std::normal_distribution<float> n01(0.0f, 1.0f);
+  const bool nce = o_.contrastive > 0;
+  if (nce && v < 3) throw nn::ShapeError("contrastive objective: needs two augmented views per record (aug_views >= 2)");
+  if (nce) wp_.resize(d, n);
   for (int b = 0; b < n; ++b) {
     const int64_t next = tr[pick(rng_)];
     const int64_t prev = cache.record(next).prev;
-    cache.copy_view(prev, view(rng_), w_.col(b).data());
+    const int vw = view(rng_);
+    cache.copy_view(prev, vw, w_.col(b).data());
+    if (nce) {  // another augmented view of the same record: vw + 1 .. vw + v - 2, wrapping within 1 .. v - 1
+      const int other = 1 + (vw - 1 + std::uniform_int_distribution<int>(1, v - 2)(rng_)) % (v - 1);
+      cache.copy_view(prev, other, wp_.col(b).data());
+    }
     cache.copy_view(next, view(rng_), w2_.col(b).data());
     const float* act = cache.action(next);
     for (int j = 0; j < na; ++j) a_(j, b) = act[j];
@@ -59,8 +67,11 @@ bool Trainer::step(const FeatureCache& cache) {
   for (Eigen::Index i = 0; i < eps_.size(); ++i) eps_.data()[i] = n01(rng_);
   LossWeights lw;
   lw.dynamics = o_.lambda;
+  if (!o_.adm) lw.recon = lw.recon_next = lw.dynamics = 0;
+  lw.contrastive = o_.contrastive;
+  lw.contrastive_tau = o_.contrastive_tau;
   model_.zero_grad();
-  const LossTerms t = model_.loss(w_, a_, w2_, eps_, lw, true);
+  const LossTerms t = model_.loss(w_, a_, w2_, eps_, lw, true, nce ? &wp_ : nullptr);
   if (!std::isfinite(t.total)) {  // keep the last good parameters; the round ends here
     model_.zero_grad();
     active_ = false;
@@ -75,15 +86,17 @@ bool Trainer::step(const FeatureCache& cache) {
   acc_.kl_prior += t.kl_prior;
   acc_.dynamics += t.dynamics;
   acc_.recon_mse += t.recon_mse;
+  acc_.contrastive += t.contrastive;
   ++acc_n_;
-  ema_ = ema_ < 0 ? t.recon_mse : 0.95 * ema_ + 0.05 * t.recon_mse;
+  const double watched = o_.adm ? t.recon_mse : t.contrastive;
+  ema_ = ema_ < 0 ? watched : 0.95 * ema_ + 0.05 * watched;
   if (acc_n_ >= o_.check_every || iters_ >= o_.max_iters) {
     const double inv = 1.0 / acc_n_;
     recent_ = {acc_.total * inv, acc_.recon * inv, acc_.recon_next * inv, acc_.kl_prior * inv,
-               acc_.dynamics * inv, acc_.recon_mse * inv};
+               acc_.dynamics * inv, acc_.recon_mse * inv, acc_.contrastive * inv};
     acc_ = LossTerms{};
     acc_n_ = 0;
-    // Early stop on the reconstruction error: below stop_mse, or no longer improving.
+    // Early stop on the reconstruction error (InfoNCE without adm): below stop_mse, or no longer improving.
     if (!full_ && iters_ >= o_.min_iters) {
       if (ema_ < o_.stop_mse) active_ = false;
       if (last_check_ > 0 && ema_ > last_check_ * (1.0 - o_.plateau)) active_ = false;

@@ -19,6 +19,12 @@ struct TrainOptions {
   int max_iters = 1000;     // embed_iters
   double lr = 1e-3;         // paper 7.9: 4e-3, which collapses here (docs/EMBEDDER.md); authors: 1e-4
   double lambda = 1.0;      // weight of the dynamics KL (Eq. 9)
+  // embedder.objective (ours): adm false drops the reconstruction and dynamics terms (the KL
+  // prior stays, anchoring the latent's scale); contrastive > 0 adds InfoNCE between two
+  // augmented views of each record (LossWeights; needs two or more augmented views). Without adm
+  // the early stop watches the InfoNCE loss instead of the reconstruction error.
+  bool adm = true;
+  double contrastive = 0, contrastive_tau = 1;
   double stop_mse = 0;      // stop once the smoothed recon MSE per feature is below this
   int check_every = 100;    // plateau test period (steps)
   double plateau = 0.005;   // stop when the smoothed recon MSE improved less than this fraction
@@ -56,7 +62,7 @@ class Trainer {
   double ema_ = -1, last_check_ = -1;
   LossTerms acc_, recent_;
   int acc_n_ = 0;
-  nn::Matf w_, a_, w2_, eps_;
+  nn::Matf w_, a_, w2_, wp_, eps_;
 };
 
 }  // namespace lane::embedder

@@ -8,6 +8,12 @@
 #include <random>
 #include <vector>
 
+#include <unistd.h>
+
+#include "core/nn/augment.h"
+#include "core/policy.h"
+#include "core/policy_store.h"
+#include "core/sqlite.h"
 #include "embedder/features.h"
 #include "tests/embedder/onnx_writer.h"
 
@@ -206,6 +212,79 @@ TEST(StateFeatures, CopiesStateAndRejectsNaNAndSize) {
   EXPECT_THROW(fx->extract({0, 0, 0, nullptr, st, 1}, nullptr, f), FeatureError);
   s.kind = "nope";
   EXPECT_THROW(make_feature_extractor(s), FeatureError);
+}
+
+// `policy` features: the encoder of a policy stored in a run database, loaded by version, equal to
+// the same nets run by hand (cameras stacked to HWC, scaled, encoded); bad databases and
+// observations are one-line FeatureErrors.
+TEST(PolicyFeatures, RunTheStoredPolicysEncoder) {
+  PolicySpec ps;
+  ps.height = ps.width = 12;
+  ps.filters = 4;
+  ps.strides = {2, 1};
+  ps.feature_dim = 5;
+  ps.hidden = 8;
+  ps.action_dim = 2;
+  std::mt19937 rng(3);
+  auto enc = make_policy_encoder(ps), actor = make_policy_actor(ps);
+  enc.init(rng);
+  actor.init(rng);
+  auto enc2 = make_policy_encoder(ps);  // version 2: other weights
+  enc2.init(rng);
+  const std::string path = ::testing::TempDir() + "policy_features_" + std::to_string(::getpid()) + ".db";
+  std::remove(path.c_str());
+  {
+    Db db(path);
+    save_policy(db, {1, 0, 10, 20, encode_policy(ps, nn::join(enc.params(), actor.params()))}, 5);
+    save_policy(db, {2, 0, 20, 40, encode_policy(ps, nn::join(enc2.params(), actor.params()))}, 5);
+  }
+  FeatureSpec s;
+  s.kind = "policy";
+  s.policy_db = path;
+  s.policy_version = 1;
+  s.aug_pad = 0;
+  auto fx = make_feature_extractor(s);
+  ASSERT_EQ(fx->dim(), 5);
+  const std::vector<uint8_t> img = image(2, 12, 12, 30);
+  std::vector<uint8_t> stacked(img.size());
+  stack_cameras(img.data(), 2, 12, 12, stacked.data());
+  nn::Matf x;
+  nn::images_to_batch(stacked.data(), 1, ps.image_bytes(), ps.pixel_scale, ps.pixel_offset, x);
+  nn::Sequential<float>::Workspace ws;
+  const nn::Matf want = enc.forward(x, ws);
+  std::vector<float> f(5);
+  fx->extract({2, 12, 12, img.data(), nullptr, 0}, nullptr, f.data());
+  for (int i = 0; i < 5; ++i) EXPECT_FLOAT_EQ(f[size_t(i)], want(i, 0)) << i;
+  // The newest version by default: encoder 2's output.
+  s.policy_version = -1;
+  std::vector<float> f2(5);
+  make_feature_extractor(s)->extract({2, 12, 12, img.data(), nullptr, 0}, nullptr, f2.data());
+  const nn::Matf want2 = enc2.forward(x, ws);
+  for (int i = 0; i < 5; ++i) EXPECT_FLOAT_EQ(f2[size_t(i)], want2(i, 0)) << i;
+  // Augmented (rng given, pad 2): each camera shifted, so the features move.
+  s.aug_pad = 2;
+  auto aug = make_feature_extractor(s);
+  std::mt19937 arng(5);
+  aug->extract({2, 12, 12, img.data(), nullptr, 0}, &arng, f2.data());
+  double moved = 0;
+  for (int i = 0; i < 5; ++i) moved += std::abs(f2[size_t(i)] - want2(i, 0));
+  EXPECT_GT(moved, 1e-4);
+  // Bad input.
+  EXPECT_THROW(aug->extract({1, 12, 12, img.data(), nullptr, 0}, nullptr, f.data()), FeatureError);  // cameras
+  EXPECT_THROW(aug->extract({2, 10, 10, img.data(), nullptr, 0}, nullptr, f.data()), FeatureError);  // size
+  s.policy_version = 7;
+  EXPECT_THROW(make_feature_extractor(s), FeatureError);  // no such version
+  s.policy_version = -1;
+  s.camera = 1;
+  EXPECT_THROW(make_feature_extractor(s), FeatureError);  // the encoder reads both cameras
+  s.camera = -1;
+  s.cameras = 3;
+  EXPECT_THROW(make_feature_extractor(s), FeatureError);  // the policy reads 2
+  s.cameras = 2;
+  s.policy_db = path + ".missing";
+  EXPECT_THROW(make_feature_extractor(s), FeatureError);
+  EXPECT_FALSE(std::ifstream(s.policy_db).good());  // never created by a read
+  std::remove(path.c_str());
 }
 
 }  // namespace

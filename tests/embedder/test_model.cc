@@ -47,8 +47,10 @@ void gradcheck(const Case& cs) {
     if (p->name.rfind("trans", 0) == 0) p->value = randm(p->value.rows(), p->value.cols(), rng, 0.4);
   const int n = 4;
   Md w = randm(fd, n, rng), a = randm(2, n, rng), w2 = randm(fd, n, rng), eps = randm(3, n, rng);
+  const Md wp = w + randm(fd, n, rng, 0.3);  // a second view of w's records (contrastive term)
+  const Md* pos = cs.lw.contrastive != 0 ? &wp : nullptr;
   m.zero_grad();
-  const LossTerms t = m.loss(w, a, w2, eps, cs.lw, true);
+  const LossTerms t = m.loss(w, a, w2, eps, cs.lw, true, pos);
   ASSERT_TRUE(std::isfinite(t.total));
   ASSERT_GT(std::abs(t.total), 1e-3) << cs.name;
   for (auto* p : m.params()) {
@@ -57,9 +59,9 @@ void gradcheck(const Case& cs) {
     for (Eigen::Index i = 0; i < p->value.size(); ++i) {
       const double keep = p->value.data()[i], h = 1e-6;
       p->value.data()[i] = keep + h;
-      const double fp = m.loss(w, a, w2, eps, cs.lw, false).total;
+      const double fp = m.loss(w, a, w2, eps, cs.lw, false, pos).total;
       p->value.data()[i] = keep - h;
-      const double fm = m.loss(w, a, w2, eps, cs.lw, false).total;
+      const double fm = m.loss(w, a, w2, eps, cs.lw, false, pos).total;
       p->value.data()[i] = keep;
       const double num = (fp - fm) / (2 * h), an = analytic.data()[i];
       worst = std::max(worst, std::abs(an - num) / std::max(1e-2, std::abs(an) + std::abs(num)));
@@ -75,6 +77,40 @@ TEST(ModelGrad, DynamicsKlFullCovariance) { gradcheck({Dynamics::kLocallyLinear,
 TEST(ModelGrad, AllTerms) { gradcheck({Dynamics::kLocallyLinear, {1, 1, 1, 0.7}, "all"}); }
 TEST(ModelGrad, NonLinearAblation) { gradcheck({Dynamics::kNonLinear, {1, 1, 1, 0.7}, "nonlinear"}); }
 TEST(ModelGrad, NonLinearDynamicsKl) { gradcheck({Dynamics::kNonLinear, {0, 0, 0, 1}, "nonlinear dyn"}); }
+// InfoNCE between two views (embedder.objective), alone (tau 0.7) and with every ADM term.
+TEST(ModelGrad, Contrastive) { gradcheck({Dynamics::kLocallyLinear, {0, 0, 0, 0, 1, 0.7}, "contrastive"}); }
+TEST(ModelGrad, ContrastiveWithAllTerms) {
+  gradcheck({Dynamics::kLocallyLinear, {1, 1, 1, 0.7, 0.5, 2}, "adm + contrastive"});
+}
+
+// InfoNCE by hand: an encoder whose mean is the 1-d feature itself, views x = y = (0, 1). Logits
+// -|x_i - y_j|^2 / tau = [[0, -1/tau], [-1/tau, 0]], so both directions give log(1 + e^(-1/tau)):
+// 0.313262 at tau 1, 0.126928 at tau 0.5; swapping one view's columns puts the far pair on the
+// diagonal: 1/tau + log(1 + e^(-1/tau)) = 1.313262.
+TEST(Model, ContrastiveHandValue) {
+  std::mt19937 rng(1);
+  ModelSpec spec;
+  spec.feature_dim = 1;
+  spec.latent_dim = 1;
+  spec.action_dim = 1;
+  spec.hidden = {};
+  EmbedModel<double> m(spec, rng);
+  auto ps = m.params();  // enc weight (2, 1), enc bias (2), ...
+  ASSERT_EQ(ps[0]->name.rfind("enc", 0), 0u);
+  ps[0]->value << 1, 0;
+  ps[1]->value.setZero();
+  Md w(1, 2), swapped(1, 2), a = Md::Zero(1, 2), eps = Md::Zero(1, 2);
+  w << 0, 1;
+  swapped << 1, 0;
+  LossWeights lw{0, 0, 0, 0, 1, 1};
+  EXPECT_NEAR(m.loss(w, a, w, eps, lw, false, &w).contrastive, std::log(1 + std::exp(-1.0)), 1e-12);
+  EXPECT_NEAR(m.loss(w, a, w, eps, lw, false, &swapped).contrastive, 1 + std::log(1 + std::exp(-1.0)), 1e-12);
+  lw.contrastive_tau = 0.5;
+  EXPECT_NEAR(m.loss(w, a, w, eps, lw, false, &w).contrastive, std::log(1 + std::exp(-2.0)), 1e-12);
+  EXPECT_NEAR(m.loss(w, a, w, eps, lw, false, &w).total, std::log(1 + std::exp(-2.0)), 1e-12);
+  EXPECT_THROW(m.loss(w, a, w, eps, lw, false), nn::ShapeError);  // no second view
+}
+
 // ReLU (the default): kinks allow ~1e-5 finite-difference error; a wrong gradient scores ~1e-1.
 TEST(ModelGrad, AllTermsRelu) { gradcheck({Dynamics::kLocallyLinear, {1, 1, 1, 0.7}, "relu", nn::Act::kRelu, 1e-3}); }
 
