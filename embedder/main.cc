@@ -72,10 +72,38 @@ int run_project(const std::string& model_path, const std::string& records, const
   return 0;
 }
 
-int run_near(const std::string& model_path, const std::string& records, int64_t max_states, bool raw_features) {
+// One JSON line of a NearReport (lane-embedder near --json; scripts/coverage.py reads it).
+void print_near_json(const NearReport& n, const LoadedModel& m, bool raw_features) {
+  auto arr = [](const auto& a) {
+    std::string s = "[";
+    for (size_t i = 0; i < a.size(); ++i) s += (i ? ", " : "") + std::to_string(a[i]);
+    return s + "]";
+  };
+  auto arr2 = [&](const auto& a) {
+    std::string s = "[";
+    for (size_t i = 0; i < a.size(); ++i) s += (i ? ", " : "") + arr(a[i]);
+    return s + "]";
+  };
+  std::printf("{\"model_version\": %lld, \"features\": \"%s\", \"raw_features\": %s, \"epsilon\": %.6g, "
+              "\"radii\": %s, \"states\": %lld, \"goal_episode_states\": %lld, \"median_ratio\": %.6g, "
+              "\"rms_step_ratio\": %.6g, \"within\": %s, \"within_goal_episodes\": %s, \"phase\": %s, "
+              "\"in_phase\": %s, \"goal_phase_states\": %s, \"phase_agreement\": %s}\n",
+              static_cast<long long>(m.version), m.features.kind.c_str(), raw_features ? "true" : "false", n.epsilon,
+              arr(NearReport::kRadii).c_str(), static_cast<long long>(n.states),
+              static_cast<long long>(n.goal_episode_states), n.median_ratio, n.rms_step_ratio, arr(n.within).c_str(),
+              arr(n.within_goal_episodes).c_str(), arr2(n.phase).c_str(), arr2(n.in_phase).c_str(),
+              arr(n.goal_phase_states).c_str(), arr(n.phase_agreement).c_str());
+}
+
+int run_near(const std::string& model_path, const std::string& records, int64_t max_states, bool raw_features,
+             bool json) {
   LoadedModel m = load_model(model_path);
   RecordDb db = open_records(records);
   const NearReport n = near_report(embed_records(m, db, max_states, raw_features));
+  if (json) {
+    print_near_json(n, m, raw_features);
+    return 0;
+  }
   if (raw_features)
     std::printf("# nearest-demo distance d of the non-demo, non-goal states in the frozen %s features (%d dims, "
                 "no latent model), epsilon %.4f\n",
@@ -98,8 +126,9 @@ int run_near(const std::string& model_path, const std::string& records, int64_t 
               static_cast<long long>(n.goal_phase_states[0]), static_cast<long long>(n.goal_phase_states[1]),
               static_cast<long long>(n.goal_phase_states[2]), static_cast<long long>(n.goal_phase_states[3]));
   for (size_t k = 0; k < 2; ++k)
-    std::printf("d <= %g eps %47s %4.0f%% %5.0f%% %5.0f%% %6.0f%%\n", NearReport::kRadii[k], "",
-                100 * n.in_phase[k][0], 100 * n.in_phase[k][1], 100 * n.in_phase[k][2], 100 * n.in_phase[k][3]);
+    std::printf("d <= %g eps %47s %4.0f%% %5.0f%% %5.0f%% %6.0f%%   (of those within: %.0f%% in their own phase)\n",
+                NearReport::kRadii[k], "", 100 * n.in_phase[k][0], 100 * n.in_phase[k][1], 100 * n.in_phase[k][2],
+                100 * n.in_phase[k][3], 100 * n.phase_agreement[k]);
   return 0;
 }
 
@@ -192,6 +221,8 @@ int main(int argc, char** argv) {
   bool raw_features = false;
   near->add_flag("--raw-features", raw_features,
                  "distances on the model's frozen features alone, no latent model (the paper's no-fine-tuning variant)");
+  bool near_json = false;
+  near->add_flag("--json", near_json, "print the report as one JSON line");
   auto* fit = app.add_subcommand(
       "fit", "train the embedder offline on a run's records with the config's embedder.* keys, on the service's "
              "schedule; writes the final model as a new checkpoint db (for near / project)");
@@ -235,7 +266,7 @@ int main(int argc, char** argv) {
       spdlog::warn("embedder.bf16: this build or CPU has no AVX-512 BF16 kernels; the fp32 ones run");
     if (distance->parsed()) return run_distance(model_path, pngs, states);
     if (project->parsed()) return run_project(model_path, records, out, max_points);
-    if (near->parsed()) return run_near(model_path, records, max_states, raw_features);
+    if (near->parsed()) return run_near(model_path, records, max_states, raw_features, near_json);
     if (fit->parsed()) return run_fit(ec, records, fit_out);
     if (maze->parsed()) {
       maze_opt.room = maze_layout == "room";

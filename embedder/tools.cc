@@ -153,6 +153,7 @@ NearReport near_report(const EmbeddedRecords& r) {
   std::vector<double> ratios;
   std::array<int64_t, 4> in{}, in_goal{};
   std::array<std::array<int64_t, 4>, 4> phase{}, in_phase{};
+  std::array<int64_t, 4> agree{};
   auto quarter_of = [](int t, int T) { return size_t(T > 0 ? std::clamp(4 * t / T, 0, 3) : 3); };
   for (size_t i = 0; i < near.size(); ++i) {
     if (r.others_goal[i] || near[i].column < 0) continue;
@@ -170,6 +171,7 @@ NearReport near_report(const EmbeddedRecords& r) {
         in_goal[k] += ge;
         ++phase[k][quarter];
         in_phase[k][own] += ge && quarter == own;
+        agree[k] += ge && quarter == own;
       }
   }
   out.states = int64_t(ratios.size());
@@ -177,6 +179,7 @@ NearReport near_report(const EmbeddedRecords& r) {
   for (size_t k = 0; k < 4; ++k) {
     out.within[k] = frac(in[k], out.states);
     out.within_goal_episodes[k] = frac(in_goal[k], out.goal_episode_states);
+    out.phase_agreement[k] = frac(agree[k], in_goal[k]);
     for (size_t q = 0; q < 4; ++q) {
       out.phase[k][q] = frac(phase[k][q], in[k]);
       out.in_phase[k][q] = frac(in_phase[k][q], out.goal_phase_states[q]);

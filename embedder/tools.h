@@ -78,6 +78,10 @@ struct NearReport {
   // how much of a successful episode's grasp (say) the bonus rewards for resembling the demos'.
   std::array<std::array<double, 4>, 4> in_phase{};
   std::array<int64_t, 4> goal_phase_states{};  // goal episodes' states per own quarter
+  // Of the goal episodes' states with d <= kRadii[k], the fraction matched to their own quarter
+  // (1/4 if the match ignored the phase): a distance that puts everything near everything
+  // reaches many states but not the right ones.
+  std::array<double, 4> phase_agreement{};
 };
 NearReport near_report(const EmbeddedRecords& r);
 

@@ -25,9 +25,9 @@ TEST(NearReport, HandLatents) {
   r.others_episode = {0, 0, 0, 1, 1};
   r.others_goal = {false, false, true, false, false};
   r.episode_reached_goal = {true, false};
-  // Steps: episode 0 is 0, 3, 4 (length 4: the two non-goal states in its first and last
+  // Steps: episode 0 is 0, 2, 4 (length 4: the two non-goal states in its first and third
   // quarter), episode 1 is 0, 1.
-  r.others_step = {0, 3, 4, 0, 1};
+  r.others_step = {0, 2, 4, 0, 1};
   r.episode_length = {4, 1};
   // Non-goal states: d / epsilon = 0.5 (t* 0), 1.5 (t* 4), 2.5 (t* 2), 6 (t* 4).
   const NearReport n = near_report(r);
@@ -46,14 +46,17 @@ TEST(NearReport, HandLatents) {
   EXPECT_NEAR(n.phase[1][3], 0.5, 1e-9);  // t* = T: the last quarter
   EXPECT_NEAR(n.phase[2][2], 1.0 / 3, 1e-9);
   // Own phase: episode 0's state at t 0 (quarter 0) matches t* 0 within 1 epsilon; its state at
-  // t 3 of 4 (quarter 3) matches t* 4 (quarter 3) at 1.5 epsilon. Episode 1 did not reach the goal.
-  const std::array<int64_t, 4> per_phase{1, 0, 0, 1};
-  const std::array<double, 4> at1{1, 0, 0, 0}, at2{1, 0, 0, 1};
+  // t 2 of 4 (quarter 2) matches t* 4 (quarter 3) at 1.5 epsilon: near, but not its own phase.
+  // Episode 1 did not reach the goal.
+  const std::array<int64_t, 4> per_phase{1, 0, 1, 0};
+  const std::array<double, 4> at1{1, 0, 0, 0}, at2{1, 0, 0, 0};
   for (size_t q = 0; q < 4; ++q) {
     EXPECT_EQ(n.goal_phase_states[q], per_phase[q]) << q;
     EXPECT_NEAR(n.in_phase[0][q], at1[q], 1e-9) << q;
     EXPECT_NEAR(n.in_phase[1][q], at2[q], 1e-9) << q;
   }
+  EXPECT_NEAR(n.phase_agreement[0], 1, 1e-9);  // the one goal-episode state within 1 eps: own phase
+  EXPECT_NEAR(n.phase_agreement[1], 0.5, 1e-9);  // within 2: one of the two
 }
 
 TEST(NearReport, RmsStepOfUnequalSteps) {
