@@ -2,7 +2,8 @@
 """How far the exploration bonus reaches under each candidate distance, on one run's records
 (issue 29; docs/EMBEDDER.md "Coverage by demo phase"). For every candidate and model seed it
 trains the embedder offline on the run's records (`lane-embedder fit`, the run's config and
-overrides plus the candidate's --set keys, embedder.embed_every=2000: 4 rounds of 1,000 steps),
+overrides plus the candidate's --set keys, embedder.embed_every=--embed-every, 2000 by default: 4
+rounds of 1,000 steps on an 8,000-step run),
 then measures the nearest-demo distances of the run's states (`lane-embedder near --json`).
 Candidates marked raw measure the frozen features alone (`near --raw-features`, the paper's "no
 fine-tuning"): the features are deterministic, so they are measured once.
@@ -10,7 +11,7 @@ Fits are kept in --work (default runs/<run>/coverage), so a rerun only does what
 Prints a Markdown table (one row per candidate: means over seeds, the seeds' range in brackets)
 and appends every measurement as a JSON line to --jsonl.
 Usage: coverage.py --run runs/bench-lift-lane_bf16_dw-s0 [--seeds 1,2,3] [--candidates a,b]
-                   [--jobs 2] [--work DIR] [--jsonl docs/results/coverage_lift.jsonl] [--list]"""
+                   [--jobs 2] [--embed-every 2000] [--work DIR] [--jsonl docs/results/coverage_lift.jsonl] [--list]"""
 import argparse
 import collections
 import concurrent.futures
@@ -44,10 +45,12 @@ CANDIDATES = {
 
 
 FIT_LOCKS = collections.defaultdict(threading.Lock)  # one fit per model file at a time
+EMBED_EVERY = 2000
 
 
 def fit(run, work, name, sets, seed):
     # Named by the --set keys, so a raw candidate reuses the fit of the candidate with its keys.
+    sets = [f"embedder.embed_every={EMBED_EVERY}"] + sets
     key = hashlib.sha1("\n".join(sets).encode()).hexdigest()[:8]
     out = os.path.join(work, f"fit-{key}-s{seed}.db")
     with FIT_LOCKS[out]:
@@ -63,7 +66,7 @@ def fit_locked(run, out, name, sets, seed):
         for line in open(overrides):
             if line.strip():
                 cmd += ["--set", line.strip()]
-    for s in ["embedder.embed_every=2000", f"embedder.seed={seed}", "embedder.threads=1"] + sets:
+    for s in [f"embedder.seed={seed}", "embedder.threads=1"] + sets:
         cmd += ["--set", s.format(run=run)]
     tmp = out + ".part"
     if os.path.exists(tmp):
@@ -126,6 +129,7 @@ def main():
     ap.add_argument("--seeds", default="1,2,3", help="model seeds (embedder.seed)")
     ap.add_argument("--candidates", default=",".join(CANDIDATES), help="comma-separated candidate names")
     ap.add_argument("--jobs", type=int, default=2, help="fits at once (one thread each)")
+    ap.add_argument("--embed-every", type=int, default=2000, help="embedder.embed_every of the fits (env steps per round)")
     ap.add_argument("--work", help="directory of the fitted models (default: <run>/coverage)")
     ap.add_argument("--jsonl", help="append every measurement here as a JSON line")
     ap.add_argument("--list", action="store_true", help="list the candidates and exit")
@@ -141,6 +145,8 @@ def main():
         if n not in CANDIDATES:
             sys.exit(f"coverage.py: unknown candidate '{n}' (--list shows them)")
     seeds = [int(s) for s in a.seeds.split(",")]
+    global EMBED_EVERY
+    EMBED_EVERY = a.embed_every
     work = a.work or os.path.join(a.run, "coverage")
     os.makedirs(work, exist_ok=True)
     jobs = [(n, s) for n in names for s in (seeds[:1] if CANDIDATES[n][2] else seeds)]

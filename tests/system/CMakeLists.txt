@@ -2,6 +2,9 @@
 add_test(NAME system_cli_errors COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_errors.sh WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(system_cli_errors PROPERTIES TIMEOUT 120 LABELS integration
   ENVIRONMENT "LANE_BIN=${CMAKE_BINARY_DIR}/bin")
+add_test(NAME system_embedder_maze_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/embedder_maze_cli.sh WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(system_embedder_maze_cli PROPERTIES TIMEOUT 300 LABELS integration
+  ENVIRONMENT "LANE_BIN=${CMAKE_BINARY_DIR}/bin")
 add_test(NAME system_configs COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/configs.sh WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(system_configs PROPERTIES TIMEOUT 120 LABELS integration
   ENVIRONMENT "LANE_BIN=${CMAKE_BINARY_DIR}/bin")
