@@ -30,3 +30,4 @@ embedder:
   alpha: 0.98
   r_e: 1.0                # |r_e| <= |r_live|
   decoder: broadcast      # paper: MLP. Train success 0.64 vs 0.62 (MLP), 0.58 without the bonus (docs/DECISIONS.md)
+  objective: adm          # paper Eq. 9; adm_contrastive (+ InfoNCE) reached more states offline, train success 0.64 vs 0.56, p = 0.11: not adopted (RESULTS lift_lane_nce)

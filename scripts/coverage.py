@@ -11,7 +11,8 @@ Fits are kept in --work (default runs/<run>/coverage), so a rerun only does what
 Prints a Markdown table (one row per candidate: means over seeds, the seeds' range in brackets)
 and appends every measurement as a JSON line to --jsonl.
 Usage: coverage.py --run runs/bench-lift-lane_bf16_dw-s0 [--seeds 1,2,3] [--candidates a,b]
-                   [--jobs 2] [--embed-every 2000] [--work DIR] [--jsonl docs/results/coverage_lift.jsonl] [--list]"""
+                   [--jobs 2] [--embed-every 2000] [--work DIR] [--jsonl docs/results/coverage_lift.jsonl] [--list]
+       coverage.py --table docs/results/coverage_lift.jsonl   (the table of earlier measurements)"""
 import argparse
 import collections
 import concurrent.futures
@@ -106,18 +107,20 @@ def cell(vals, scale=100, digits=1):
 
 
 def table(reports):
-    print("| candidate | seeds | <= 1 eps, all (goal episodes) | <= 2 eps | matched demo quarter at 1 eps "
-          "(1st / 2nd / 3rd / 4th) | goal episodes' states near their own phase at 2 eps (1st / 2nd / 3rd / 4th "
-          "quarter) | of those within 2 eps: own phase |")
-    print("|---|---|---|---|---|---|---|")
+    print("| candidate | seeds | median d / eps | <= 1 eps, all (goal episodes) | <= 2 eps | matched demo quarter at 1 eps "
+          "(1st / 2nd / 3rd / 4th) | goal episodes' states near a demo state of their own phase at 1 eps (2 eps), "
+          "1st / 2nd / 3rd / 4th quarter | of those within 2 eps: own phase |")
+    print("|---|---|---|---|---|---|---|---|")
     for name, reps in reports.items():
         if not reps:
             continue
         g = lambda f: [f(r) for r in reps]
         seeds = "-" if reps[0]["seed"] is None else ",".join(str(r["seed"]) for r in reps)
         quarters = " / ".join(f"{100 * statistics.mean(g(lambda r: r['phase'][0][q])):.0f}" for q in range(4))
-        own = " / ".join(f"{100 * statistics.mean(g(lambda r: r['in_phase'][1][q])):.0f}" for q in range(4))
-        print(f"| {CANDIDATES[name][0]} | {seeds} | {cell(g(lambda r: r['within'][0]))} "
+        own = " / ".join(f"{100 * statistics.mean(g(lambda r: r['in_phase'][0][q])):.0f} "
+                         f"({100 * statistics.mean(g(lambda r: r['in_phase'][1][q])):.0f})" for q in range(4))
+        print(f"| {CANDIDATES[name][0]} | {seeds} | {cell(g(lambda r: r['median_ratio']), scale=1, digits=2)} | "
+              f"{cell(g(lambda r: r['within'][0]))} "
               f"({cell(g(lambda r: r['within_goal_episodes'][0]))}) | {cell(g(lambda r: r['within'][1]))} | "
               f"{quarters}% | {own}% | {cell(g(lambda r: r['phase_agreement'][1]), digits=0)}% |")
 
@@ -133,10 +136,19 @@ def main():
     ap.add_argument("--work", help="directory of the fitted models (default: <run>/coverage)")
     ap.add_argument("--jsonl", help="append every measurement here as a JSON line")
     ap.add_argument("--list", action="store_true", help="list the candidates and exit")
+    ap.add_argument("--table", help="only print the table of the measurements in this JSON-lines file")
     a = ap.parse_args()
     if a.list:
         for k, (d, sets, raw) in CANDIDATES.items():
             print(f"{k:16s} {d}; {' '.join(sets) or '(run config)'}{' [raw features]' if raw else ''}")
+        return 0
+    if a.table:
+        reports = collections.defaultdict(list)
+        for line in open(a.table):
+            r = json.loads(line)
+            if r["candidate"] in CANDIDATES and r not in reports[r["candidate"]]:
+                reports[r["candidate"]].append(r)
+        table({n: sorted(reports[n], key=lambda r: r["seed"] or 0) for n in CANDIDATES if n in reports})
         return 0
     if not a.run or not os.path.exists(os.path.join(a.run, "lane.db")):
         sys.exit("coverage.py: --run must name a run directory with a lane.db")
