@@ -12,7 +12,7 @@ Prints a Markdown table (one row per candidate: means over seeds, the seeds' ran
 and appends every measurement as a JSON line to --jsonl.
 Usage: coverage.py --run runs/bench-lift-lane_bf16_dw-s0 [--seeds 1,2,3] [--candidates a,b]
                    [--jobs 2] [--embed-every 2000] [--work DIR] [--jsonl docs/results/coverage_lift.jsonl] [--list]
-       coverage.py --table docs/results/coverage_lift.jsonl   (the table of earlier measurements)"""
+       coverage.py --table docs/results/coverage_lift.jsonl [--run R]   (the tables of earlier measurements)"""
 import argparse
 import collections
 import concurrent.futures
@@ -128,7 +128,7 @@ def table(reports):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter,
                                  epilog=__doc__)
-    ap.add_argument("--run", help="run directory with lane.db, config.yaml, overrides.txt")
+    ap.add_argument("--run", help="run directory with lane.db, config.yaml, overrides.txt (with --table: only its rows)")
     ap.add_argument("--seeds", default="1,2,3", help="model seeds (embedder.seed)")
     ap.add_argument("--candidates", default=",".join(CANDIDATES), help="comma-separated candidate names")
     ap.add_argument("--jobs", type=int, default=2, help="fits at once (one thread each)")
@@ -142,13 +142,18 @@ def main():
         for k, (d, sets, raw) in CANDIDATES.items():
             print(f"{k:16s} {d}; {' '.join(sets) or '(run config)'}{' [raw features]' if raw else ''}")
         return 0
-    if a.table:
-        reports = collections.defaultdict(list)
+    if a.table:  # one table per run of the file (or only --run's)
+        runs = collections.defaultdict(lambda: collections.defaultdict(list))
         for line in open(a.table):
             r = json.loads(line)
-            if r["candidate"] in CANDIDATES and r not in reports[r["candidate"]]:
-                reports[r["candidate"]].append(r)
-        table({n: sorted(reports[n], key=lambda r: r["seed"] or 0) for n in CANDIDATES if n in reports})
+            if r["candidate"] in CANDIDATES and r not in runs[r["run"]][r["candidate"]]:
+                runs[r["run"]][r["candidate"]].append(r)
+        for run, reports in runs.items():
+            if a.run and run != os.path.basename(os.path.normpath(a.run)):
+                continue
+            print(f"records of {run}:\n")
+            table({n: sorted(reports[n], key=lambda r: r["seed"] or 0) for n in CANDIDATES if n in reports})
+            print()
         return 0
     if not a.run or not os.path.exists(os.path.join(a.run, "lane.db")):
         sys.exit("coverage.py: --run must name a run directory with a lane.db")
