@@ -92,6 +92,21 @@ void EmbedModel<T>::predict_mean(const MatT& z, const MatT& a, MatT& z_next, Enc
 
 namespace {
 
+// Replaces each row of m (square) by its softmax; returns sum_i (logsumexp_j m_ij - m_ii), the
+// cross-entropy of the diagonal.
+template <class T>
+double softmax_rows(nn::Mat<T>& m) {
+  double total = 0;
+  for (Eigen::Index i = 0; i < m.rows(); ++i) {
+    const T top = m.row(i).maxCoeff(), diag = m(i, i);
+    m.row(i) = (m.row(i).array() - top).exp().matrix();
+    const T z = m.row(i).sum();
+    m.row(i) /= z;
+    total += double(top + std::log(z) - diag);
+  }
+  return total;
+}
+
 // Symmetric InfoNCE with logits L_ij = -||x_i - y_j||^2 / tau (x, y: (k, n), positives on the
 // diagonal): loss = (1/2n) sum_i [logsumexp_j L_ij - L_ii] + (1/2n) sum_j [logsumexp_i L_ij - L_jj].
 // With G = (P + Q - 2 I) / (2n), P the row softmax and Q the column softmax of L:
@@ -105,24 +120,10 @@ double info_nce(const nn::Mat<T>& x, const nn::Mat<T>& y, T tau, nn::Mat<T>* dx,
   l.colwise() -= xn.transpose();
   l.rowwise() -= yn;
   l /= tau;  // l(i, j) = -||x_i - y_j||^2 / tau
-  MatT p = l, q = l;
-  double total = 0;
-  for (Eigen::Index i = 0; i < n; ++i) {  // row softmax: which y is x_i's positive
-    const T m = p.row(i).maxCoeff();
-    p.row(i) = (p.row(i).array() - m).exp().matrix();
-    const T z = p.row(i).sum();
-    p.row(i) /= z;
-    total += double(m + std::log(z) - l(i, i));
-  }
-  for (Eigen::Index j = 0; j < n; ++j) {  // column softmax: which x is y_j's positive
-    const T m = q.col(j).maxCoeff();
-    q.col(j) = (q.col(j).array() - m).exp().matrix();
-    const T z = q.col(j).sum();
-    q.col(j) /= z;
-    total += double(m + std::log(z) - l(j, j));
-  }
+  MatT p = l, q = l.transpose();
+  const double total = softmax_rows(p) + softmax_rows(q);  // which y is x_i's positive; which x is y_j's
   if (dx) {
-    MatT g = p + q;
+    MatT g = p + q.transpose();
     g.diagonal().array() -= T(2);
     g /= T(2 * n);
     *dx = (T(-2) / tau) * (x * g.rowwise().sum().asDiagonal() - y * g.transpose());
