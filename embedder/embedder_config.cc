@@ -107,6 +107,8 @@ EmbedderOptions to_options(const EmbedderConfig& c) {
   o.features.policy_db = c.policy_db;
   o.features.policy_version = c.policy_version;
   if (c.features == "policy" && c.policy_db.empty()) throw ConfigError("embedder.policy_db: required with features=policy");
+  if (c.features == "policy" && c.publish_planner)
+    throw ConfigError("embedder.publish_planner: actors plan on pixels, onnx or state features, not features=policy");
   if (c.features == "onnx" && c.onnx_model.empty()) throw ConfigError("embedder.onnx_model: required with features=onnx");
   if (c.features == "state" && c.state_dim <= 0) throw ConfigError("embedder.state_dim: required with features=state");
   if (c.serve_lag < 0 && c.serve_lag != -1)

@@ -374,6 +374,50 @@ TEST(EmbedderConfig, BroadcastDecoderOptionsAndSpecs) {
   EXPECT_THROW(to_options(c), ConfigError);
 }
 
+// embedder.objective and features=policy: the InfoNCE weight and the ADM terms per objective, the
+// two augmented views the contrast needs, and the policy features' keys (the policy database and
+// its version survive the checkpoint spec; a spec without them, from older checkpoints, has none).
+TEST(EmbedderConfig, ObjectivesAndPolicyFeatures) {
+  EmbedderConfig c;
+  EmbedderOptions o = to_options(c);
+  EXPECT_TRUE(o.train.adm);
+  EXPECT_EQ(o.train.contrastive, 0.0);
+  c.objective = "adm_contrastive";
+  o = to_options(c);
+  EXPECT_TRUE(o.train.adm);
+  EXPECT_EQ(o.train.contrastive, 1.0);
+  c.objective = "contrastive";
+  c.contrastive_tau = 0.5;
+  o = to_options(c);
+  EXPECT_FALSE(o.train.adm);
+  EXPECT_EQ(o.train.contrastive_tau, 0.5);
+  c.aug_views = 1;
+  EXPECT_THROW(to_options(c), ConfigError);
+  c.aug_views = 2;
+  c.aug_pad = 0;
+  EXPECT_THROW(to_options(c), ConfigError);
+  c = EmbedderConfig{};
+  c.features = "policy";
+  EXPECT_THROW(to_options(c), ConfigError);  // no policy_db
+  c.policy_db = "runs/x/lane.db";
+  c.policy_version = 42;
+  o = to_options(c);
+  ModelSpec m, back;
+  m.feature_dim = 32;
+  FeatureSpec f;
+  decode_specs(encode_specs(m, o.features), back, f);
+  EXPECT_EQ(f.kind, "policy");
+  EXPECT_EQ(f.policy_db, "runs/x/lane.db");
+  EXPECT_EQ(f.policy_version, 42);
+  std::string old_spec = encode_specs(m, o.features);
+  old_spec.erase(old_spec.find("policy_db="));
+  decode_specs(old_spec, back, f);
+  EXPECT_EQ(f.policy_db, "");
+  EXPECT_EQ(f.policy_version, -1);
+  c.publish_planner = true;
+  EXPECT_THROW(to_options(c), ConfigError);  // actors cannot plan on a policy database
+}
+
 TEST(CheckpointStore, KeepsTheNewestWithTheirOptimizerState) {
   const std::string db = ::testing::TempDir() + "lane_embedder_checkpoint_test.db";
   std::remove(db.c_str());
