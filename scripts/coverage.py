@@ -46,12 +46,11 @@ CANDIDATES = {
 
 
 FIT_LOCKS = collections.defaultdict(threading.Lock)  # one fit per model file at a time
-EMBED_EVERY = 2000
 
 
-def fit(run, work, name, sets, seed):
+def fit(run, work, name, sets, seed, embed_every):
     # Named by the --set keys, so a raw candidate reuses the fit of the candidate with its keys.
-    sets = [f"embedder.embed_every={EMBED_EVERY}"] + sets
+    sets = [f"embedder.embed_every={embed_every}"] + sets
     key = hashlib.sha1("\n".join(sets).encode()).hexdigest()[:8]
     out = os.path.join(work, f"fit-{key}-s{seed}.db")
     with FIT_LOCKS[out]:
@@ -90,9 +89,9 @@ def near(run, model, raw):
     return json.loads(r.stdout.strip().splitlines()[-1])
 
 
-def measure(run, work, name, seed):
+def measure(run, work, name, seed, embed_every):
     _, sets, raw = CANDIDATES[name]
-    model = fit(run, work, name, sets, seed)
+    model = fit(run, work, name, sets, seed, embed_every)
     rep = near(run, model, raw)
     rep.update(run=os.path.basename(os.path.normpath(run)), candidate=name, seed=None if raw else seed)
     return rep
@@ -162,14 +161,12 @@ def main():
         if n not in CANDIDATES:
             sys.exit(f"coverage.py: unknown candidate '{n}' (--list shows them)")
     seeds = [int(s) for s in a.seeds.split(",")]
-    global EMBED_EVERY
-    EMBED_EVERY = a.embed_every
     work = a.work or os.path.join(a.run, "coverage")
     os.makedirs(work, exist_ok=True)
     jobs = [(n, s) for n in names for s in (seeds[:1] if CANDIDATES[n][2] else seeds)]
     reports = {n: [] for n in names}
     with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, a.jobs)) as ex:
-        futs = {ex.submit(measure, a.run, work, n, s): (n, s) for n, s in jobs}
+        futs = {ex.submit(measure, a.run, work, n, s, a.embed_every): (n, s) for n, s in jobs}
         for i, f in enumerate(concurrent.futures.as_completed(futs), 1):
             n, s = futs[f]
             rep = f.result()
