@@ -63,14 +63,11 @@ find_package(Java REQUIRED COMPONENTS Development)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium)
 
-# LCM 1.3 ships no CMake package; lcm.pc needs glib, so find it directly (CONVENTIONS.md).
-find_path(LCM_INCLUDE_DIR lcm/lcm-cpp.hpp REQUIRED)
-find_library(LCM_LIBRARY lcm REQUIRED)
+# LCM's C library from the pinned Debian source with the project's patch (lcm::lcm; issue 48,
+# docs/DECISIONS.md); lcm-gen and the Java jar (lcm-spy, the types jar) from Debian's packages.
+add_subdirectory(third_party/lcm)
 find_program(LCM_GEN lcm-gen REQUIRED)
 find_file(LCM_JAR lcm.jar PATHS /usr/share/java REQUIRED)
-add_library(lcm::lcm UNKNOWN IMPORTED)
-set_target_properties(lcm::lcm PROPERTIES IMPORTED_LOCATION ${LCM_LIBRARY}
-  INTERFACE_INCLUDE_DIRECTORIES ${LCM_INCLUDE_DIR})
 
 enable_testing()
 include(cmake/lane.cmake)

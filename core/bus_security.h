@@ -14,15 +14,21 @@ struct BusSecurity {
   bool auth = true;               // security.auth: sign and verify every message
   std::string key_file;           // security.key_file (empty: $LANE_KEY_FILE)
   double max_clock_skew_s = 10;   // security.max_clock_skew_s (core/envelope.h ReplayGuard)
+  std::string run_id;             // security.run_id (empty: $LANE_RUN_ID), bound into every MAC
 };
 
-// Registers security.auth, security.key_file and security.max_clock_skew_s; `owner` makes this
-// binary the checker of the section (unknown security.* keys are errors there).
+// Registers security.auth, security.key_file, security.max_clock_skew_s and security.run_id;
+// `owner` makes this binary the checker of the section (unknown security.* keys are errors there).
 void register_bus_security(Config& cfg, BusSecurity* s, bool owner);
 
-// The key this process's Node signs and verifies with: none when auth is off; else key_file,
-// else $LANE_KEY_FILE; with neither, none and one warning line that the bus is unauthenticated.
-// Throws MacKeyError (a one-line reason) for a bad or exposed key file.
+// `configured` (security.run_id), else $LANE_RUN_ID, else ""; throws MacKeyError unless it is
+// empty or 32 hex characters.
+std::string bus_run_id(const std::string& configured, const std::string& prog);
+
+// The key this process's Node signs and verifies with: none when auth is off (one warning line);
+// else key_file, else $LANE_KEY_FILE, as the run's key (MacKey::for_run) when bus_run_id names one.
+// Fails closed: throws MacKeyError (one line) when auth is on and neither names a key, and for
+// a bad or exposed key file.
 std::optional<MacKey> bus_key(const BusSecurity& s, const std::string& prog);
 
 }  // namespace lane

@@ -47,23 +47,34 @@ OpenedEnvelope open_envelope(const std::string& channel, const uint8_t* data, si
   return {EnvelopeVerdict::kOk, body, epoch};
 }
 
-ReplayGuard::Verdict ReplayGuard::check(int subscription, const std::string& sender, uint64_t epoch, int64_t seq,
-                                        int64_t utime_us) {
+void ReplayGuard::open(int subscription, const std::string& channel) {
+  for (auto it = by_channel_.lower_bound({channel, "", 0}); it != by_channel_.end() && std::get<0>(it->first) == channel;
+       ++it)
+    streams_[{subscription, std::get<1>(it->first), std::get<2>(it->first)}] = Stream{it->second, ++clock_};
+}
+
+ReplayGuard::Verdict ReplayGuard::check(int subscription, const std::string& channel, const std::string& sender,
+                                        uint64_t epoch, int64_t seq, int64_t utime_us) {
   auto key = std::make_tuple(subscription, sender, epoch);
   auto it = streams_.find(key);
   if (it != streams_.end()) {
     if (seq <= it->second.seq) return Verdict::kReplayed;
     it->second = Stream{seq, ++clock_};
-    return Verdict::kFresh;
+  } else {
+    if (utime_us < start_us_ - max_skew_us_) return Verdict::kStale;
+    if (streams_.size() >= capacity_) {  // forget the least recently used quarter
+      std::vector<std::pair<uint64_t, decltype(streams_)::iterator>> by_use;
+      for (auto s = streams_.begin(); s != streams_.end(); ++s) by_use.emplace_back(s->second.used, s);
+      std::sort(by_use.begin(), by_use.end(), [](auto& a, auto& b) { return a.first < b.first; });
+      for (size_t i = 0; i < std::max<size_t>(1, by_use.size() / 4); ++i) streams_.erase(by_use[i].second);
+    }
+    streams_.emplace(key, Stream{seq, ++clock_});
   }
-  if (utime_us < start_us_ - max_skew_us_) return Verdict::kStale;
-  if (streams_.size() >= capacity_) {  // forget the least recently used quarter
-    std::vector<std::pair<uint64_t, decltype(streams_)::iterator>> by_use;
-    for (auto s = streams_.begin(); s != streams_.end(); ++s) by_use.emplace_back(s->second.used, s);
-    std::sort(by_use.begin(), by_use.end(), [](auto& a, auto& b) { return a.first < b.first; });
-    for (size_t i = 0; i < std::max<size_t>(1, by_use.size() / 4); ++i) streams_.erase(by_use[i].second);
-  }
-  streams_.emplace(key, Stream{seq, ++clock_});
+  // The channel's view for subscriptions opened later; bounded like the streams (key holders
+  // make streams, so forgetting some only narrows what a late subscription inherits).
+  auto [c, fresh] = by_channel_.try_emplace({channel, sender, epoch}, seq);
+  if (!fresh) c->second = std::max(c->second, seq);
+  if (fresh && by_channel_.size() > capacity_) by_channel_.erase(by_channel_.begin());
   return Verdict::kFresh;
 }
 

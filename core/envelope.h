@@ -8,7 +8,9 @@
 // ReplayGuard keeps the highest seq of every (subscription, sender, epoch) and refuses a
 // message whose seq is not higher (replayed or repeated), and a message of a stream it has not
 // seen that is stamped more than max_skew before this process started (a capture from before
-// it ran). Not thread-safe.
+// it ran). A subscription opened late starts with the highest seqs this process has seen on its
+// channel since it started, so a message captured earlier in the process's life cannot be
+// played into it. Not thread-safe.
 #pragma once
 
 #include <cstdint>
@@ -41,8 +43,11 @@ class ReplayGuard {
   enum class Verdict { kFresh, kReplayed, kStale };
   ReplayGuard(int64_t start_us, int64_t max_skew_us, size_t capacity = 4096)
       : start_us_(start_us), max_skew_us_(max_skew_us), capacity_(capacity) {}
+  // A new subscription on `channel`: it inherits the channel's streams seen so far.
+  void open(int subscription, const std::string& channel);
   // Records seq as the stream's highest when fresh.
-  Verdict check(int subscription, const std::string& sender, uint64_t epoch, int64_t seq, int64_t utime_us);
+  Verdict check(int subscription, const std::string& channel, const std::string& sender, uint64_t epoch, int64_t seq,
+                int64_t utime_us);
   size_t streams() const { return streams_.size(); }
 
  private:
@@ -54,6 +59,7 @@ class ReplayGuard {
   size_t capacity_;
   uint64_t clock_ = 0;
   std::map<std::tuple<int, std::string, uint64_t>, Stream> streams_;
+  std::map<std::tuple<std::string, std::string, uint64_t>, int64_t> by_channel_;  // highest seq per channel stream
 };
 
 }  // namespace lane

@@ -25,13 +25,18 @@ bool Heartbeat::tick(bool force) {
   hb.uptime_s = now - start_s_;
   hb.detail = detail_;
   node_.publish(channel::kHeartbeat, hb);
-  // Received messages this process refused, per channel and per reason, once any were.
+  // Received messages this process refused, per channel and per reason, and datagrams refused
+  // below the envelope (framing, size, queue bytes), once any were.
   const auto& rejected = node_.rejected_by_channel();
-  if (!rejected.empty()) {
+  const Transport::FramingRejects f = node_.transport().framing_rejects();
+  if (!rejected.empty() || f.malformed + f.oversize + f.queue_full > 0) {
     std::vector<std::pair<std::string, double>> v;
     for (auto& [ch, n] : rejected) v.emplace_back("rejected_" + ch, double(n));
     for (Reject r : kRejectReasons)
       v.emplace_back(std::string("rejected_") + reject_name(r), double(node_.rejected(r)));
+    v.emplace_back("rejected_framing", double(f.malformed));
+    v.emplace_back("rejected_oversize", double(f.oversize));
+    v.emplace_back("dropped_queue_bytes", double(f.queue_full));
     publish_stats(node_, role_, v);
   }
   return true;

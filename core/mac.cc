@@ -1,12 +1,14 @@
 #include "core/mac.h"
 
+#include <fcntl.h>
 #include <sodium.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include <cctype>
+#include <cerrno>
 #include <cstdlib>
-#include <fstream>
-#include <iterator>
+#include <cstring>
 
 namespace lane {
 namespace {
@@ -17,13 +19,32 @@ void ensure_sodium() {
 }  // namespace
 
 MacKey MacKey::from_file(const std::string& path) {
+  // Opened once, not through a symlink; owner and mode checked on the open file (no window
+  // between the check and the read).
+  const int fd = ::open(path.c_str(), O_RDONLY | O_NOFOLLOW | O_CLOEXEC | O_NOCTTY);
+  if (fd < 0)
+    throw MacKeyError("key file '" + path + "' cannot be opened (" +
+                      (errno == ELOOP ? std::string("a symlink: refused") : std::string(std::strerror(errno))) + ")");
+  struct Closer {
+    int fd;
+    ~Closer() { ::close(fd); }
+  } closer{fd};
   struct stat st {};
-  if (::stat(path.c_str(), &st) != 0) throw MacKeyError("key file '" + path + "' cannot be read");
+  if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) throw MacKeyError("key file '" + path + "' is not a regular file");
+  if (st.st_uid != ::geteuid())
+    throw MacKeyError("key file '" + path + "' is owned by uid " + std::to_string(st.st_uid) + ", not by this user");
   if (st.st_mode & 077)
     throw MacKeyError("key file '" + path + "' is readable or writable by others (chmod 600 '" + path + "')");
-  std::ifstream f(path, std::ios::binary);
-  if (!f) throw MacKeyError("key file '" + path + "' cannot be read");
-  std::string s((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  if (st.st_size > 4096) throw MacKeyError("key file '" + path + "' must hold 64 hex characters or 32 bytes");
+  std::string s(static_cast<size_t>(st.st_size), '\0');
+  size_t got = 0;
+  while (got < s.size()) {
+    const ssize_t n = ::read(fd, s.data() + got, s.size() - got);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) break;
+    got += static_cast<size_t>(n);
+  }
+  s.resize(got);
   std::array<uint8_t, 32> k{};
   std::string hex;
   for (char c : s)
@@ -37,6 +58,17 @@ MacKey MacKey::from_file(const std::string& path) {
   } else {
     throw MacKeyError("key file '" + path + "' must hold 64 hex characters or 32 bytes");
   }
+  return MacKey(k);
+}
+
+MacKey MacKey::for_run(const std::string& run_id) const {
+  ensure_sodium();
+  static const char kContext[] = "lane-lcm run key v1";
+  std::string msg(kContext, sizeof(kContext));  // with its NUL: the context ends before the id
+  msg += run_id;
+  std::array<uint8_t, 32> k{};
+  crypto_generichash(k.data(), k.size(), reinterpret_cast<const uint8_t*>(msg.data()), msg.size(), key_.data(),
+                     key_.size());
   return MacKey(k);
 }
 

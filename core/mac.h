@@ -33,12 +33,16 @@ struct ByteSpan {
 class MacKey {
  public:
   explicit MacKey(const std::array<uint8_t, 32>& bytes) : key_(bytes) {}
-  // Throws MacKeyError with a one-line reason when the file is missing, malformed, or readable
-  // or writable by its group or others.
+  // Throws MacKeyError with a one-line reason when the file is missing, a symlink, not a regular
+  // file, owned by another user, readable or writable by its group or others, or malformed.
+  // Opened once (O_NOFOLLOW); the checks are on the open file.
   static MacKey from_file(const std::string& path);
   // `path` when non-empty, else $LANE_KEY_FILE when set, else no key (messages unsigned).
   static std::optional<MacKey> load(const std::string& path);
   static MacKey generate();
+  // The key of one run: BLAKE2b-256 keyed with this key over a fixed context and `run_id`, so
+  // that with one key file reused across runs, a message of one run never verifies in another.
+  MacKey for_run(const std::string& run_id) const;
   std::string hex() const;
 
   // 24 random bytes (libsodium's CSPRNG): the nonce of one message.

@@ -68,6 +68,7 @@ class Node {
   template <class T>
   int subscribe(const std::string& channel, std::function<void(const T&)> handler, int queue_capacity) {
     const int stream_key = next_subscription_++;
+    guard_.open(stream_key, channel);
     return t_.subscribe(
         channel,
         [this, stream_key, handler = std::move(handler)](const std::string& ch, const uint8_t* data, size_t size) {
@@ -87,7 +88,7 @@ class Node {
             rc = -1;
           }
           if (rc < 0) return refuse(ch, Reject::kUndecodable);
-          auto v = guard_.check(stream_key, msg.header.sender, env.epoch, msg.header.seq, msg.header.utime);
+          auto v = guard_.check(stream_key, ch, msg.header.sender, env.epoch, msg.header.seq, msg.header.utime);
           if (v != ReplayGuard::Verdict::kFresh)
             return refuse(ch, v == ReplayGuard::Verdict::kReplayed ? Reject::kReplayed : Reject::kStale);
           handled_epoch_ = env.epoch;

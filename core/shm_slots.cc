@@ -69,7 +69,11 @@ ShmSlots ShmSlots::create(int slots, size_t payload_capacity) {
   s.owner_ = s.linked_ = true;
   s.bytes_ = kSegmentHeader + size_t(slots) * slot_bytes;
   // fchmod: the umask may have left fewer permissions, and open() checks for exactly 0600.
-  if (fchmod(fd, 0600) != 0 || ftruncate(fd, off_t(s.bytes_)) != 0) {
+  // posix_fallocate, not a sparse ftruncate: every page exists now, so a full /dev/shm is an
+  // error here (the caller takes the bus) instead of a SIGBUS when the replay writes a slot.
+  int falloc = 0;
+  if (fchmod(fd, 0600) != 0 || (falloc = posix_fallocate(fd, 0, off_t(s.bytes_))) != 0) {
+    if (falloc != 0) errno = falloc;
     const std::string e = errno_text(("shm slots: cannot size " + s.name_).c_str());
     close(fd);
     throw ShmError(e);

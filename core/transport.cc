@@ -10,6 +10,7 @@
 #include <cerrno>
 #include <cstdlib>
 #include <map>
+#include <optional>
 #include <cstring>
 #include <stdexcept>
 
@@ -42,18 +43,81 @@ std::string bulk_lcm_url(const std::string& url) {
 
 namespace {
 
-// One LCM instance and the subscriptions made on it.
-struct LcmBus {
-  explicit LcmBus(const std::string& url) : lcm(url) {
-    if (!lcm.good()) throw TransportError("cannot open LCM at '" + url + "'");
+std::string url_scheme(const std::string& url) {
+  const size_t p = url.find("://");
+  return p == std::string::npos ? "" : url.substr(0, p);
+}
+
+// The value of `key` in the URL's query (after '?', '&'-separated), or nullopt.
+std::optional<std::string> url_option(const std::string& url, const std::string& key) {
+  const size_t q = url.find('?');
+  if (q == std::string::npos) return std::nullopt;
+  size_t b = q + 1;
+  while (b <= url.size()) {
+    size_t e = url.find('&', b);
+    if (e == std::string::npos) e = url.size();
+    const std::string kv = url.substr(b, e - b);
+    const size_t eq = kv.find('=');
+    if (kv.substr(0, eq) == key) return eq == std::string::npos ? "" : kv.substr(eq + 1);
+    b = e + 1;
   }
-  lcm::LCM lcm;
+  return std::nullopt;
+}
+
+}  // namespace
+
+size_t url_size_option(const std::string& url, const std::string& key, size_t fallback) {
+  auto v = url_option(url, key);
+  if (!v) return fallback;
+  const std::string& s = *v;
+  size_t i = 0;
+  uint64_t n = 0;
+  while (i < s.size() && s[i] >= '0' && s[i] <= '9' && n < (uint64_t(1) << 40)) n = n * 10 + uint64_t(s[i++] - '0');
+  int shift = 0;
+  if (i < s.size() && (s[i] == 'k' || s[i] == 'K')) shift = 10, ++i;
+  else if (i < s.size() && s[i] == 'M') shift = 20, ++i;
+  else if (i < s.size() && s[i] == 'G') shift = 30, ++i;
+  if (i == 0 || i != s.size() || n == 0 || n > ((uint64_t(1) << 40) >> shift))
+    throw TransportError("bad " + key + " '" + s + "' in LCM URL '" + url + "' (bytes, optional k/M/G)");
+  return static_cast<size_t>(n << shift);
+}
+
+std::string with_bus_limits(const std::string& url, size_t max_message, size_t max_queue) {
+  const std::string scheme = url_scheme(url);
+  if (scheme != "udpm" && scheme != "tcpq")
+    throw TransportError("LCM URL '" + url + "': only udpm:// and tcpq:// are supported (their framing is hardened, "
+                         "third_party/lcm)");
+  std::string out = url;
+  auto add = [&](const std::string& key, size_t value) {
+    url_size_option(url, key, 0);  // validates a value the URL already has
+    if (url_option(url, key)) return;
+    out += (out.find('?') == std::string::npos ? "?" : "&") + key + "=" + std::to_string(value);
+  };
+  add("max_message_size", max_message);
+  if (scheme == "udpm") add("max_queue_bytes", max_queue);
+  return out;
+}
+
+namespace {
+
+// One LCM instance, the subscriptions made on it, and the largest message it accepts.
+struct LcmBus {
+  LcmBus(const std::string& url, size_t default_max_message)
+      : url(with_bus_limits(url, default_max_message, kMaxQueueBytes)),
+        max_message(url_size_option(this->url, "max_message_size", default_max_message)),
+        lcm(this->url) {
+    if (!lcm.good()) throw TransportError("cannot open LCM at '" + this->url + "'");
+  }
+  std::string url;
+  size_t max_message;
+  mutable lcm::LCM lcm;  // mutable: its counts are read from const methods
   int subscriptions = 0;
+  uint64_t oversize = 0;  // delivered by LCM over max_message (never, with the patched LCM)
 };
 
 class LcmTransport : public Transport {
  public:
-  explicit LcmTransport(const std::string& url) : main_(url), bulk_url_(bulk_lcm_url(url)) {}
+  explicit LcmTransport(const std::string& url) : main_(url, kMainMaxMessage), bulk_url_(bulk_lcm_url(url)) {}
 
   int publish(const std::string& channel, const void* data, size_t size) override {
     return bus_for(channel).lcm.publish(channel, data, static_cast<unsigned int>(size));
@@ -79,7 +143,10 @@ class LcmTransport : public Transport {
     bus->lcm.unsubscribe(it->second->sub);
     entries_.erase(it);
     // The last bulk subscriber gone: close that bus so the kernel stops copying its traffic here.
-    if (--bus->subscriptions == 0 && bus == bulk_.get()) bulk_.reset();
+    if (--bus->subscriptions == 0 && bus == bulk_.get()) {
+      add(*bulk_, closed_bulk_);  // its counts outlive it
+      bulk_.reset();
+    }
   }
 
   int handle(int timeout_ms) override {
@@ -101,25 +168,46 @@ class LcmTransport : public Transport {
     return handled;
   }
 
+  FramingRejects framing_rejects() const override {
+    FramingRejects r = closed_bulk_;
+    add(main_, r);
+    if (bulk_) add(*bulk_, r);
+    return r;
+  }
+
  private:
   struct Entry {
     RawHandler handler;
     LcmBus* bus = nullptr;
     lcm::Subscription* sub = nullptr;
     void on_message(const lcm::ReceiveBuffer* rbuf, const std::string& channel) {
+      // Whatever LCM delivers: a size over the bus's limit never reaches a handler.
+      if (rbuf->data_size > bus->max_message) {
+        ++bus->oversize;
+        return;
+      }
       handler(channel, static_cast<const uint8_t*>(rbuf->data), rbuf->data_size);
     }
   };
 
+  static void add(const LcmBus& bus, FramingRejects& r) {
+    lcm_recv_stats_t s{};
+    lcm_get_recv_stats(bus.lcm.getUnderlyingLCM(), &s);
+    r.malformed += s.malformed;
+    r.oversize += s.oversize + bus.oversize;
+    r.queue_full += s.queue_full;
+  }
+
   LcmBus& bus_for(const std::string& channel) {
     if (bulk_url_.empty() || !channel::is_bulk(channel)) return main_;
-    if (!bulk_) bulk_ = std::make_unique<LcmBus>(bulk_url_);
+    if (!bulk_) bulk_ = std::make_unique<LcmBus>(bulk_url_, kBulkMaxMessage);
     return *bulk_;
   }
 
   LcmBus main_;
   std::string bulk_url_;
   std::unique_ptr<LcmBus> bulk_;  // opened on first use of a bulk channel
+  FramingRejects closed_bulk_;    // the counts of bulk buses closed before
   std::map<int, std::unique_ptr<Entry>> entries_;
   int next_id_ = 1;
 };

@@ -36,10 +36,34 @@ class Transport {
   // Waits up to timeout_ms for messages and dispatches them. Returns >0 when at least one
   // message was handled, 0 on timeout, <0 on error. Never spins.
   virtual int handle(int timeout_ms) = 0;
+
+  // What arrived below the envelope and was refused before any handler saw it (the patched
+  // LCM's counts, third_party/lcm, plus the transport's own size check), totals since start.
+  struct FramingRejects {
+    uint64_t malformed = 0;   // bad framing: lengths, offsets, fragment numbers, channel names
+    uint64_t oversize = 0;    // over the bus's max_message_size
+    uint64_t queue_full = 0;  // complete messages dropped at the bus's max_queue_bytes
+  };
+  virtual FramingRejects framing_rejects() const { return {}; }
 };
 
 // The default URL: loopback-friendly multicast, ttl 0, a 4 MB receive buffer (CONVENTIONS.md).
 std::string default_lcm_url();
+
+// Memory a peer can make a receiver hold before any MAC is checked, per bus (URL options of the
+// patched LCM, docs/SECURITY.md): the largest message accepted and the bytes of complete
+// messages waiting for handle(). The defaults cover the largest message the system sends on
+// that bus (measured in docs/SECURITY.md "Resource limits"); a URL's own options win.
+inline constexpr size_t kMainMaxMessage = size_t(2) << 20;   // a 512-px two-camera transition
+inline constexpr size_t kBulkMaxMessage = size_t(128) << 10; // one batch chunk (chunking.h)
+inline constexpr size_t kMaxQueueBytes = size_t(64) << 20;
+// `url` with max_message_size and max_queue_bytes added where it names none (udpm: both;
+// tcpq: max_message_size). Throws TransportError for a provider the project does not use
+// (only udpm and tcpq are hardened) and for an option that is not a size.
+std::string with_bus_limits(const std::string& url, size_t max_message, size_t max_queue);
+// The value of a size option (bytes; suffix k, M or G as the patched LCM reads it) in `url`,
+// or `fallback` when absent. Throws TransportError when present but not a size.
+size_t url_size_option(const std::string& url, const std::string& key, size_t fallback);
 
 // The bus of the bulk channels for a main bus `url`: the next port of a udpm:// URL (LCM's
 // default port 7667 when none is given), same address and options; "" (= the main bus itself)

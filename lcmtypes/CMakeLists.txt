@@ -12,6 +12,7 @@ endforeach()
 # lcm-gen's C++ decoders, then every length they read bounded before anything is allocated
 # (harden_decoders.cmake).
 add_custom_command(OUTPUT ${cpp_headers}
+  COMMAND ${CMAKE_COMMAND} -E rm -rf ${cpp_dir}/lane  # lcm-gen skips headers newer than their .lcm
   COMMAND ${LCM_GEN} -x --cpp-hpath ${cpp_dir} ${LANE_LCM_FILES}
   COMMAND ${CMAKE_COMMAND} -DDIR=${cpp_dir} -P ${CMAKE_CURRENT_SOURCE_DIR}/harden_decoders.cmake
   DEPENDS ${LANE_LCM_FILES} ${CMAKE_CURRENT_SOURCE_DIR}/harden_decoders.cmake COMMENT "lcm-gen C++ (hardened decoders)")

@@ -14,6 +14,17 @@ foreach(h ${headers})
     continue()
   endif()
   string(REGEX MATCHALL "\\.resize\\(" resizes "${s}")
+  # A string element takes at least 5 bytes on the wire (its int32 length and its NUL) and 32 in
+  # memory: its count is bounded by the bytes left / 5, so that a decoder never holds more than
+  # ~6.4x the message (issue 48; by the bytes left alone it was 32x).
+  string(REGEX MATCHALL "std::vector< std::string > [A-Za-z0-9_]+ *;" decls "${s}")
+  string(REGEX REPLACE "std::vector< std::string > ([A-Za-z0-9_]+) *;" "\\1" string_arrays "${decls}")
+  foreach(m ${string_arrays})
+    string(REGEX REPLACE
+      "([ \t]*)this->${m}\\.resize\\(this->([A-Za-z0-9_]+)\\);"
+      "\\1if (this->\\2 < 0 || int64_t(this->\\2) > int64_t(maxlen - pos) / 5) return -1;  // lane: bounded\n\\1this->${m}.resize(size_t(this->\\2));"
+      s "${s}")
+  endforeach()
   string(REGEX MATCHALL "_len_* > maxlen - pos\\)" strings "${s}")
   string(REGEX REPLACE
     "([ \t]*)this->([A-Za-z0-9_]+)\\.resize\\(this->([A-Za-z0-9_]+)\\);"

@@ -11,3 +11,7 @@ lane_add_executable(lane-data SOURCES data_main.cc DEPS lane_robomimic)
 # lane-export-policy: a stored policy as ONNX + JSON sidecar (core/policy_onnx.h), described with
 # the run's env config.
 lane_add_executable(lane-export-policy SOURCES export_policy_main.cc DEPS lane_policy lane_tdmpc lane_embedder lane_env lane_core)
+
+# lane-tcpq-hub: the tcpq transport's hub (tools/tcpq_hub.h), in place of LCM's Java TCPService.
+lane_add_library(lane_tcpq_hub SOURCES tcpq_hub.cc DEPS lane_core)
+lane_add_executable(lane-tcpq-hub SOURCES tcpq_hub_main.cc DEPS lane_tcpq_hub)

@@ -10,6 +10,7 @@
 #include <filesystem>
 
 #include "core/channels.h"
+#include "core/bus_security.h"
 #include "core/cli.h"
 #include "core/control.h"
 #include "core/log.h"
@@ -113,7 +114,9 @@ int main(int argc, char** argv) {
   lane::add_transport_options(app, common);
   app.require_subcommand(1);
   std::string key_file;
-  app.add_option("--key-file", key_file, "the run's bus key (default $LANE_KEY_FILE; none: unsigned)");
+  app.add_option("--key-file", key_file, "the run's bus key (default $LANE_KEY_FILE; the run id from $LANE_RUN_ID)");
+  bool no_auth = false;
+  app.add_flag("--no-auth", no_auth, "an unauthenticated bus (security.auth=false): no key, unsigned messages");
   double wait_s = 2.5;
   auto* st = app.add_subcommand("status", "print the heartbeats of a running system");
   st->add_option("--wait", wait_s, "seconds to listen")->check(CLI::Range(0.1, 60.0));
@@ -137,7 +140,10 @@ int main(int argc, char** argv) {
     if (*ev) return lane::events(events_path);
     lane::install_stop_handlers();
     auto t = lane::make_lcm_transport(lane::lcm_url(common));
-    lane::Node node(*t, "monitor", lane::MacKey::load(key_file));
+    lane::BusSecurity security;
+    security.auth = !no_auth;
+    security.key_file = key_file;
+    lane::Node node(*t, "monitor", lane::bus_key(security, "lane-monitor"));
     if (*st) return lane::status(node, wait_s);
     return lane::watch(node, db, budget, final_eval, eval_timeout, best_min);
   });

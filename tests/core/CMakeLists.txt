@@ -18,4 +18,10 @@ set_tests_properties(core_types_jar PROPERTIES TIMEOUT 120 LABELS integration
   ENVIRONMENT "LANE_BUILD=${CMAKE_BINARY_DIR};LANE_BIN=${CMAKE_BINARY_DIR}/bin")
 lane_add_netns_test(core_spy_starts COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/spy_check.sh TIMEOUT 120)
 lane_add_executable(lane-bus-fuzz SOURCES bus_fuzz_main.cc DEPS lane_core)
+lane_add_executable(lane-frame-fuzz SOURCES frame_fuzz_main.cc DEPS lane_core)
+# The LCM patch's own test (third_party/lcm), compiled from the patched tree: raw hostile
+# datagrams against the udpm provider.
+add_executable(lcm_udpm_framing_test ${LCM_SOURCE_DIR}/test/c/udpm_framing_test.cpp)
+target_link_libraries(lcm_udpm_framing_test PRIVATE lcm::lcm GTest::gtest GTest::gtest_main)
+lane_add_netns_test(lcm_udpm_framing COMMAND ${CMAKE_BINARY_DIR}/bin/lcm_udpm_framing_test TIMEOUT 60)
 lane_add_executable(lane-bench-bus-auth SOURCES bench_bus_auth.cc DEPS lane_core)

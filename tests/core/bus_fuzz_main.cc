@@ -22,6 +22,7 @@
 #include <random>
 #include <thread>
 
+#include "core/bus_security.h"
 #include "core/cli.h"
 #include "core/clock.h"
 #include "core/envelope.h"
@@ -211,7 +212,11 @@ int main(int argc, char** argv) {
     lane::install_stop_handlers();
     auto t = lane::make_lcm_transport(lane::lcm_url(common));
     std::optional<lane::MacKey> key;
-    if (!key_file.empty()) key = lane::MacKey::from_file(key_file);
+    if (!key_file.empty()) {  // the run's key: the key file's, bound to $LANE_RUN_ID when set
+      lane::BusSecurity security;
+      security.key_file = key_file;
+      key = lane::bus_key(security, "lane-bus-fuzz");
+    }
     return lane::run(*t, logs, rate, seconds, seed, key);
   });
 }

@@ -2,10 +2,23 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstdlib>
 #include <filesystem>
+#include <new>
 #include <random>
 
 #include "tests/core/lcm_samples.h"
+
+// Bytes allocated through operator new in this test binary (issue 48: no decoder may allocate
+// more than a small multiple of the message it decodes).
+static size_t g_allocated = 0;
+void* operator new(size_t n) {
+  g_allocated += n;
+  if (void* p = std::malloc(n ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, size_t) noexcept { std::free(p); }
 
 namespace lane {
 namespace {
@@ -51,8 +64,11 @@ void expect_hostile_bytes_refused(const std::vector<uint8_t>& bytes) {
   auto decode = [](std::vector<uint8_t>& b, int len) {
     T m;
     int rc = -1;
+    const size_t before = g_allocated;
     EXPECT_NO_THROW(rc = m.decode(b.data(), 0, len));
     EXPECT_LE(rc, len);  // never reads past what it was given
+    // At most 8x the bytes decoded (a string element: 5 on the wire, 32 in memory), plus a page.
+    EXPECT_LE(g_allocated - before, 8 * size_t(std::max(len, 0)) + 4096) << "at length " << len;
   };
   const uint32_t v32[] = {0xffffffffu, 0u, 0x7fffffffu, 0x40000000u, 0x80000000u};
   for (int i = 8; i < n; ++i) {

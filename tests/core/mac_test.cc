@@ -3,10 +3,12 @@
 #include <gtest/gtest.h>
 #include <sodium.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include <cstdlib>
 #include <fstream>
 
+#include "core/bus_security.h"
 #include "core/mac.h"
 
 namespace lane {
@@ -103,6 +105,72 @@ TEST(Mac, KeyFilesOthersCanReadAreRefused) {
     }
   }
   EXPECT_NO_THROW(MacKey::from_file(write_file("owner.hex", key, 0400)));
+}
+
+TEST(Mac, KeyFileIsOpenedOnceAndMustBeTheUsersOwn) {
+  const std::string key = MacKey::generate().hex();
+  const std::string real = write_file("real.hex", key);
+  // A symlink to a good key file is refused (O_NOFOLLOW), and so is a directory.
+  const std::string link = ::testing::TempDir() + "link.hex";
+  ::unlink(link.c_str());
+  ASSERT_EQ(::symlink(real.c_str(), link.c_str()), 0);
+  EXPECT_THROW(MacKey::from_file(link), MacKeyError);
+  EXPECT_THROW(MacKey::from_file(::testing::TempDir()), MacKeyError);
+  if (::geteuid() == 0) {  // another user's file, even mode 0600
+    const std::string theirs = write_file("theirs.hex", key);
+    ASSERT_EQ(::chown(theirs.c_str(), 65534, 65534), 0);
+    try {
+      MacKey::from_file(theirs);
+      ADD_FAILURE() << "another user's key file accepted";
+    } catch (const MacKeyError& e) {
+      EXPECT_NE(std::string(e.what()).find("owned by uid 65534"), std::string::npos) << e.what();
+    }
+  }
+  EXPECT_NO_THROW(MacKey::from_file(real));
+}
+
+TEST(Mac, RunKeyIsKeyedBlake2bOverContextAndRunId) {
+  std::array<uint8_t, 32> kb{};
+  for (int i = 0; i < 32; ++i) kb[i] = static_cast<uint8_t>(100 + i);
+  const MacKey file_key(kb);
+  const std::string id(32, 'c');
+  // By hand: BLAKE2b-256 keyed with the file's key over "lane-lcm run key v1\0" + id.
+  ASSERT_GE(sodium_init(), 0);
+  std::string msg("lane-lcm run key v1");
+  msg.push_back('\0');
+  msg += id;
+  std::array<uint8_t, 32> want{};
+  crypto_generichash(want.data(), want.size(), reinterpret_cast<const uint8_t*>(msg.data()), msg.size(), kb.data(),
+                     kb.size());
+  EXPECT_EQ(file_key.for_run(id).hex(), MacKey(want).hex());
+  EXPECT_NE(file_key.for_run(id).hex(), file_key.for_run(std::string(32, 'd')).hex());
+  EXPECT_NE(file_key.for_run(id).hex(), file_key.hex());
+}
+
+TEST(BusSecurity, NoKeyWithAuthOnIsARefusal) {
+  ::unsetenv("LANE_KEY_FILE");
+  ::unsetenv("LANE_RUN_ID");
+  BusSecurity s;
+  try {
+    bus_key(s, "lane-replay");
+    ADD_FAILURE() << "no key accepted with security.auth on";
+  } catch (const MacKeyError& e) {
+    EXPECT_NE(std::string(e.what()).find("refusing to run unauthenticated"), std::string::npos) << e.what();
+  }
+  s.auth = false;
+  EXPECT_FALSE(bus_key(s, "lane-replay").has_value());
+  // With a key: the run's key when a run id is given (config first, else $LANE_RUN_ID).
+  const MacKey k = MacKey::generate();
+  s.auth = true;
+  s.key_file = write_file("bus.hex", k.hex());
+  EXPECT_EQ(bus_key(s, "x")->hex(), k.hex());
+  ::setenv("LANE_RUN_ID", std::string(32, 'e').c_str(), 1);
+  EXPECT_EQ(bus_key(s, "x")->hex(), k.for_run(std::string(32, 'e')).hex());
+  s.run_id = std::string(32, 'f');
+  EXPECT_EQ(bus_key(s, "x")->hex(), k.for_run(std::string(32, 'f')).hex());
+  ::unsetenv("LANE_RUN_ID");
+  s.run_id = "not-hex";
+  EXPECT_THROW(bus_key(s, "x"), MacKeyError);
 }
 
 }  // namespace

@@ -4,7 +4,11 @@
 // core_lcm_bulk_bus); outside a namespace they skip.
 #include <gtest/gtest.h>
 
+#include <arpa/inet.h>
 #include <lcm/lcm-cpp.hpp>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
 
 #include <chrono>
 #include <cstdlib>
@@ -165,19 +169,37 @@ TEST(Envelope, TrailerLayoutAndMacCoverage) {
 TEST(ReplayGuard, HighestSeqPerStreamAndStaleStarts) {
   ReplayGuard g(/*start_us=*/100'000'000, /*max_skew_us=*/10'000'000, /*capacity=*/4);
   using V = ReplayGuard::Verdict;
-  EXPECT_EQ(g.check(0, "a", 1, 5, 100'000'000), V::kFresh);
-  EXPECT_EQ(g.check(0, "a", 1, 5, 100'000'000), V::kReplayed);  // repeated
-  EXPECT_EQ(g.check(0, "a", 1, 4, 100'000'000), V::kReplayed);  // older
-  EXPECT_EQ(g.check(0, "a", 1, 9, 100'000'000), V::kFresh);     // gaps are fine (loss, other channels)
-  EXPECT_EQ(g.check(0, "a", 2, 0, 100'000'000), V::kFresh);     // a restarted sender: a new epoch
-  EXPECT_EQ(g.check(1, "a", 1, 3, 100'000'000), V::kFresh);     // another subscription keeps its own
-  EXPECT_EQ(g.check(0, "b", 1, 0, 90'000'000), V::kFresh);      // stamped 10 s before start: within skew
-  EXPECT_EQ(g.check(0, "c", 1, 0, 89'999'999), V::kStale);      // a capture from before this process
+  EXPECT_EQ(g.check(0, "CH", "a", 1, 5, 100'000'000), V::kFresh);
+  EXPECT_EQ(g.check(0, "CH", "a", 1, 5, 100'000'000), V::kReplayed);  // repeated
+  EXPECT_EQ(g.check(0, "CH", "a", 1, 4, 100'000'000), V::kReplayed);  // older
+  EXPECT_EQ(g.check(0, "CH", "a", 1, 9, 100'000'000), V::kFresh);     // gaps are fine (loss, other channels)
+  EXPECT_EQ(g.check(0, "CH", "a", 2, 0, 100'000'000), V::kFresh);     // a restarted sender: a new epoch
+  EXPECT_EQ(g.check(1, "CH", "a", 1, 3, 100'000'000), V::kFresh);     // another subscription keeps its own
+  EXPECT_EQ(g.check(0, "CH", "b", 1, 0, 90'000'000), V::kFresh);      // stamped 10 s before start: within skew
+  EXPECT_EQ(g.check(0, "CH", "c", 1, 0, 89'999'999), V::kStale);      // a capture from before this process
   EXPECT_EQ(g.streams(), 4u);
-  EXPECT_EQ(g.check(0, "d", 1, 0, 100'000'000), V::kFresh);     // over capacity: the least recent forgotten
+  EXPECT_EQ(g.check(0, "CH", "d", 1, 0, 100'000'000), V::kFresh);     // over capacity: the least recent forgotten
   EXPECT_LE(g.streams(), 4u);
-  EXPECT_EQ(g.check(0, "b", 1, 0, 100'000'000), V::kReplayed);  // the recent ones are kept
-  EXPECT_EQ(g.check(0, "a", 1, 9, 100'000'000), V::kFresh);     // the forgotten one starts over (SECURITY.md)
+  EXPECT_EQ(g.check(0, "CH", "b", 1, 0, 100'000'000), V::kReplayed);  // the recent ones are kept
+  EXPECT_EQ(g.check(0, "CH", "a", 1, 9, 100'000'000), V::kFresh);     // the forgotten one starts over (SECURITY.md)
+}
+
+TEST(ReplayGuard, ALateSubscriptionInheritsWhatTheProcessHasSeenOnItsChannel) {
+  ReplayGuard g(/*start_us=*/100'000'000, /*max_skew_us=*/10'000'000);
+  using V = ReplayGuard::Verdict;
+  g.open(0, "HB");
+  EXPECT_EQ(g.check(0, "HB", "actor-3", 7, 40, 101'000'000), V::kFresh);
+  EXPECT_EQ(g.check(0, "OTHER", "actor-3", 7, 41, 101'000'000), V::kFresh);
+  // Opened after seq 40 was seen on HB: a copy of it (captured, replayed) is refused, seq 41 of
+  // the same stream on HB is taken; nothing is inherited from another channel.
+  g.open(1, "HB");
+  EXPECT_EQ(g.check(1, "HB", "actor-3", 7, 40, 101'000'000), V::kReplayed);
+  EXPECT_EQ(g.check(1, "HB", "actor-3", 7, 41, 102'000'000), V::kFresh);
+  g.open(2, "ELSE");
+  EXPECT_EQ(g.check(2, "ELSE", "actor-3", 7, 40, 101'000'000), V::kFresh);
+  // Two subscriptions open at once both get the same message once.
+  EXPECT_EQ(g.check(0, "HB", "actor-3", 7, 42, 103'000'000), V::kFresh);
+  EXPECT_EQ(g.check(1, "HB", "actor-3", 7, 42, 103'000'000), V::kFresh);
 }
 
 TEST(Node, SignedBusRefusesForgedTamperedReplayedAndStale) {
@@ -274,6 +296,96 @@ TEST(Transport, BulkUrlIsTheNextUdpmPort) {
   EXPECT_THROW(bulk_lcm_url("udpm://239.1.2.3:http"), TransportError);
   EXPECT_TRUE(channel::is_bulk(channel::kBatch));
   EXPECT_FALSE(channel::is_bulk(channel::kTransition));
+}
+
+TEST(Transport, BusLimitsAreAddedWhereTheUrlNamesNone) {
+  EXPECT_EQ(with_bus_limits("udpm://239.1.2.3:9000?ttl=0", 1000, 5000),
+            "udpm://239.1.2.3:9000?ttl=0&max_message_size=1000&max_queue_bytes=5000");
+  EXPECT_EQ(with_bus_limits("udpm://239.1.2.3:9000", 1000, 5000),
+            "udpm://239.1.2.3:9000?max_message_size=1000&max_queue_bytes=5000");
+  // The URL's own values win; tcpq has no receive queue of its own (it reads in handle()).
+  EXPECT_EQ(with_bus_limits("udpm://239.1.2.3?max_message_size=64k", 1000, 5000),
+            "udpm://239.1.2.3?max_message_size=64k&max_queue_bytes=5000");
+  EXPECT_EQ(with_bus_limits("tcpq://127.0.0.1:7700", 1000, 5000), "tcpq://127.0.0.1:7700?max_message_size=1000");
+  // Only the hardened providers; a limit that is not a size is refused, not ignored.
+  EXPECT_THROW(with_bus_limits("mpudpm://239.1.2.3:9000", 1000, 5000), TransportError);
+  EXPECT_THROW(with_bus_limits("file:///tmp/x.log", 1000, 5000), TransportError);
+  EXPECT_THROW(with_bus_limits("udpm://239.1.2.3?max_queue_bytes=-1", 1000, 5000), TransportError);
+  EXPECT_EQ(url_size_option("udpm://a?max_message_size=64k", "max_message_size", 7), 65536u);
+  EXPECT_EQ(url_size_option("udpm://a?x=1&max_message_size=2M", "max_message_size", 7), 2097152u);
+  EXPECT_EQ(url_size_option("udpm://a?max_message_size=1G", "max_message_size", 7), 1073741824u);
+  EXPECT_EQ(url_size_option("udpm://a?ttl=0", "max_message_size", 7), 7u);
+  for (const char* bad : {"", "0", "k", "12x", "1.5M", "-3", "99999999999999999999"})
+    EXPECT_THROW(url_size_option(std::string("udpm://a?max_message_size=") + bad, "max_message_size", 7), TransportError)
+        << bad;
+  // The defaults cover what the system sends: a 512-px two-camera transition, one batch chunk.
+  EXPECT_GE(kMainMaxMessage, size_t(512) * 512 * 3 * 2 + 4096);
+  EXPECT_GE(kBulkMaxMessage, size_t(60000) + 4096);
+}
+
+TEST(Node, AMessageOfAnotherRunNeverVerifies) {
+  // One key file shared by two runs: run A's ack re-sent into run B is refused (issue 48).
+  auto bus = std::make_shared<MemoryBus>();
+  MemoryTransport ta(bus), tb(bus), tspy(bus);
+  const MacKey file_key = MacKey::generate();
+  Node a(ta, "replay", file_key.for_run(std::string(32, 'a'))), b(tb, "actor-0", file_key.for_run(std::string(32, 'b')));
+  Capture cap;
+  cap.attach(tspy, "ACK");
+  int got = 0;
+  b.subscribe<control_t>("ACK", [&](const control_t&) { ++got; }, 100);
+  control_t c;
+  c.command = "ack";
+  a.publish("ACK", c);
+  tspy.handle(0);
+  ASSERT_EQ(cap.msgs.size(), 1u);
+  tb.publish("ACK", cap.msgs[0].second.data(), cap.msgs[0].second.size());
+  b.spin_once(0);
+  EXPECT_EQ(got, 0);
+  EXPECT_EQ(b.rejected(Reject::kBadMac), 2u);
+  // The same run id on both sides verifies.
+  Node a2(ta, "replay", file_key.for_run(std::string(32, 'b')));
+  a2.publish("ACK", c);
+  b.spin_once(0);
+  EXPECT_EQ(got, 1);
+}
+
+TEST(LcmBus, HostileFramingIsCountedAndNeverDelivered) {
+  if (!std::getenv("LANE_IN_NETNS")) GTEST_SKIP() << "real LCM: run inside scripts/netns";
+  const std::string url = "udpm://239.255.76.67:7671?ttl=0";
+  auto t = make_lcm_transport(url);
+  int delivered = 0;
+  t->subscribe("LANE_X", [&](const std::string&, const uint8_t*, size_t) { ++delivered; }, 100);
+  t->subscribe(channel::kBatch, [&](const std::string&, const uint8_t*, size_t) { ++delivered; }, 100);
+  // Raw datagrams, as any host can send them: a fragment shorter than its header, an LC02 whose
+  // channel has no NUL, and on the bulk bus one over its 128 KiB limit.
+  int fd = socket(AF_INET, SOCK_DGRAM, 0);
+  unsigned char ttl = 0;
+  setsockopt(fd, IPPROTO_IP, IP_MULTICAST_TTL, &ttl, sizeof(ttl));
+  auto send_to = [&](int port, std::vector<uint8_t> d) {
+    sockaddr_in to{};
+    to.sin_family = AF_INET;
+    to.sin_port = htons(port);
+    inet_aton("239.255.76.67", &to.sin_addr);
+    ASSERT_EQ(sendto(fd, d.data(), d.size(), 0, reinterpret_cast<sockaddr*>(&to), sizeof(to)), ssize_t(d.size()));
+  };
+  send_to(7671, {'L', 'C', '0', '3', 0, 0, 0, 1, 0, 0, 0, 100, 0, 0});
+  send_to(7671, {'L', 'C', '0', '2', 0, 0, 0, 2, 'L', 'A', 'N', 'E', '_', 'X'});
+  std::vector<uint8_t> big = {'L', 'C', '0', '3', 0, 0, 0, 3, 0, 0x10, 0, 0, 0, 0, 0, 0, 0, 0, 0, 20};
+  for (char ch : std::string(channel::kBatch)) big.push_back(uint8_t(ch));
+  big.push_back(0);
+  big.resize(1000, 7);
+  send_to(7672, big);
+  close(fd);
+  const double end = mono_s() + 2.0;
+  Transport::FramingRejects r;
+  while (mono_s() < end) {
+    t->handle(5);
+    r = t->framing_rejects();
+    if (r.malformed >= 2 && r.oversize >= 1) break;
+  }
+  EXPECT_EQ(delivered, 0);
+  EXPECT_EQ(r.malformed, 2u);
+  EXPECT_EQ(r.oversize, 1u);
 }
 
 // Spins every node until pred() or 2 s.

@@ -8,7 +8,7 @@ B=${LANE_BIN:?}
 D=$(mktemp -d)
 trap 'kill -9 $R $A 2>/dev/null || true; rm -rf "$D"' EXIT
 EPISODES=60 STEPS=50
-$B/lane-replay --db "$D/lane.db" --log-level warn &
+$B/lane-replay --db "$D/lane.db" --log-level warn --set security.auth=false &
 R=$!
 $B/lane-replay-testactor --actor-id 3 --episodes $EPISODES --steps $STEPS --rate 1500 --ack-log "$D/acks" \
   --timeout-s 120 --resend-ms 200 > "$D/actor.json" &
@@ -26,7 +26,7 @@ stored=$(sqlite3 "$D/lane.db" "SELECT COUNT(*) FROM records WHERE actor_id=3 AND
 echo "killed with acked seq $acked; stored records with seq <= acked: $stored"
 [ "$stored" = $((acked + 1)) ] || { echo "LOST acked records" >&2; exit 1; }
 # Restart on the same file: the actor's resends fill the rest.
-$B/lane-replay --db "$D/lane.db" --log-level warn &
+$B/lane-replay --db "$D/lane.db" --log-level warn --set security.auth=false &
 R=$!
 wait $A
 cat "$D/actor.json"

@@ -9,7 +9,7 @@ B=${LANE_BIN:?}
 D=$(mktemp -d)
 trap 'kill $R 2>/dev/null || true; rm -rf "$D"' EXIT
 iptables -A INPUT -p udp -m statistic --mode random --probability 0.05 -j DROP
-$B/lane-replay --db "$D/lane.db" --log-level warn --set replay.commit_ms=5 &
+$B/lane-replay --db "$D/lane.db" --log-level warn --set security.auth=false --set replay.commit_ms=5 &
 R=$!
 $B/lane-replay-testactor --actor-id 7 --demo --goal --episodes 3 --steps 20 --timeout-s 60 --resend-ms 200
 $B/lane-replay-testactor --actor-id 1 --episodes 30 --steps 40 --drop 0.1 --dup 0.1 --reorder 0.1 --timeout-s 90 --resend-ms 200 --seed 1 &

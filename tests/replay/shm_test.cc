@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 #include <sys/stat.h>
 
+#include <cstdlib>
 #include <cstring>
 
 #include "core/batch_client.h"
@@ -88,6 +89,20 @@ TEST(ReplayShm, BatchesAfterTheFirstGoThroughTheSlotsWithTheBusesBytes) {
   // The replay mapped it, so the name is gone: nothing left in /dev/shm if the client is killed.
   EXPECT_FALSE(name_exists(shm.client->shared_memory()->name()));
   EXPECT_LT(shm.service->counters().chunks_sent, bus.service->counters().chunks_sent);
+}
+
+// /dev/shm full (run by tests/replay/shm_full.sh in a mount namespace with a tiny full tmpfs on
+// /dev/shm; skipped elsewhere): the client cannot make its segment, so every batch comes over
+// the bus, the same bytes, and nothing dies of SIGBUS.
+TEST(ReplayShm, AFullDevShmMeansTheBusNotASigbus) {
+  if (!std::getenv("LANE_TINY_SHM")) GTEST_SKIP() << "run by tests/replay/shm_full.sh";
+  Rig bus(false), shm(true);
+  std::vector<Batch> a = bus.take(6), b = shm.take(6);
+  ASSERT_EQ(b.size(), 6u);
+  for (size_t i = 0; i < a.size(); ++i) EXPECT_EQ(encode_batch(a[i]), encode_batch(b[i])) << "batch " << i;
+  EXPECT_EQ(shm.client->stats().shm_batches, 0u);
+  EXPECT_EQ(shm.client->shared_memory(), nullptr);
+  EXPECT_EQ(shm.service->counters().batches_shm, 0u);
 }
 
 // As a replay on another host would: it cannot open the name; every batch comes over the bus,

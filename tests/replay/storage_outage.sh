@@ -14,7 +14,7 @@ R= A=
 trap 'kill -9 $R $A 2>/dev/null || true; umount -l "$D" 2>/dev/null || true; rmdir "$D" 2>/dev/null || true' EXIT
 fail() { echo "STORAGE FAIL: $*" >&2; tail -n 8 "$D"/*.log >&2 2>/dev/null || true; exit 1; }
 acked() { [ -s "$1" ] && tail -n1 "$1" | cut -d' ' -f2 || echo -1; }
-replay_opts=(--set env.image_size=64 --set replay.min_free_mb=8 --set replay.retry_s=0.5 --set replay.commit_ms=50)
+replay_opts=(--set security.auth=false --set env.image_size=64 --set replay.min_free_mb=8 --set replay.retry_s=0.5 --set replay.commit_ms=50)
 actor_opts=(--steps 50 --height 64 --width 64 --cameras 2 --resend-ms 300 --timeout-s 150)
 
 # (1) Disk full mid-run.

@@ -9,6 +9,11 @@
 # finishes its exact budget, every acked record is stored, no demo was added, no policy version
 # was forged, and the rejects are counted per channel and per reason in LANE_STATS (recorded by
 # the monitor in `metrics`).
+# Beside it, below LCM (issue 48), lane-frame-fuzz writes raw hostile UDP framing to both buses
+# for the same 40 s (truncated and out-of-range fragments, channels without NUL, random channel
+# names, fragment storms that never complete, max-size floods on the system's channels): no
+# process exits, the peak RSS of every service stays under 1 GiB, and the framing rejects are
+# counted in LANE_STATS.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/../.." && pwd)
 if [ "${LANE_IN_NETNS:-}" != 1 ]; then exec "$root/scripts/netns" "$0" "$@"; fi
@@ -26,7 +31,7 @@ mkdir -p "$root/runs"
 pid=$!
 bulk_url=${LCM_DEFAULT_URL/:7667/:7668}
 for _ in $(seq 1 240); do [ -f "$run/lcm.log" ] && break; sleep 0.5; done
-lcm-logger -f "$run/bulk.log" --lcm-url="$bulk_url" >/dev/null 2>&1 &
+"$bin/lcm-logger" -f "$run/bulk.log" --lcm-url="$bulk_url" >/dev/null 2>&1 &
 bulk_logger=$!
 # Record real traffic until the learner trains and the embedder published bonuses.
 for _ in $(seq 1 240); do
@@ -38,10 +43,23 @@ kill -TERM $bulk_logger; wait $bulk_logger 2>/dev/null || true
 cp "$run/lcm.log" "$run/real-main.log"
 [ -f "$run/lane.key" ] || fail "lane train made no bus key"
 demo_records=$(q "SELECT COUNT(*) FROM records WHERE is_demo=1")
+"$bin/lane-frame-fuzz" --rate 2000 --seconds 40 --seed $$ >"$run/frame-fuzz.jsonl" 2>"$run/logs/frame-fuzz.log" &
+frame_fuzz=$!
 "$bin/lane-bus-fuzz" --log "$run/real-main.log" --log "$run/bulk.log" --rate 300 --seconds 40 --seed $$ \
   --key-file "$run/lane.key" \
   >"$run/fuzz.jsonl" 2>"$run/logs/fuzz.log" || fail "lane-bus-fuzz: $(tail -1 "$run/logs/fuzz.log")"
 echo "fuzz: $(cat "$run/fuzz.jsonl")"
+wait $frame_fuzz || fail "lane-frame-fuzz: $(tail -1 "$run/logs/frame-fuzz.log")"
+echo "frame fuzz: $(cat "$run/frame-fuzz.jsonl")"
+# Peak RSS of every service still running (they keep training after the fuzzers stop).
+peak_kb=0
+for p in $(pgrep -x 'lane-(replay|learner|embedder|actor)' || true); do
+  hwm=$(awk '/^VmHWM:/ { print $2 }' /proc/$p/status 2>/dev/null || echo 0)
+  echo "  peak RSS $(cat /proc/$p/comm 2>/dev/null) ${hwm:-0} kB"
+  [ "${hwm:-0}" -gt "$peak_kb" ] && peak_kb=$hwm
+done
+[ "$peak_kb" -gt 0 ] || fail "no service was running when the fuzzers stopped"
+[ "$peak_kb" -lt 1048576 ] || fail "a service's peak RSS is $peak_kb kB (>= 1 GiB) under fuzzing"
 grep -o "[0-9]* real messages of [0-9]* channels: .*" "$run/logs/fuzz.log" || true
 rc=0
 wait $pid || rc=$?
@@ -63,7 +81,8 @@ for want in "replay|rejected_LANE_TRANSITION" "embedder|rejected_LANE_TRANSITION
   grep -q "^$want|" "$run/rejects.txt" || fail "no $want count in LANE_STATS"
 done
 for want in "replay|rejected_bad_mac" "replay|rejected_replayed" "replay|rejected_undecodable" \
-            "actor-0|rejected_bad_mac" "learner|rejected_undecodable"; do
+            "actor-0|rejected_bad_mac" "learner|rejected_undecodable" \
+            "replay|rejected_framing" "learner|rejected_framing" "embedder|rejected_framing"; do
   grep -Eq "^$want\|[1-9]" "$run/rejects.txt" || fail "no $want count in LANE_STATS"
 done
 echo "fuzz ok ($name): $online/$steps steps, no process exited, $(wc -l <"$run/rejects.txt") reject counters"
