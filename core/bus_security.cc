@@ -20,13 +20,13 @@ void register_bus_security(Config& cfg, BusSecurity* s, bool owner) {
   if (!owner) cfg.set_borrowing(false);
 }
 
-std::string bus_run_id(const std::string& configured, const std::string& prog) {
+std::string bus_run_id(const std::string& configured) {
   std::string id = configured;
   if (id.empty())
     if (const char* env = std::getenv("LANE_RUN_ID")) id = env;
   bool hex = id.empty() || id.size() == 32;
   for (char c : id) hex = hex && std::isxdigit(static_cast<unsigned char>(c));
-  if (!hex) throw MacKeyError(prog + ": the run id (security.run_id or $LANE_RUN_ID) must be 32 hex characters, got '" + id + "'");
+  if (!hex) throw MacKeyError("the run id (security.run_id or $LANE_RUN_ID) must be 32 hex characters, got '" + id + "'");
   return id;
 }
 
@@ -35,10 +35,10 @@ std::optional<MacKey> bus_key(const BusSecurity& s, const std::string& prog) {
     spdlog::warn("{}: security.auth is off: any host that reaches the bus can forge or replay messages", prog);
     return std::nullopt;
   }
-  const std::string run_id = bus_run_id(s.run_id, prog);
+  const std::string run_id = bus_run_id(s.run_id);
   auto key = MacKey::load(s.key_file);
   if (!key)
-    throw MacKeyError(prog + ": security.auth is on and no bus key is given (security.key_file or $LANE_KEY_FILE; "
+    throw MacKeyError("security.auth is on and no bus key is given (security.key_file or $LANE_KEY_FILE; "
                       "lane train makes one per run): refusing to run unauthenticated");
   return run_id.empty() ? key : key->for_run(run_id);
 }

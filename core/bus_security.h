@@ -23,7 +23,7 @@ void register_bus_security(Config& cfg, BusSecurity* s, bool owner);
 
 // `configured` (security.run_id), else $LANE_RUN_ID, else ""; throws MacKeyError unless it is
 // empty or 32 hex characters.
-std::string bus_run_id(const std::string& configured, const std::string& prog);
+std::string bus_run_id(const std::string& configured);
 
 // The key this process's Node signs and verifies with: none when auth is off (one warning line);
 // else key_file, else $LANE_KEY_FILE, as the run's key (MacKey::for_run) when bus_run_id names one.

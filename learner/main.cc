@@ -89,8 +89,8 @@ int main(int argc, char** argv) {
     lane::nn::set_num_threads(threads);
     if (bf16 && !lane::nn::kernels::set_bf16(true))
       spdlog::warn("learner.bf16: this build or CPU has no AVX-512 BF16 kernels; the fp32 ones run");
-    auto key = lane::bus_key(security, "lane-learner");
     if (lane::config_check_only(common, cfg, "lane-learner")) return 0;
+    auto key = lane::bus_key(security, "lane-learner");
     lane::Db database(db);
     auto transport = lane::make_lcm_transport(lane::lcm_url(common));
     lane::Node node(*transport, "learner", key, security.max_clock_skew_s);

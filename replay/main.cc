@@ -32,7 +32,6 @@ int main(int argc, char** argv) {
     if (!db.empty()) o.db_path = db;
     if (lane::config_check_only(common, cfg, "lane-replay")) return 0;
     lane::init_logging("replay", common.log_level);
-    auto key = lane::bus_key(security, "lane-replay");
     lane::install_stop_handlers();
     if (!demos.empty()) {
       lane::replay::ReplayStore store(o);
@@ -40,6 +39,7 @@ int main(int argc, char** argv) {
       spdlog::info("imported {} demo records from {} ({} demo tuples)", n, demos, store.index().demo_set().size());
       if (exit_after_import) return 0;
     }
+    auto key = lane::bus_key(security, "lane-replay");  // the bus from here on: a key, or a refusal
     auto transport = lane::make_lcm_transport(lane::lcm_url(common));
     lane::Node node(*transport, "replay", key, security.max_clock_skew_s);
     auto stop = [] { return lane::stop_requested(); };
