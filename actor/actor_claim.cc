@@ -5,7 +5,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "core/channels.h"
+#include "core/bus/channels.h"
 #include "core/clock.h"
 
 namespace lane {
@@ -27,10 +27,15 @@ int64_t claim_actor_id(Node& node, int32_t actor_id, double listen_s, double wai
   bool acked = false;
   int64_t newest = 0;
   std::string in_use;
+  // A live twin stamps its heartbeats now; one stamped before this claim began (beyond the hosts'
+  // clock skew) is a dead process's, captured and re-sent, and must not stop its replacement. A
+  // live twin on a host whose clock is further behind is still found later (should_yield_id).
+  const int64_t since_us = now_us() - static_cast<int64_t>(kClaimSkewS * 1e6);
   int hb = node.subscribe<heartbeat_t>(
       channel::kHeartbeat,
       [&](const heartbeat_t& h) {
-        if (h.header.sender == me && node.handled_epoch() != node.epoch() && in_use.empty())
+        if (h.header.sender == me && node.handled_epoch() != node.epoch() && h.header.utime >= since_us &&
+            in_use.empty())
           in_use = me + " (pid " + std::to_string(h.pid) + ", state " + h.state + ")";
       },
       channel::kSmallQueue);

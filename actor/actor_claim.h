@@ -10,7 +10,7 @@
 #include <stdexcept>
 #include <string>
 
-#include "core/node.h"
+#include "core/bus/node.h"
 #include "lane/ack_t.hpp"
 #include "lane/heartbeat_t.hpp"
 
@@ -24,8 +24,10 @@ struct ActorIdInUse : std::runtime_error {
 int64_t newest_epoch_in_ack(const ack_t& ack, int32_t actor_id);
 
 // Returns this process's record epoch (>= 1). Throws ActorIdInUse when a heartbeat of
-// actor-<id> from another process arrives while listening; gives up (std::runtime_error) when no
-// LANE_ACK came within wait_s. `stop()` aborts the wait (returns 0).
+// actor-<id> from another process, stamped no more than kClaimSkewS before the claim began,
+// arrives while listening (older ones are a dead process's, re-sent: docs/SECURITY.md); gives up
+// (std::runtime_error) when no LANE_ACK came within wait_s. `stop()` aborts the wait (returns 0).
+inline constexpr double kClaimSkewS = 2.0;
 int64_t claim_actor_id(Node& node, int32_t actor_id, double listen_s, double wait_s, const std::function<bool()>& stop);
 
 // A heartbeat of another process under this actor's name: true when this process is the one

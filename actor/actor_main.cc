@@ -4,11 +4,11 @@
 
 #include "actor/actor_claim.h"
 #include "actor/actor_service.h"
-#include "core/bus_security.h"
+#include "core/bus/bus_security.h"
 #include "core/cli.h"
 #include "core/log.h"
 #include "core/signals.h"
-#include "core/transport.h"
+#include "core/bus/transport.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"LaNE actor: simulated task + cameras + policy inference, publishes LANE_TRANSITION", "lane-actor"};
@@ -43,7 +43,7 @@ int main(int argc, char** argv) {
     lane::install_stop_handlers();
     auto key = lane::bus_key(security, "lane-actor");
     auto env = lane::make_env(env_cfg);
-    auto transport = lane::make_lcm_transport(lane::lcm_url(common));
+    auto transport = lane::make_lcm_transport(lane::lcm_url(common.lcm_url));
     lane::Node node(*transport, "actor-" + std::to_string(id), key, security.max_clock_skew_s);
     actor_cfg.epoch = lane::claim_actor_id(node, id, claim_s, wait_replay_s, [] { return lane::stop_requested(); });
     if (actor_cfg.epoch == 0) return 0;  // stopped while waiting

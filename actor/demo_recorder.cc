@@ -5,7 +5,7 @@
 #include <vector>
 
 #include "actor/policies.h"
-#include "core/record_db.h"
+#include "core/store/record_db.h"
 
 namespace lane {
 

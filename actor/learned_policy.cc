@@ -3,7 +3,7 @@
 #include <filesystem>
 #include <stdexcept>
 
-#include "core/policy_store.h"
+#include "core/store/policy_store.h"
 
 namespace lane {
 

@@ -1,6 +1,6 @@
 // A trained policy on an Env: policy_fits_env() is the shape check every consumer applies (the
 // actor refuses a policy that fails it), and LearnedPolicy runs a policy the learner stored in a
-// run database (core/policy_store.h) as an EnvPolicy — `lane-env --policy learned`, `lane watch`:
+// run database (core/store/policy_store.h) as an EnvPolicy — `lane-env --policy learned`, `lane watch`:
 // a SAC policy, a TD-MPC model or an E2C planner (the embedder stores those), planned with (MPPI,
 // the planner.* settings given).
 #pragma once
@@ -12,8 +12,8 @@
 
 #include "actor/env.h"
 #include "actor/policies.h"
-#include "core/policy.h"
-#include "core/tdmpc_policy.h"
+#include "core/policy/policy.h"
+#include "core/policy/tdmpc_policy.h"
 #include "embedder/e2c.h"
 
 namespace lane {

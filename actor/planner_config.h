@@ -4,7 +4,7 @@
 #pragma once
 
 #include "core/config.h"
-#include "core/tdmpc_policy.h"
+#include "core/policy/tdmpc_policy.h"
 
 namespace lane {
 

@@ -24,7 +24,7 @@ learner:
   critic_layernorm: true  # as lift (DECISIONS.md)
   publish_every: 50
   checkpoint_every: 250
-  bf16: true              # bfloat16 conv and wide Linear kernels (AVX-512 BF16 hosts; fp32 elsewhere): a lift run 1.14x faster, train success 0.59 vs 0.57 in fp32 (5 seeds, RESULTS lift_lane_paced; the Linear kernel: lift_lane_bf16_lin)
+  bf16: true              # bfloat16 conv and wide Linear kernels (AVX-512 BF16 hosts; fp32 elsewhere): a lift run 1.11x faster, train success 0.59 vs 0.57 in fp32 (5 seeds, the same check, RESULTS lift_lane_paced; the Linear kernel: lift_lane_bf16_lin)
 embedder:
   embed_every: 300        # the authors' code; the paper says every 5,000 env steps (DECISIONS)
   serve_lag: 1            # each model serves one round after its round starts, the actors waiting for a late one: bonus timing independent of speed (DECISIONS)

@@ -1,13 +1,20 @@
-lane_add_library(lane_core
-  SOURCES transport.cc signals.cc chunking.cc mac.cc envelope.cc node.cc bus_security.cc config.cc cli.cc log.cc sqlite.cc heartbeat.cc record_db.cc batch_codec.cc batch_client.cc shm_slots.cc outbox.cc control.cc policy_store.cc tb_events.cc
-  DEPS lane_lcmtypes lcm::lcm Eigen3::Eigen yaml-cpp spdlog::spdlog SQLite::SQLite3 PkgConfig::SODIUM Threads::Threads)
-add_subdirectory(nn)
-# lane_policy: the actor's policy from LANE_POLICY bytes (core/policy.h) and its chunked, signed
-# transfer (core/policy_transfer.h); linked by the learner and the actor. (The policies table,
-# core/policy_store.h, is plain SQLite: in lane_core.) And its ONNX export (core/policy_onnx.h):
-# hand-written protobuf, so no ONNX or OpenCV dependency here (tests verify it with OpenCV DNN).
-lane_add_library(lane_policy SOURCES policy.cc policy_transfer.cc policy_onnx.cc DEPS lane_nn lane_core)
-# lane_tdmpc: TD-MPC's latent world model (core/tdmpc_model.h) and the MPPI planner over it
-# (core/mppi.h), the model's LNTM bytes, and TdmpcPolicy (core/tdmpc_policy.h), what a planning
-# actor runs; linked by the learner (training) and the actor (planning).
-lane_add_library(lane_tdmpc SOURCES mppi.cc tdmpc_model.cc tdmpc_policy.cc DEPS lane_nn lane_policy)
+# core/: the code every part of the system shares, one room per role, one library per room.
+# Dependency direction (checked below at configure time: an include that runs the other way, or
+# sideways between bus and store, stops the build):
+#   core/ (base: config, cli, log, clock, signals)   <- every room
+#   core/nn/       the Eigen networks                 -> base
+#   core/bus/      bytes on LCM and shared memory     -> base
+#   core/store/    SQLite and its tables              -> base
+#   core/policy/   what a run ships to actors         -> nn, base
+#   core/interop/  formats for other tools            -> policy, nn, base
+lane_add_library(lane_core SOURCES config.cc cli.cc log.cc signals.cc
+  DEPS yaml-cpp spdlog::spdlog Threads::Threads)
+foreach(room nn bus store policy interop)
+  add_subdirectory(${room})
+endforeach()
+
+# The layering rule, checked on every build (core/layering.cmake): the build fails on an include
+# against the direction above.
+add_custom_target(lane_layering ALL
+  COMMAND ${CMAKE_COMMAND} -DCORE=${CMAKE_CURRENT_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/layering.cmake
+  COMMENT "core/ layering")

@@ -5,8 +5,6 @@
 #include <iostream>
 
 #include "core/log.h"
-#include "core/mac.h"
-#include "core/transport.h"
 
 namespace lane {
 
@@ -36,8 +34,6 @@ bool config_check_only(const CommonOptions& o, const Config& cfg, const std::str
   return o.check_config || o.print_config;
 }
 
-std::string lcm_url(const CommonOptions& o) { return o.lcm_url.empty() ? default_lcm_url() : o.lcm_url; }
-
 int run_cli(CLI::App& app, int argc, char** argv, const std::function<int()>& body) {
   const std::string prog = app.get_name();
   try {
@@ -57,7 +53,7 @@ int run_cli(CLI::App& app, int argc, char** argv, const std::function<int()>& bo
   } catch (const ConfigError& e) {
     std::cerr << prog << ": config: " << e.what() << "\n";
     return 2;
-  } catch (const MacKeyError& e) {
+  } catch (const UsageError& e) {
     std::cerr << prog << ": " << e.what() << "\n";
     return 2;
   } catch (const CLI::ParseError& e) {

@@ -35,8 +35,6 @@ void apply_config(Config& cfg, const CommonOptions& o);
 // exits 0 before opening any database or transport. Call it after the binary's own config checks.
 bool config_check_only(const CommonOptions& o, const Config& cfg, const std::string& prog);
 
-// The URL to use: --lcm-url, else $LCM_DEFAULT_URL, else the default.
-std::string lcm_url(const CommonOptions& o);
 
 // Parses argv and runs body. --help prints help and returns 0.
 int run_cli(CLI::App& app, int argc, char** argv, const std::function<int()>& body);

@@ -16,6 +16,12 @@
 
 namespace lane {
 
+// How the program was started is wrong in a way that is not a config key (a missing or exposed
+// key file, say): run_cli prints its one line and exits 2.
+struct UsageError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
 struct ConfigError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };

@@ -1,7 +1,7 @@
 #include "embedder/checkpoint.h"
 
 #include "core/clock.h"
-#include "core/record_db.h"
+#include "core/store/record_db.h"
 
 namespace lane::embedder {
 

@@ -11,8 +11,8 @@
 #include <string>
 #include <vector>
 
-#include "core/policy_store.h"
-#include "core/sqlite.h"
+#include "core/store/policy_store.h"
+#include "core/store/sqlite.h"
 
 namespace lane::embedder {
 
@@ -32,7 +32,7 @@ class CheckpointStore {
   static constexpr int kSchemaVersion = 1;
   explicit CheckpointStore(const std::string& path);
   void save(const Checkpoint& c, int keep);
-  // An E2C planner payload (LNE2) into the run's `policies` table (core/policy_store.h), as the
+  // An E2C planner payload (LNE2) into the run's `policies` table (core/store/policy_store.h), as the
   // learner stores its policies: `lane watch` and `lane-env --policy learned` then run it.
   void save_planner(const PolicyRow& row, int keep);
   std::optional<Checkpoint> latest();

@@ -6,7 +6,7 @@
 #include <stdexcept>
 #include <string>
 
-#include "core/byte_io.h"
+#include "core/policy/byte_io.h"
 #include "core/config.h"
 #include "core/nn/serialize.h"
 #include "embedder/embedder_config.h"

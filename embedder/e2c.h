@@ -1,6 +1,6 @@
 // LaNE's E2C baseline (paper Fig. 5): model-predictive control in the embedder's locally linear
 // latent space, a quadratic cost toward the demonstrations' goal latent.
-// - E2cPlanningModel: the PlanningModel the MPPI planner (core/mppi.h) runs: step z' = A z + B a
+// - E2cPlanningModel: the PlanningModel the MPPI planner (core/policy/mppi.h) runs: step z' = A z + B a
 //   + c (EmbedModel::predict_mean), reward -||z' - z_goal||^2, no terminal value, no policy.
 //   Borrows the model; single-threaded.
 // - The "LNE2" payload: what the embedder publishes on LANE_POLICY (`embedder.publish_planner`)
@@ -16,8 +16,8 @@
 #include <string>
 #include <vector>
 
-#include "core/mppi.h"
-#include "core/tdmpc_policy.h"
+#include "core/policy/mppi.h"
+#include "core/policy/tdmpc_policy.h"
 #include "embedder/features.h"
 #include "embedder/model.h"
 #include "embedder/relabel.h"

@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "core/batch_codec.h"
+#include "core/bus/batch_codec.h"
 #include "embedder/feature_cache.h"
 #include "embedder/features.h"
 #include "embedder/model.h"

@@ -9,9 +9,9 @@
 #include <vector>
 
 #include "core/nn/augment.h"
-#include "core/policy.h"
-#include "core/policy_store.h"
-#include "core/sqlite.h"
+#include "core/policy/policy.h"
+#include "core/store/policy_store.h"
+#include "core/store/sqlite.h"
 
 namespace lane::embedder {
 
@@ -154,7 +154,7 @@ class StateFeatures : public FeatureExtractor {
   FeatureSpec s_;
 };
 
-// The learner's conv encoder (core/policy.h), loaded once from a run database's `policies` table:
+// The learner's conv encoder (core/policy/policy.h), loaded once from a run database's `policies` table:
 // both cameras stacked, each randomly shifted when rng is given, encoded to the policy's
 // feature_dim (Linear -> LayerNorm). Frozen: it is the policy of one version.
 class PolicyFeatures : public FeatureExtractor {

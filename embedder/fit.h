@@ -9,7 +9,7 @@
 #include <functional>
 #include <string>
 
-#include "core/record_db.h"
+#include "core/store/record_db.h"
 #include "embedder/embedder.h"
 
 namespace lane::embedder {

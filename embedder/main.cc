@@ -7,15 +7,15 @@
 #include <filesystem>
 #include <sstream>
 
-#include "core/bus_security.h"
+#include "core/bus/bus_security.h"
 #include "core/cli.h"
 #include "core/log.h"
 #include "core/nn/conv_kernels.h"
 #include "core/nn/optim.h"
-#include "core/node.h"
-#include "core/record_db.h"
+#include "core/bus/node.h"
+#include "core/store/record_db.h"
 #include "core/signals.h"
-#include "core/transport.h"
+#include "core/bus/transport.h"
 #include "embedder/fit.h"
 #include "embedder/maze_check.h"
 #include "embedder/service.h"
@@ -281,7 +281,7 @@ int main(int argc, char** argv) {
     if (config_check_only(common, cfg, "lane-embedder")) return 0;
     install_stop_handlers();
     auto key = bus_key(security, "lane-embedder");
-    auto transport = make_lcm_transport(lcm_url(common));
+    auto transport = make_lcm_transport(lcm_url(common.lcm_url));
     Node node(*transport, "embedder", key, security.max_clock_skew_s);
     std::unique_ptr<EmbedderService> svc;
     try {

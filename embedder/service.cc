@@ -4,11 +4,11 @@
 
 #include <algorithm>
 
-#include "core/batch_client.h"
-#include "core/channels.h"
+#include "core/bus/batch_client.h"
+#include "core/bus/channels.h"
 #include "core/clock.h"
 #include "core/nn/serialize.h"
-#include "core/record_db.h"
+#include "core/store/record_db.h"
 #include "core/signals.h"
 #include "embedder/e2c.h"
 #include "lane/bonus_t.hpp"

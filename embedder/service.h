@@ -9,9 +9,9 @@
 #include <memory>
 #include <vector>
 
-#include "core/heartbeat.h"
-#include "core/node.h"
-#include "core/policy_transfer.h"
+#include "core/bus/heartbeat.h"
+#include "core/bus/node.h"
+#include "core/bus/policy_transfer.h"
 #include "embedder/checkpoint.h"
 #include "embedder/embedder.h"
 #include "embedder/embedder_config.h"

@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "core/record_db.h"
+#include "core/store/record_db.h"
 #include "embedder/features.h"
 #include "embedder/model.h"
 #include "embedder/point_maze.h"

@@ -1,15 +1,15 @@
 // lane-learner: SAC from pixels for LaNE, or TD-MPC for the MoDem baseline (docs/LEARNER.md).
 #include <spdlog/spdlog.h>
 
-#include "core/bus_security.h"
+#include "core/bus/bus_security.h"
 #include "core/cli.h"
-#include "core/heartbeat.h"
+#include "core/bus/heartbeat.h"
 #include "core/log.h"
 #include "core/nn/conv_kernels.h"
 #include "core/nn/optim.h"
-#include "core/node.h"
+#include "core/bus/node.h"
 #include "core/signals.h"
-#include "core/transport.h"
+#include "core/bus/transport.h"
 #include "learner/service.h"
 
 namespace {
@@ -92,7 +92,7 @@ int main(int argc, char** argv) {
     if (lane::config_check_only(common, cfg, "lane-learner")) return 0;
     auto key = lane::bus_key(security, "lane-learner");
     lane::Db database(db);
-    auto transport = lane::make_lcm_transport(lane::lcm_url(common));
+    auto transport = lane::make_lcm_transport(lane::lcm_url(common.lcm_url));
     lane::Node node(*transport, "learner", key, security.max_clock_skew_s);
     if (algorithm == "none") {  // E2C: the actors plan with the embedder's model; no policy to train
       spdlog::info("learner.algorithm none: no policy is trained or published (the E2C baseline's actors plan "

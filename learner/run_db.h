@@ -9,8 +9,8 @@
 #include <utility>
 #include <vector>
 
-#include "core/policy_store.h"
-#include "core/sqlite.h"
+#include "core/store/policy_store.h"
+#include "core/store/sqlite.h"
 
 namespace lane::learner {
 
@@ -26,7 +26,7 @@ class RunDb {
   // Inserts a checkpoint and prunes to the newest `keep`, in one transaction.
   void save_checkpoint(const CheckpointRow& row, int keep);
   std::optional<CheckpointRow> latest_checkpoint();
-  // Every published policy (core/policy_store.h): the newest `keep` and the best are kept.
+  // Every published policy (core/store/policy_store.h): the newest `keep` and the best are kept.
   void save_policy(const PolicyRow& row, int keep) { lane::save_policy(db_, row, keep); }
   int64_t newest_policy_version() { return lane::newest_policy_version(db_); }
   std::optional<PolicyRow> newest_policy() { return lane::load_policy(db_, -1); }

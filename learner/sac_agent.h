@@ -49,7 +49,7 @@ class SacAgent {
 
   // Action for one observation (images: cameras camera-major as in Batch; may be null from state).
   void act(const uint8_t* images, const float* proprio, bool deterministic, float* action);
-  // LANE_POLICY payload (core/policy.h): critic encoder + actor head.
+  // LANE_POLICY payload (core/policy/policy.h): critic encoder + actor head.
   std::vector<uint8_t> policy_bytes();
 
   // Whole training state: all nets, targets, optimizer moments, temperature, counters, RNG.

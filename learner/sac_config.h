@@ -6,7 +6,7 @@
 #include <string>
 
 #include "core/config.h"
-#include "core/policy.h"
+#include "core/policy/policy.h"
 
 namespace lane::learner {
 

@@ -4,11 +4,11 @@
 
 #include <cmath>
 
-#include "core/channels.h"
+#include "core/bus/channels.h"
 #include "core/clock.h"
-#include "core/control.h"
+#include "core/bus/control.h"
 #include "core/demo_count.h"
-#include "core/heartbeat.h"
+#include "core/bus/heartbeat.h"
 #include "core/signals.h"
 
 namespace lane::learner {

@@ -17,12 +17,12 @@
 #include <optional>
 #include <string>
 
-#include "core/batch_client.h"
-#include "core/heartbeat.h"
-#include "core/mac.h"
-#include "core/node.h"
-#include "core/policy_transfer.h"
-#include "core/sqlite.h"
+#include "core/bus/batch_client.h"
+#include "core/bus/heartbeat.h"
+#include "core/bus/mac.h"
+#include "core/bus/node.h"
+#include "core/bus/policy_transfer.h"
+#include "core/store/sqlite.h"
 #include "learner/run_db.h"
 #include "learner/diverged.h"
 #include "learner/trainer.h"

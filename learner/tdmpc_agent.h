@@ -11,7 +11,7 @@
 #include <random>
 #include <vector>
 
-#include "core/tdmpc_model.h"
+#include "core/policy/tdmpc_model.h"
 #include "learner/adam.h"
 #include "learner/diverged.h"
 #include "learner/tdmpc_config.h"

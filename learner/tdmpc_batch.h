@@ -1,4 +1,4 @@
-// A replay batch of windows (core/batch_codec.h, seq_len = H: element j of window i at index
+// A replay batch of windows (core/bus/batch_codec.h, seq_len = H: element j of window i at index
 // i H + j) turned into the TD-MPC learner's SeqBatch: s_t of window i is element t's o for
 // t < H and element H-1's o' for t = H; a_t, r_t (r_dense = r + bonus, as SAC's), 1 - terminal_t
 // and the window's importance weight (its first element's). Validated as from_batch() validates
@@ -8,7 +8,7 @@
 
 #include <string>
 
-#include "core/batch_codec.h"
+#include "core/bus/batch_codec.h"
 #include "learner/tdmpc_agent.h"
 
 namespace lane::learner {

@@ -8,7 +8,7 @@
 #include <cstdint>
 
 #include "core/config.h"
-#include "core/tdmpc_model.h"
+#include "core/policy/tdmpc_model.h"
 #include "learner/sac_config.h"
 #include "learner/tdmpc_losses.h"
 

@@ -16,7 +16,7 @@
 
 #include <vector>
 
-#include "core/tdmpc_model.h"
+#include "core/policy/tdmpc_model.h"
 
 namespace lane::learner {
 

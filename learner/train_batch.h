@@ -7,9 +7,9 @@
 #include <string>
 #include <vector>
 
-#include "core/batch_codec.h"
+#include "core/bus/batch_codec.h"
 #include "core/nn/tensor.h"
-#include "core/policy.h"
+#include "core/policy/policy.h"
 
 namespace lane::learner {
 

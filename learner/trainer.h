@@ -12,7 +12,7 @@
 #include <utility>
 #include <vector>
 
-#include "core/batch_codec.h"
+#include "core/bus/batch_codec.h"
 #include "learner/sac_config.h"
 #include "learner/tdmpc_config.h"
 
@@ -54,8 +54,8 @@ class Trainer {
   // for a batch that does not fit; they throw DivergedError on a non-finite loss.
   virtual bool bc_update(const Batch& b, MetricWindow& m, TrainStep& out, std::string* why) = 0;
   virtual bool update(const Batch& b, MetricWindow& m, TrainStep& out, std::string* why) = 0;
-  // What the actors receive on LANE_POLICY: SAC's policy (core/policy.h), TD-MPC's whole model
-  // (LNTM, core/tdmpc_model.h).
+  // What the actors receive on LANE_POLICY: SAC's policy (core/policy/policy.h), TD-MPC's whole model
+  // (LNTM, core/policy/tdmpc_model.h).
   virtual std::vector<uint8_t> policy_bytes() = 0;
   virtual std::vector<uint8_t> save_state() = 0;
   // Throws nn::FormatError when the bytes are not a state of this trainer with this config.

@@ -1,5 +1,5 @@
 # lane_py: the Python module (pybind11) over the task environments (actor/env.h), the scripted
-# demonstrators (actor/policies.h) and the record databases (core/record_db.h).
+# demonstrators (actor/policies.h) and the record databases (core/store/record_db.h).
 # Built into ${CMAKE_BINARY_DIR}/lib: `PYTHONPATH=build/lib python3 -c "import lane_py"`.
 if(NOT TARGET lane_env)
   message(STATUS "lane_py: skipped (needs the actor folder's lane_env)")
@@ -18,7 +18,7 @@ endif()
 # A shared module cannot hold non-PIC code (Debian's default -fPIE is not enough: "relocation
 # R_X86_64_PC32 ... recompile with -fPIC"). Without the global switch, compile just the lane
 # libraries the module links position-independent.
-set(LANE_PY_LIBS lane_env lane_controller lane_core)
+set(LANE_PY_LIBS lane_env lane_controller lane_bus lane_store lane_interop)
 if(NOT CMAKE_POSITION_INDEPENDENT_CODE)
   message(STATUS "lane_py: compiling ${LANE_PY_LIBS} with -fPIC")
   set_target_properties(${LANE_PY_LIBS} PROPERTIES POSITION_INDEPENDENT_CODE ON)

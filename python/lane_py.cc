@@ -4,7 +4,7 @@
 //                  (--config file, then --set overrides, then the task).
 //   Policy         the non-learning policies of actor/policies.h; ScriptedPolicy(task) is the
 //                  scripted demonstrator (reads the env's privileged true state).
-//   RecordReader   step records of a record database (core/record_db.h), per record or per episode.
+//   RecordReader   step records of a record database (core/store/record_db.h), per record or per episode.
 // Every object guards its C++ state with a mutex and releases the GIL while it simulates,
 // renders or reads SQLite. Rendering uses the process's one EGL context, current on one thread:
 // use a process's environments from one Python thread. C++ errors become Python exceptions
@@ -32,9 +32,9 @@
 #include "actor/env_config.h"
 #include "actor/policies.h"
 #include "core/config.h"
-#include "core/interop.h"
-#include "core/record_db.h"
-#include "core/sqlite.h"
+#include "core/interop/names.h"
+#include "core/store/record_db.h"
+#include "core/store/sqlite.h"
 
 namespace py = pybind11;
 

@@ -15,13 +15,13 @@
 #include <stdexcept>
 #include <thread>
 
-#include "core/batch_client.h"
-#include "core/channels.h"
+#include "core/bus/batch_client.h"
+#include "core/bus/channels.h"
 #include "core/cli.h"
 #include "core/clock.h"
-#include "core/node.h"
-#include "core/outbox.h"
-#include "core/transport.h"
+#include "core/bus/node.h"
+#include "core/bus/outbox.h"
+#include "core/bus/transport.h"
 #include "lane/ack_t.hpp"
 #include "replay/replay_store.h"
 #include "replay/service.h"
@@ -137,7 +137,7 @@ int main(int argc, char** argv) {
       char tmpl[] = "/tmp/lane-bench-replay-XXXXXX";
       dir = mkdtemp(tmpl);
     }
-    const std::string url = lane::lcm_url(common);
+    const std::string url = lane::lcm_url(common.lcm_url);
     lane::replay::RecordShape shape;  // 2 x 64 x 64 RGB, action 7
     shape.proprio_dim = 0;
     const std::string cfg = "2x64x64 RGB, window " + std::to_string(window) + ", B " + std::to_string(batch_size) +

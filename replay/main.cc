@@ -1,13 +1,13 @@
 // lane-replay: the experience store service (docs/REPLAY.md).
 #include <spdlog/spdlog.h>
 
-#include "core/bus_security.h"
+#include "core/bus/bus_security.h"
 #include "core/cli.h"
 #include "core/clock.h"
 #include "core/log.h"
-#include "core/node.h"
+#include "core/bus/node.h"
 #include "core/signals.h"
-#include "core/transport.h"
+#include "core/bus/transport.h"
 #include "replay/replay_store.h"
 #include "replay/service.h"
 #include "replay/storage_outage.h"
@@ -40,7 +40,7 @@ int main(int argc, char** argv) {
       if (exit_after_import) return 0;
     }
     auto key = lane::bus_key(security, "lane-replay");  // the bus from here on: a key, or a refusal
-    auto transport = lane::make_lcm_transport(lane::lcm_url(common));
+    auto transport = lane::make_lcm_transport(lane::lcm_url(common.lcm_url));
     lane::Node node(*transport, "replay", key, security.max_clock_skew_s);
     auto stop = [] { return lane::stop_requested(); };
     // A storage outage (storage_outage.h) closes the store; it is reopened from the file after.

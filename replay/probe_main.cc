@@ -6,10 +6,10 @@
 #include <cstdio>
 #include <set>
 
-#include "core/batch_client.h"
+#include "core/bus/batch_client.h"
 #include "core/cli.h"
 #include "core/log.h"
-#include "core/transport.h"
+#include "core/bus/transport.h"
 #include "replay/per_math.h"
 #include "replay/synthetic.h"
 
@@ -32,7 +32,7 @@ int main(int argc, char** argv) {
   app.add_option("--timeout-s", timeout_s);
   return lane::run_cli(app, argc, argv, [&] {
     lane::init_logging("probe", common.log_level);
-    auto t = lane::make_lcm_transport(lane::lcm_url(common));
+    auto t = lane::make_lcm_transport(lane::lcm_url(common.lcm_url));
     lane::Node node(*t, "probe", lane::MacKey::load(""));
     lane::BatchClientOptions bo;
     bo.client = "probe";

@@ -16,8 +16,8 @@
 #include <utility>
 #include <vector>
 
-#include "core/batch_codec.h"
-#include "core/record_db.h"
+#include "core/bus/batch_codec.h"
+#include "core/store/record_db.h"
 #include "lane/batch_request_t.hpp"
 #include "lane/bonus_t.hpp"
 #include "lane/priority_update_t.hpp"

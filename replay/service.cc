@@ -5,7 +5,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "core/channels.h"
+#include "core/bus/channels.h"
 #include "core/clock.h"
 #include "lane/ack_t.hpp"
 #include "lane/batch_chunk_t.hpp"

@@ -1,6 +1,6 @@
 // lane-replay's LCM front: LANE_TRANSITION -> ReplayStore (commit, then LANE_ACK), LANE_BATCH_REQ
 // -> chunked LANE_BATCH (re-sends missing chunks from a per-client cache), or into the client's
-// shared-memory slot when the request names one this host has (core/shm_slots.h), LANE_BONUS and
+// shared-memory slot when the request names one this host has (core/bus/shm_slots.h), LANE_BONUS and
 // LANE_PRIORITY -> store, LANE_STATS / LANE_HEARTBEAT. Borrows node and store; single thread.
 #pragma once
 
@@ -12,11 +12,11 @@
 #include <utility>
 #include <vector>
 
-#include "core/batch_codec.h"
-#include "core/chunking.h"
-#include "core/heartbeat.h"
-#include "core/node.h"
-#include "core/shm_slots.h"
+#include "core/bus/batch_codec.h"
+#include "core/bus/chunking.h"
+#include "core/bus/heartbeat.h"
+#include "core/bus/node.h"
+#include "core/bus/shm_slots.h"
 #include "lane/batch_request_t.hpp"
 #include "replay/replay_store.h"
 

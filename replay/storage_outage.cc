@@ -8,8 +8,8 @@
 #include <thread>
 
 #include "core/clock.h"
-#include "core/heartbeat.h"
-#include "core/sqlite.h"
+#include "core/bus/heartbeat.h"
+#include "core/store/sqlite.h"
 
 namespace lane::replay {
 

@@ -10,7 +10,7 @@
 #include <functional>
 #include <string>
 
-#include "core/node.h"
+#include "core/bus/node.h"
 #include "replay/options.h"
 
 namespace lane::replay {

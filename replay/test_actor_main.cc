@@ -5,14 +5,14 @@
 #include <cstdio>
 #include <random>
 
-#include "core/channels.h"
+#include "core/bus/channels.h"
 #include "core/cli.h"
 #include "core/clock.h"
 #include "core/log.h"
-#include "core/node.h"
-#include "core/outbox.h"
+#include "core/bus/node.h"
+#include "core/bus/outbox.h"
 #include "core/signals.h"
-#include "core/transport.h"
+#include "core/bus/transport.h"
 #include "lane/ack_t.hpp"
 #include "replay/synthetic.h"
 
@@ -51,7 +51,7 @@ int main(int argc, char** argv) {
   return lane::run_cli(app, argc, argv, [&] {
     lane::init_logging("testactor", common.log_level);
     lane::install_stop_handlers();
-    auto t = lane::make_lcm_transport(lane::lcm_url(common));
+    auto t = lane::make_lcm_transport(lane::lcm_url(common.lcm_url));
     lane::Node node(*t, "testactor-" + std::to_string(actor_id), lane::MacKey::load(""));
     lane::OutboxOptions oo;
     oo.actor_id = actor_id;

@@ -1,5 +1,5 @@
 // lane-export-policy: a stored policy of a run (the `policies` table of its lane.db) as ONNX
-// (core/policy_onnx.h) plus a JSON sidecar <out>.json saying how to feed it: cameras, pixel
+// (core/interop/policy_onnx.h) plus a JSON sidecar <out>.json saying how to feed it: cameras, pixel
 // scaling, proprio layout, action meaning, control rate, task and the run's configuration (its
 // config.yaml and overrides.txt next to the db unless --config is given; --set on top).
 #include <filesystem>
@@ -9,9 +9,9 @@
 
 #include "actor/env_config.h"
 #include "core/cli.h"
-#include "core/policy_onnx.h"
-#include "core/policy_store.h"
-#include "core/tdmpc_model.h"
+#include "core/interop/policy_onnx.h"
+#include "core/store/policy_store.h"
+#include "core/policy/tdmpc_model.h"
 #include "embedder/e2c.h"
 
 namespace lane {

@@ -9,14 +9,14 @@
 #include <cstdio>
 #include <filesystem>
 
-#include "core/channels.h"
-#include "core/bus_security.h"
+#include "core/bus/channels.h"
+#include "core/bus/bus_security.h"
 #include "core/cli.h"
-#include "core/control.h"
+#include "core/bus/control.h"
 #include "core/log.h"
-#include "core/tb_events.h"
+#include "core/interop/tb_events.h"
 #include "core/signals.h"
-#include "core/transport.h"
+#include "core/bus/transport.h"
 #include "tools/run_monitor.h"
 
 namespace lane {
@@ -139,11 +139,12 @@ int main(int argc, char** argv) {
     lane::init_logging("lane-monitor", common.log_level);
     if (*ev) return lane::events(events_path);
     lane::install_stop_handlers();
-    auto t = lane::make_lcm_transport(lane::lcm_url(common));
     lane::BusSecurity security;
     security.auth = !no_auth;
     security.key_file = key_file;
-    lane::Node node(*t, "monitor", lane::bus_key(security, "lane-monitor"));
+    auto key = lane::bus_key(security, "lane-monitor");  // a key, or a refusal before any bus
+    auto t = lane::make_lcm_transport(lane::lcm_url(common.lcm_url));
+    lane::Node node(*t, "monitor", std::move(key));
     if (*st) return lane::status(node, wait_s);
     return lane::watch(node, db, budget, final_eval, eval_timeout, best_min);
   });

@@ -12,7 +12,7 @@
 #include <vector>
 
 #include "actor/tasks.h"
-#include "core/interop.h"
+#include "core/interop/names.h"
 
 namespace lane {
 namespace {

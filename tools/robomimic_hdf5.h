@@ -16,7 +16,7 @@
 #include <string>
 
 #include "actor/env_config.h"
-#include "core/record_db.h"
+#include "core/store/record_db.h"
 
 namespace lane {
 

@@ -8,10 +8,10 @@
 #include <filesystem>
 #include <sstream>
 
-#include "core/channels.h"
+#include "core/bus/channels.h"
 #include "core/clock.h"
-#include "core/heartbeat.h"
-#include "core/record_db.h"
+#include "core/bus/heartbeat.h"
+#include "core/store/record_db.h"
 
 namespace lane {
 

@@ -1,9 +1,9 @@
 // The run's observer (used by scripts/lane): listens to heartbeats, episodes, stats and embedder
 // status; records episodes and embedder status into the run database (`episodes`, `metrics`,
-// `heartbeats`), marks the best-evaluated policy (core/policy_store.h) and keeps the run's
+// `heartbeats`), marks the best-evaluated policy (core/store/policy_store.h) and keeps the run's
 // `alive` mark in `run_events` fresh (running time, over stops and resumes); writes TensorBoard
 // scalars (learner stats, embedder status, evaluation and training episodes, env steps/s) into
-// <db's directory>/tb/, each at the run's env step (core/tb_events.h); renders the one-line
+// <db's directory>/tb/, each at the run's env step (core/interop/tb_events.h); renders the one-line
 // progress and the status table; decides when the env-step budget is spent, counted as the
 // replay's stored online steps (replay_meta), so a resumed run counts the whole run.
 // Owns its tables; borrows the Node. Not thread-safe.
@@ -17,10 +17,10 @@
 #include <string>
 #include <vector>
 
-#include "core/node.h"
-#include "core/policy_store.h"
-#include "core/sqlite.h"
-#include "core/tb_events.h"
+#include "core/bus/node.h"
+#include "core/store/policy_store.h"
+#include "core/store/sqlite.h"
+#include "core/interop/tb_events.h"
 #include "lane/embedder_status_t.hpp"
 #include "lane/episode_t.hpp"
 #include "lane/heartbeat_t.hpp"

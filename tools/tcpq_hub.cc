@@ -10,11 +10,11 @@
 
 #include <spdlog/spdlog.h>
 
+#include <cctype>
 #include <cerrno>
 #include <cstring>
 #include <deque>
 #include <memory>
-#include <regex>
 #include <unordered_map>
 #include <vector>
 
@@ -28,6 +28,42 @@ constexpr uint32_t kPublish = 1, kSubscribe = 2, kUnsubscribe = 3;
 constexpr size_t kMaxChannel = 63;        // LCM_MAX_CHANNEL_NAME_LENGTH
 constexpr size_t kMaxRegex = 1024;        // a subscription's pattern
 constexpr size_t kMaxCachedChannels = 4096;  // per client: channel -> matches
+
+// A subscription pattern the hub accepts: literal channel characters and ".*" wildcards (what
+// the services, lcm-spy and lcm-logger subscribe with). Not a general regex: a hostile client's
+// pattern with nested repetition would make a backtracking matcher take exponential time.
+bool valid_pattern(const std::string& p) {
+  for (size_t i = 0; i < p.size(); ++i) {
+    const char c = p[i];
+    if (c == '.' && i + 1 < p.size() && p[i + 1] == '*') {
+      ++i;
+      continue;
+    }
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '/')) return false;
+  }
+  return true;
+}
+
+// Whole-channel match of a valid pattern, ".*" matching any run: greedy with one backtrack point,
+// O(pattern x channel) at worst.
+bool matches(const std::string& p, const std::string& ch) {
+  size_t i = 0, j = 0, star = std::string::npos, mark = 0;
+  while (j < ch.size()) {
+    if (i + 1 < p.size() && p[i] == '.' && p[i + 1] == '*') {
+      star = i += 2;
+      mark = j;
+    } else if (i < p.size() && p[i] == ch[j]) {
+      ++i, ++j;
+    } else if (star != std::string::npos) {
+      i = star;
+      j = ++mark;
+    } else {
+      return false;
+    }
+  }
+  while (i + 1 < p.size() && p[i] == '.' && p[i + 1] == '*') i += 2;
+  return i == p.size();
+}
 
 uint32_t get32(const uint8_t* p) { return uint32_t(p[0]) << 24 | uint32_t(p[1]) << 16 | uint32_t(p[2]) << 8 | p[3]; }
 void put32(std::vector<uint8_t>& b, uint32_t v) {
@@ -46,19 +82,15 @@ struct TcpqHub::Client {
   std::deque<std::shared_ptr<const std::vector<uint8_t>>> out;
   size_t out_offset = 0;        // bytes of out.front() already sent
   size_t out_bytes = 0;         // bytes waiting in out
-  struct Sub {
-    std::string text;
-    std::regex re;
-  };
-  std::vector<Sub> subs;
-  std::unordered_map<std::string, bool> matches;
+  std::vector<std::string> subs;                  // patterns (valid_pattern)
+  std::unordered_map<std::string, bool> wanted;  // channel -> matches a pattern (a cache)
 
   bool wants(const std::string& channel) {
-    auto it = matches.find(channel);
-    if (it != matches.end()) return it->second;
+    auto it = wanted.find(channel);
+    if (it != wanted.end()) return it->second;
     bool m = false;
-    for (const Sub& s : subs) m = m || std::regex_match(channel, s.re);
-    if (matches.size() < kMaxCachedChannels) matches.emplace(channel, m);
+    for (const std::string& s : subs) m = m || matches(s, channel);
+    if (wanted.size() < kMaxCachedChannels) wanted.emplace(channel, m);
     return m;
   }
 };
@@ -155,21 +187,17 @@ bool TcpqHub::parse(Client& c) {
       if (n - at - 8 < len) break;
       const std::string text(reinterpret_cast<const char*>(p + at + 8), len);
       at += 8 + len;
-      c.matches.clear();
+      c.wanted.clear();
       if (type == kUnsubscribe) {
         for (size_t i = 0; i < c.subs.size(); ++i)
-          if (c.subs[i].text == text) {
+          if (c.subs[i] == text) {
             c.subs.erase(c.subs.begin() + long(i));
             break;
           }
         continue;
       }
-      if (c.subs.size() >= o_.max_subscriptions) return false;
-      try {
-        c.subs.push_back({text, std::regex(text, std::regex::ECMAScript | std::regex::optimize)});
-      } catch (const std::regex_error&) {
-        return false;
-      }
+      if (c.subs.size() >= o_.max_subscriptions || !valid_pattern(text)) return false;
+      c.subs.push_back(text);
     } else {
       return false;
     }

@@ -9,7 +9,10 @@
 // Protocol (big-endian u32s): the client sends MAGIC_CLIENT and a version, the hub MAGIC_SERVER
 // and its version. Then the client sends PUBLISH (1) channel_len channel data_len data,
 // SUBSCRIBE (2) / UNSUBSCRIBE (3) regex_len regex; the hub sends PUBLISH frames of every message
-// whose channel fully matches one of the client's regexes (the publisher included, as on udpm).
+// whose channel fully matches one of the client's patterns (the publisher included, as on udpm).
+// LCM's patterns are regexes; this hub takes the subset the system uses, literal channel names
+// and ".*" wildcards (e.g. "LANE_.*", ".*"), and closes a client that sends any other: a general
+// regex matcher is a way to freeze the hub (nested repetition takes exponential time).
 #pragma once
 
 #include <cstddef>
@@ -25,7 +28,7 @@ namespace lane {
 struct TcpqHubOptions {
   std::string bind = "127.0.0.1";
   int port = 7700;                          // 0: a free port chosen by the kernel
-  size_t max_message = size_t(2) << 20;     // payload bytes (core/transport.h kMainMaxMessage)
+  size_t max_message = size_t(2) << 20;     // payload bytes (core/bus/transport.h kMainMaxMessage)
   size_t max_client_queue = size_t(64) << 20;  // bytes waiting for one client to read
   size_t max_subscriptions = 256;           // regexes per client
 };

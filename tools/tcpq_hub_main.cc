@@ -9,7 +9,7 @@
 #include "core/cli.h"
 #include "core/log.h"
 #include "core/signals.h"
-#include "core/transport.h"
+#include "core/bus/transport.h"
 #include "tools/tcpq_hub.h"
 
 int main(int argc, char** argv) {

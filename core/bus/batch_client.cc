@@ -1,8 +1,8 @@
-#include "core/batch_client.h"
+#include "core/bus/batch_client.h"
 
 #include <algorithm>
 
-#include "core/channels.h"
+#include "core/bus/channels.h"
 #include "core/clock.h"
 #include "lane/priority_update_t.hpp"
 

@@ -11,10 +11,10 @@
 #include <string>
 #include <vector>
 
-#include "core/batch_codec.h"
-#include "core/chunking.h"
-#include "core/node.h"
-#include "core/shm_slots.h"
+#include "core/bus/batch_codec.h"
+#include "core/bus/chunking.h"
+#include "core/bus/node.h"
+#include "core/bus/shm_slots.h"
 #include "lane/batch_chunk_t.hpp"
 #include "lane/batch_request_t.hpp"
 
@@ -33,7 +33,7 @@ struct BatchClientOptions {
   double chunk_timeout_s = 0.1;    // partial batch silent this long -> re-request missing chunks
   double request_timeout_s = 0.5;  // no chunk at all this long -> re-send the request
   int max_retries = 30;            // then the request is abandoned (counted) and replaced
-  // Batches (not scans) from a replay on this host through shared memory (core/shm_slots.h):
+  // Batches (not scans) from a replay on this host through shared memory (core/bus/shm_slots.h):
   // after the first batch over the bus, a segment of `prefetch` slots sized for it is made and
   // each request names a slot; a replay on another host answers over the bus, and the segment
   // is dropped (a new one tried after shm_retry_s).

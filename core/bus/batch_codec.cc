@@ -1,4 +1,4 @@
-#include "core/batch_codec.h"
+#include "core/bus/batch_codec.h"
 
 #include <cstring>
 #include <string>

@@ -62,7 +62,7 @@ struct Batch {
 std::vector<uint8_t> encode_batch(const Batch& b);
 // The same into `out`, reusing its capacity (a service encoding batch after batch).
 void encode_batch(const Batch& b, std::vector<uint8_t>& out);
-// The same into encoded_batch_size(b) bytes at `out` (a shared-memory slot, core/shm_slots.h).
+// The same into encoded_batch_size(b) bytes at `out` (a shared-memory slot, core/bus/shm_slots.h).
 size_t encoded_batch_size(const Batch& b);
 void encode_batch(const Batch& b, uint8_t* out);
 // Throws BatchFormatError on anything inconsistent (bad magic, sizes, truncation; for windows:

@@ -1,4 +1,4 @@
-#include "core/bus_security.h"
+#include "core/bus/bus_security.h"
 
 #include <spdlog/spdlog.h>
 

@@ -6,14 +6,14 @@
 #include <string>
 
 #include "core/config.h"
-#include "core/mac.h"
+#include "core/bus/mac.h"
 
 namespace lane {
 
 struct BusSecurity {
   bool auth = true;               // security.auth: sign and verify every message
   std::string key_file;           // security.key_file (empty: $LANE_KEY_FILE)
-  double max_clock_skew_s = 10;   // security.max_clock_skew_s (core/envelope.h ReplayGuard)
+  double max_clock_skew_s = 10;   // security.max_clock_skew_s (core/bus/envelope.h ReplayGuard)
   std::string run_id;             // security.run_id (empty: $LANE_RUN_ID), bound into every MAC
 };
 

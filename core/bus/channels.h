@@ -19,7 +19,7 @@ inline constexpr const char* kHeartbeat = "LANE_HEARTBEAT";
 inline constexpr const char* kControl = "LANE_CONTROL";
 inline constexpr const char* kPriority = "LANE_PRIORITY";  // lane.priority_update_t (PER)
 
-// Channels carried on the bulk bus (core/transport.h): only their subscribers receive them.
+// Channels carried on the bulk bus (core/bus/transport.h): only their subscribers receive them.
 inline bool is_bulk(const std::string& name) { return name == kBatch; }
 
 inline constexpr int kStreamQueue = 4096;  // transitions, bonuses, batch chunks

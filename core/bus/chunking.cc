@@ -1,4 +1,4 @@
-#include "core/chunking.h"
+#include "core/bus/chunking.h"
 
 #include <algorithm>
 

@@ -1,6 +1,6 @@
-#include "core/control.h"
+#include "core/bus/control.h"
 
-#include "core/channels.h"
+#include "core/bus/channels.h"
 
 namespace lane {
 

@@ -1,11 +1,11 @@
 // LANE_CONTROL commands (pause, resume, checkpoint, evaluate, shutdown): publishing them and
-// telling who they are for. Authenticity and freshness are the Node's (core/envelope.h), as for
+// telling who they are for. Authenticity and freshness are the Node's (core/bus/envelope.h), as for
 // every message. Stateless; thread-safe.
 #pragma once
 
 #include <string>
 
-#include "core/node.h"
+#include "core/bus/node.h"
 #include "lane/control_t.hpp"
 
 namespace lane {

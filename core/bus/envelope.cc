@@ -1,4 +1,4 @@
-#include "core/envelope.h"
+#include "core/bus/envelope.h"
 
 #include <algorithm>
 #include <cstring>

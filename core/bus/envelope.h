@@ -19,7 +19,7 @@
 #include <tuple>
 #include <vector>
 
-#include "core/mac.h"
+#include "core/bus/mac.h"
 
 namespace lane {
 

@@ -1,10 +1,10 @@
-#include "core/heartbeat.h"
+#include "core/bus/heartbeat.h"
 
 #include <unistd.h>
 
 #include <cmath>
 
-#include "core/channels.h"
+#include "core/bus/channels.h"
 #include "core/clock.h"
 #include "lane/heartbeat_t.hpp"
 #include "lane/stats_t.hpp"

@@ -1,7 +1,7 @@
 // Periodic LANE_HEARTBEAT and LANE_STATS publisher for a service. tick() is cheap; call it in
 // every loop iteration. With every heartbeat, once the Node refused any received message, it
 // also publishes LANE_STATS `rejected_<channel>` per channel and `rejected_<reason>` per reason
-// (undecodable, unsigned, bad_mac, replayed, stale: core/node.h).
+// (undecodable, unsigned, bad_mac, replayed, stale: core/bus/node.h).
 // Not thread-safe (uses the service's Node).
 #pragma once
 
@@ -9,7 +9,7 @@
 #include <utility>
 #include <vector>
 
-#include "core/node.h"
+#include "core/bus/node.h"
 
 namespace lane {
 

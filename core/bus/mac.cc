@@ -1,4 +1,4 @@
-#include "core/mac.h"
+#include "core/bus/mac.h"
 
 #include <fcntl.h>
 #include <sodium.h>

@@ -13,6 +13,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "core/config.h"
+
 namespace lane {
 
 inline constexpr size_t kNonceBytes = 24;  // XChaCha20 nonce: random per message, never reused
@@ -20,8 +22,8 @@ inline constexpr size_t kMacBytes = 16;    // Poly1305 tag
 using Nonce = std::array<uint8_t, kNonceBytes>;
 using Mac = std::array<uint8_t, kMacBytes>;
 
-struct MacKeyError : std::runtime_error {
-  using std::runtime_error::runtime_error;
+struct MacKeyError : UsageError {
+  using UsageError::UsageError;
 };
 
 // A byte range that a MAC covers; a MAC covers the concatenation of its parts.

@@ -1,4 +1,4 @@
-#include "core/node.h"
+#include "core/bus/node.h"
 
 #include <sodium.h>
 

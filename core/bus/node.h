@@ -17,9 +17,9 @@
 #include <vector>
 
 #include "core/clock.h"
-#include "core/envelope.h"
-#include "core/mac.h"
-#include "core/transport.h"
+#include "core/bus/envelope.h"
+#include "core/bus/mac.h"
+#include "core/bus/transport.h"
 
 namespace lane {
 

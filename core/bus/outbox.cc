@@ -1,4 +1,4 @@
-#include "core/outbox.h"
+#include "core/bus/outbox.h"
 
 namespace lane {
 

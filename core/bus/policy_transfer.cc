@@ -1,6 +1,6 @@
-#include "core/policy_transfer.h"
+#include "core/bus/policy_transfer.h"
 
-#include "core/channels.h"
+#include "core/bus/channels.h"
 #include "core/clock.h"
 
 namespace lane {

@@ -1,7 +1,7 @@
 // LANE_POLICY transfer: the learner's PolicyPublisher splits a versioned policy payload into
 // policy_chunk_t chunks; an actor's PolicyReceiver reassembles them and keeps only versions newer
 // than the last accepted one. Every chunk, its version included, is authenticated and checked
-// for replay by the Node (core/envelope.h), so a forged chunk never reaches the reassembler and a
+// for replay by the Node (core/bus/envelope.h), so a forged chunk never reaches the reassembler and a
 // captured one is refused. Both borrow a Node; not thread-safe.
 #pragma once
 
@@ -10,8 +10,8 @@
 #include <optional>
 #include <vector>
 
-#include "core/chunking.h"
-#include "core/node.h"
+#include "core/bus/chunking.h"
+#include "core/bus/node.h"
 #include "lane/policy_chunk_t.hpp"
 
 namespace lane {

@@ -1,4 +1,4 @@
-#include "core/shm_slots.h"
+#include "core/bus/shm_slots.h"
 
 #include <fcntl.h>
 #include <sodium.h>

@@ -1,8 +1,8 @@
-#include "core/transport.h"
+#include "core/bus/transport.h"
 
 #include <lcm/lcm-cpp.hpp>
 
-#include "core/channels.h"
+#include "core/bus/channels.h"
 
 #include <poll.h>
 

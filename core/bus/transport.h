@@ -49,6 +49,8 @@ class Transport {
 
 // The default URL: loopback-friendly multicast, ttl 0, a 4 MB receive buffer (CONVENTIONS.md).
 std::string default_lcm_url();
+// The URL to use: `flag` (--lcm-url) when given, else $LCM_DEFAULT_URL, else the default.
+inline std::string lcm_url(const std::string& flag) { return flag.empty() ? default_lcm_url() : flag; }
 
 // Memory a peer can make a receiver hold before any MAC is checked, per bus (URL options of the
 // patched LCM, docs/SECURITY.md): the largest message accepted and the bytes of complete

@@ -1,6 +1,6 @@
-#include "core/policy_onnx.h"
+#include "core/interop/policy_onnx.h"
 
-#include "core/interop.h"
+#include "core/interop/names.h"
 
 #include <cmath>
 #include <cstdio>
@@ -9,7 +9,7 @@
 #include <stdexcept>
 
 #include "core/nn/layers.h"
-#include "core/protobuf_writer.h"
+#include "core/interop/protobuf_writer.h"
 
 namespace lane {
 namespace {

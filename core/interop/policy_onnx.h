@@ -18,8 +18,8 @@
 #include <string>
 #include <vector>
 
-#include "core/interop.h"
-#include "core/policy.h"
+#include "core/interop/names.h"
+#include "core/policy/policy.h"
 
 namespace lane {
 

@@ -1,7 +1,7 @@
 // Protobuf wire format, written by hand (no protobuf library): ProtoWriter appends varint,
 // fixed-width and length-delimited fields to a byte string, and the onnx:: builders make the few
 // ONNX messages (onnx.proto3 field numbers) an exported model needs. Used by the TensorBoard
-// event writer (core/tb_events.cc), the ONNX policy export (core/policy_onnx.cc) and tests.
+// event writer (core/interop/tb_events.cc), the ONNX policy export (core/interop/policy_onnx.cc) and tests.
 // Header-only value types; a writer is not thread-safe. Fixed-width values are written in host
 // byte order, which is the wire's little-endian on the x86-64 / arm64 hosts we build for.
 #pragma once

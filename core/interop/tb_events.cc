@@ -1,4 +1,4 @@
-#include "core/tb_events.h"
+#include "core/interop/tb_events.h"
 
 #include <unistd.h>
 
@@ -7,7 +7,7 @@
 #include <cstring>
 #include <filesystem>
 
-#include "core/protobuf_writer.h"
+#include "core/interop/protobuf_writer.h"
 
 namespace lane {
 namespace {

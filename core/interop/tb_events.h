@@ -1,7 +1,7 @@
 // TensorBoard event files: scalars as `Event` protobufs (wall_time, step, Summary.Value{tag,
 // simple_value}) in TFRecord framing (uint64 length, masked CRC-32C of the length, data, masked
 // CRC-32C of the data; little-endian), the format `tensorboard --logdir` and wandb's TensorBoard
-// sync read. Written with core/protobuf_writer.h (three small messages), read
+// sync read. Written with core/interop/protobuf_writer.h (three small messages), read
 // back by read_tb_scalars for tests and tools. A writer is not thread-safe.
 #pragma once
 

@@ -1,4 +1,4 @@
-#include "core/mppi.h"
+#include "core/policy/mppi.h"
 
 #include <algorithm>
 #include <cmath>

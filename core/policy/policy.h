@@ -9,7 +9,7 @@
 #include <random>
 #include <vector>
 
-#include "core/byte_io.h"
+#include "core/policy/byte_io.h"
 #include "core/nn/sequential.h"
 #include "core/nn/serialize.h"
 

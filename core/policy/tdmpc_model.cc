@@ -1,4 +1,4 @@
-#include "core/tdmpc_model.h"
+#include "core/policy/tdmpc_model.h"
 
 #include <Eigen/QR>
 
@@ -36,7 +36,7 @@ Net<T> q_net(const std::string& name, int in, int hidden) {
   return net;
 }
 
-// The learner's conv family (core/policy.cc's encoder) ending in Linear -> latent, no LayerNorm.
+// The learner's conv family (core/policy/policy.cc's encoder) ending in Linear -> latent, no LayerNorm.
 template <class T>
 Net<T> conv_net(const std::string& name, const PolicySpec& s, int latent) {
   Net<T> net(name);

@@ -17,9 +17,9 @@
 #include <string>
 #include <vector>
 
-#include "core/mppi.h"
+#include "core/policy/mppi.h"
 #include "core/nn/sequential.h"
-#include "core/policy.h"
+#include "core/policy/policy.h"
 
 namespace lane {
 

@@ -1,4 +1,4 @@
-#include "core/tdmpc_policy.h"
+#include "core/policy/tdmpc_policy.h"
 
 #include <cmath>
 

@@ -1,5 +1,5 @@
 // What a planning actor runs (MoDem appendix B, "Planning"; its seeding phase): a TD-MPC model
-// loaded from LNTM bytes (core/tdmpc_model.h), which encodes an observation to z = h(s) and either
+// loaded from LNTM bytes (core/policy/tdmpc_model.h), which encodes an observation to z = h(s) and either
 // plans an action with MPPI over the latent model (act) or returns the policy's pi(z) with noise
 // (act_policy: MoDem's phase-2 seeding with the BC policy, no planning). Owns its model, planner
 // (and so the warm start between calls) and scratch; single-threaded; movable; once the first
@@ -11,8 +11,8 @@
 #include <random>
 #include <vector>
 
-#include "core/mppi.h"
-#include "core/tdmpc_model.h"
+#include "core/policy/mppi.h"
+#include "core/policy/tdmpc_model.h"
 
 namespace lane {
 

@@ -1,4 +1,4 @@
-#include "core/policy_store.h"
+#include "core/store/policy_store.h"
 
 namespace lane {
 namespace {

@@ -10,7 +10,7 @@
 #include <optional>
 #include <vector>
 
-#include "core/sqlite.h"
+#include "core/store/sqlite.h"
 
 namespace lane {
 

@@ -1,4 +1,4 @@
-#include "core/record_db.h"
+#include "core/store/record_db.h"
 
 namespace lane {
 

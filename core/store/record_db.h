@@ -10,7 +10,7 @@
 #include <optional>
 #include <string>
 
-#include "core/sqlite.h"
+#include "core/store/sqlite.h"
 #include "lane/transition_t.hpp"
 
 namespace lane {

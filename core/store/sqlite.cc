@@ -1,4 +1,4 @@
-#include "core/sqlite.h"
+#include "core/store/sqlite.h"
 
 #include <sqlite3.h>
 

@@ -11,19 +11,21 @@
 
 #include <unistd.h>
 
+#include <chrono>
 #include <cstdio>
 #include <fstream>
 #include <map>
+#include <thread>
 
 #include "actor/actor_claim.h"
 #include "actor/actor_service.h"
 #include "actor/learned_policy.h"
-#include "core/channels.h"
+#include "core/bus/channels.h"
 #include "core/config.h"
-#include "core/policy_transfer.h"
-#include "core/control.h"
-#include "core/policy_store.h"
-#include "core/tdmpc_model.h"
+#include "core/bus/policy_transfer.h"
+#include "core/bus/control.h"
+#include "core/store/policy_store.h"
+#include "core/policy/tdmpc_model.h"
 #include "embedder/checkpoint.h"
 #include "embedder/e2c.h"
 #include "core/signals.h"
@@ -571,6 +573,34 @@ TEST(ActorClaim, ALiveActorWithTheIdRefusesTheNewOne) {
     return false;
   };
   EXPECT_EQ(claim_actor_id(node, 1, 0.1, 5, own), 4);
+}
+
+TEST(ActorClaim, ADeadTwinsCapturedHeartbeatsDoNotStopItsReplacement) {
+  Peer peer;
+  MemoryTransport t(peer.bus), t_dead(peer.bus), t_spy(peer.bus);
+  std::vector<uint8_t> captured;
+  t_spy.subscribe(channel::kHeartbeat, [&](const std::string&, const uint8_t* d, size_t n) { captured.assign(d, d + n); },
+                  10);
+  {
+    Node dead(t_dead, "actor-1", peer.key);  // its last heartbeat, recorded by a hostile peer
+    heartbeat_t h;
+    h.uptime_s = 100;
+    dead.publish(channel::kHeartbeat, h);
+    t_spy.handle(0);
+  }
+  ASSERT_FALSE(captured.empty());
+  std::this_thread::sleep_for(std::chrono::milliseconds(int(kClaimSkewS * 1000) + 200));
+  Node node(t, "actor-1", peer.key);  // the replacement, within security.max_clock_skew_s of it
+  int calls = 0;
+  auto replayed = [&] {
+    if (calls++ == 1) {
+      t_spy.publish(channel::kHeartbeat, captured.data(), captured.size());
+      ack_t a = ack_of(1, 3, 10);
+      peer.node.publish(channel::kAck, a);
+    }
+    return false;
+  };
+  EXPECT_EQ(claim_actor_id(node, 1, 0.1, 5, replayed), 4);
 }
 
 TEST(ActorService, StopsWhenAnOlderTwinOrANewerEpochHasTheId) {

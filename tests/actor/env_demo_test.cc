@@ -10,7 +10,7 @@
 #include "actor/demo_recorder.h"
 #include "actor/env.h"
 #include "controller/demonstrator.h"
-#include "core/record_db.h"
+#include "core/store/record_db.h"
 
 namespace lane {
 namespace {

@@ -1,5 +1,5 @@
 // lane-bench-bus-auth: what sealing (sender) and opening (receiver) a message costs with the
-// bus key (core/envelope.h), against the same without a key, for the sizes that travel: a
+// bus key (core/bus/envelope.h), against the same without a key, for the sizes that travel: a
 // heartbeat, a 24 KB transition of two 64x64 cameras, a 60 kB chunk, a 6.3 MB batch of one
 // learner update (its chunks together). JSON lines (CONVENTIONS.md).
 #include <chrono>
@@ -7,8 +7,8 @@
 #include <vector>
 
 #include "core/cli.h"
-#include "core/envelope.h"
-#include "core/mac.h"
+#include "core/bus/envelope.h"
+#include "core/bus/mac.h"
 
 namespace {
 

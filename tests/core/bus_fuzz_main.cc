@@ -1,7 +1,7 @@
 // lane-bus-fuzz: a hostile peer for tests (issue 24). Reads real messages from lcm-logger files
 // and publishes altered copies of them, on their own channels (bulk channels on the bulk bus),
 // at --rate messages per second for --seconds. A copy's LCM body (the bytes before the envelope
-// trailer, core/envelope.h) keeps the type fingerprint (the first 8 bytes), so it reaches the
+// trailer, core/bus/envelope.h) keeps the type fingerprint (the first 8 bytes), so it reaches the
 // type's decoder, and is broken after it: truncated at a random length, or overwritten from a
 // random offset on with a hostile length / NaN word followed by random bytes, or with random
 // bytes alone. Two more kinds: `forged`, a decodable copy with the field that matters changed
@@ -22,14 +22,14 @@
 #include <random>
 #include <thread>
 
-#include "core/bus_security.h"
+#include "core/bus/bus_security.h"
 #include "core/cli.h"
 #include "core/clock.h"
-#include "core/envelope.h"
+#include "core/bus/envelope.h"
 #include "core/log.h"
-#include "core/node.h"
+#include "core/bus/node.h"
 #include "core/signals.h"
-#include "core/transport.h"
+#include "core/bus/transport.h"
 #include "lane/ack_t.hpp"
 #include "lane/batch_chunk_t.hpp"
 #include "lane/batch_request_t.hpp"
@@ -210,7 +210,7 @@ int main(int argc, char** argv) {
   return lane::run_cli(app, argc, argv, [&] {
     lane::init_logging("lane-bus-fuzz", common.log_level);
     lane::install_stop_handlers();
-    auto t = lane::make_lcm_transport(lane::lcm_url(common));
+    auto t = lane::make_lcm_transport(lane::lcm_url(common.lcm_url));
     std::optional<lane::MacKey> key;
     if (!key_file.empty()) {  // the run's key: the key file's, bound to $LANE_RUN_ID when set
       lane::BusSecurity security;

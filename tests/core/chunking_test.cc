@@ -4,7 +4,7 @@
 #include <numeric>
 #include <random>
 
-#include "core/chunking.h"
+#include "core/bus/chunking.h"
 
 namespace lane {
 namespace {

@@ -19,11 +19,11 @@
 #include <thread>
 #include <vector>
 
-#include "core/channels.h"
+#include "core/bus/channels.h"
 #include "core/cli.h"
 #include "core/log.h"
 #include "core/signals.h"
-#include "core/transport.h"
+#include "core/bus/transport.h"
 
 namespace lane {
 namespace {
@@ -238,7 +238,7 @@ int main(int argc, char** argv) {
   return lane::run_cli(app, argc, argv, [&] {
     lane::init_logging("lane-frame-fuzz", common.log_level);
     lane::install_stop_handlers();
-    const std::string url = lane::lcm_url(common);
+    const std::string url = lane::lcm_url(common.lcm_url);
     std::vector<lane::Target> targets = {lane::parse_udpm(url)};
     const std::string bulk = lane::bulk_lcm_url(url);
     if (!bulk.empty()) targets.push_back(lane::parse_udpm(bulk));

@@ -6,12 +6,12 @@
 
 #include <random>
 
-#include "core/channels.h"
-#include "core/chunking.h"
+#include "core/bus/channels.h"
+#include "core/bus/chunking.h"
 #include "core/cli.h"
-#include "core/heartbeat.h"
+#include "core/bus/heartbeat.h"
 #include "core/log.h"
-#include "core/node.h"
+#include "core/bus/node.h"
 #include "core/signals.h"
 #include "lane/batch_chunk_t.hpp"
 #include "lane/batch_request_t.hpp"
@@ -137,7 +137,7 @@ int main(int argc, char** argv) {
   return lane::run_cli(app, argc, argv, [&] {
     lane::init_logging("lane-lcm-probe", common.log_level);
     lane::install_stop_handlers();
-    auto t = lane::make_lcm_transport(lane::lcm_url(common));
+    auto t = lane::make_lcm_transport(lane::lcm_url(common.lcm_url));
     lane::Node node(*t, mode == "serve" ? "probe-server" : "probe-client");
     return mode == "serve" ? lane::serve(node, bytes, chunk, max_s) : lane::fetch(node, requests, bytes, timeout_s);
   });

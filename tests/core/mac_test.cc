@@ -8,8 +8,8 @@
 #include <cstdlib>
 #include <fstream>
 
-#include "core/bus_security.h"
-#include "core/mac.h"
+#include "core/bus/bus_security.h"
+#include "core/bus/mac.h"
 
 namespace lane {
 namespace {

@@ -14,8 +14,8 @@
 #include <cstdlib>
 #include <thread>
 
-#include "core/channels.h"
-#include "core/node.h"
+#include "core/bus/channels.h"
+#include "core/bus/node.h"
 #include "lane/control_t.hpp"
 #include "lane/heartbeat_t.hpp"
 #include "lane/stats_t.hpp"

@@ -2,7 +2,7 @@
 
 #include <filesystem>
 
-#include "core/record_db.h"
+#include "core/store/record_db.h"
 #include "tests/core/lcm_samples.h"
 
 namespace lane {

@@ -1,4 +1,4 @@
-// ShmSlots (core/shm_slots.h): the client's segment, mapped again by name as the replay maps it;
+// ShmSlots (core/bus/shm_slots.h): the client's segment, mapped again by name as the replay maps it;
 // what the replay refuses to map; the seqlock that keeps a torn or foreign payload out.
 #include <fcntl.h>
 #include <gtest/gtest.h>
@@ -9,7 +9,7 @@
 #include <cstring>
 #include <vector>
 
-#include "core/shm_slots.h"
+#include "core/bus/shm_slots.h"
 
 namespace lane {
 namespace {

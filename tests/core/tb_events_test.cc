@@ -11,7 +11,7 @@
 #include <filesystem>
 #include <fstream>
 
-#include "core/tb_events.h"
+#include "core/interop/tb_events.h"
 
 namespace lane {
 namespace {

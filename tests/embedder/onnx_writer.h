@@ -1,4 +1,4 @@
-// Writes small ONNX models by hand (core/protobuf_writer.h, no onnx package needed) for the onnx
+// Writes small ONNX models by hand (core/interop/protobuf_writer.h, no onnx package needed) for the onnx
 // feature tests and benchmark: y = Flatten(x) * W + b, and a conv stack (Conv + Relu per layer,
 // GlobalAveragePool, Flatten), x of shape (1, 3, S, S). Test helper only.
 #pragma once
@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "core/protobuf_writer.h"
+#include "core/interop/protobuf_writer.h"
 
 namespace lane::embedder::testing {
 

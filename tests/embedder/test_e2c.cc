@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "core/mppi.h"
+#include "core/policy/mppi.h"
 #include "embedder/e2c.h"
 
 namespace lane::embedder {

@@ -11,9 +11,9 @@
 #include <unistd.h>
 
 #include "core/nn/augment.h"
-#include "core/policy.h"
-#include "core/policy_store.h"
-#include "core/sqlite.h"
+#include "core/policy/policy.h"
+#include "core/store/policy_store.h"
+#include "core/store/sqlite.h"
 #include "embedder/features.h"
 #include "tests/embedder/onnx_writer.h"
 

@@ -9,14 +9,14 @@
 #include <set>
 #include <vector>
 
-#include "core/channels.h"
+#include "core/bus/channels.h"
 #include "core/clock.h"
-#include "core/policy_transfer.h"
-#include "core/node.h"
+#include "core/bus/policy_transfer.h"
+#include "core/bus/node.h"
 #include "core/nn/serialize.h"
-#include "core/sqlite.h"
-#include "core/transport.h"
-#include "core/record_db.h"
+#include "core/store/sqlite.h"
+#include "core/bus/transport.h"
+#include "core/store/record_db.h"
 #include "embedder/checkpoint.h"
 #include "embedder/e2c.h"
 #include "embedder/fit.h"

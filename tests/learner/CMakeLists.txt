@@ -5,7 +5,7 @@ lane_add_executable(lane-bench-learner SOURCES bench_learner.cc DEPS lane_learne
 # The ONNX export checked against our own forward pass with OpenCV DNN on random and on rendered
 # observations (OpenCV is the verifier only: the export itself needs none), and lane-export-policy end to end on a real run database.
 find_package(OpenCV 4 REQUIRED COMPONENTS core dnn)
-lane_add_test(lane_policy_onnx_test SOURCES policy_onnx_test.cc DEPS lane_policy lane_env lane_core ${OpenCV_LIBS} TIMEOUT 120)
+lane_add_test(lane_policy_onnx_test SOURCES policy_onnx_test.cc DEPS lane_policy lane_env lane_bus lane_store lane_interop ${OpenCV_LIBS} TIMEOUT 120)
 target_include_directories(lane_policy_onnx_test PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_compile_definitions(lane_policy_onnx_test PRIVATE LANE_EXPORT_POLICY_BIN="$<TARGET_FILE:lane-export-policy>")
 add_dependencies(lane_policy_onnx_test lane-export-policy)
@@ -13,5 +13,5 @@ add_dependencies(lane_policy_onnx_test lane-export-policy)
 lane_add_test(lane_tdmpc_test SOURCES mppi_test.cc tdmpc_test.cc tdmpc_point_reach_test.cc tdmpc_transfer_test.cc DEPS lane_learner_tdmpc TIMEOUT 240)
 # Planning cost per action at the actors (TdmpcPolicy::act) at MoDem's and smaller sizes, against
 # the SAC actor's Policy::act in the same run.
-lane_add_executable(lane-bench-planning SOURCES bench_planning.cc DEPS lane_tdmpc lane_core)
-lane_add_executable(lane-bench-tdmpc SOURCES bench_tdmpc_update.cc DEPS lane_learner_tdmpc lane_core)
+lane_add_executable(lane-bench-planning SOURCES bench_planning.cc DEPS lane_policy lane_bus lane_store lane_interop)
+lane_add_executable(lane-bench-tdmpc SOURCES bench_tdmpc_update.cc DEPS lane_learner_tdmpc lane_bus lane_store lane_interop)

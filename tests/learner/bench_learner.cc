@@ -12,13 +12,13 @@
 #include <cstring>
 #include <string>
 
-#include "core/batch_client.h"
+#include "core/bus/batch_client.h"
 #include "core/cli.h"
 #include "core/clock.h"
 #include "core/nn/conv_kernels.h"
 #include "core/nn/optim.h"
-#include "core/node.h"
-#include "core/transport.h"
+#include "core/bus/node.h"
+#include "core/bus/transport.h"
 #include "learner/sac_agent.h"
 
 namespace {

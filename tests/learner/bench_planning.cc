@@ -12,8 +12,8 @@
 
 #include "core/cli.h"
 #include "core/nn/optim.h"
-#include "core/policy.h"
-#include "core/tdmpc_policy.h"
+#include "core/policy/policy.h"
+#include "core/policy/tdmpc_policy.h"
 
 namespace {
 

@@ -1,4 +1,4 @@
-// The MPPI planner (core/mppi.h) on toy models whose optimum, values and elite weights can be
+// The MPPI planner (core/policy/mppi.h) on toy models whose optimum, values and elite weights can be
 // worked out by hand: a 2-D point that moves 0.1 a per step toward a goal, a step counter, and a
 // one-step model whose only interior actions are the policy's.
 #include <gtest/gtest.h>
@@ -8,7 +8,7 @@
 #include <stdexcept>
 #include <vector>
 
-#include "core/mppi.h"
+#include "core/policy/mppi.h"
 
 namespace lane {
 namespace {

@@ -10,7 +10,7 @@
 
 #include "core/demo_count.h"
 #include "core/nn/optim.h"
-#include "core/policy.h"
+#include "core/policy/policy.h"
 #include "learner/sac_agent.h"
 #include "point_env.h"
 #include "test_util.h"

@@ -1,4 +1,4 @@
-// The ONNX export of the actor policy (core/policy_onnx.h), verified with OpenCV 4.6's DNN
+// The ONNX export of the actor policy (core/interop/policy_onnx.h), verified with OpenCV 4.6's DNN
 // importer: random policies (non-trivial LayerNorm gamma/beta, several strides, two cameras and
 // proprio, and from state only) give the same deterministic action as Policy::act to 1e-4 on
 // random observations, and lane-export-policy writes a model and sidecar from a real run
@@ -20,10 +20,10 @@
 
 #include "actor/env.h"
 #include "actor/policies.h"
-#include "core/policy.h"
-#include "core/policy_onnx.h"
-#include "core/policy_store.h"
-#include "core/sqlite.h"
+#include "core/policy/policy.h"
+#include "core/interop/policy_onnx.h"
+#include "core/store/policy_store.h"
+#include "core/store/sqlite.h"
 
 namespace lane {
 namespace {

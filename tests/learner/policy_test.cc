@@ -3,12 +3,12 @@
 #include <cstdio>
 #include <random>
 
-#include "core/channels.h"
-#include "core/node.h"
-#include "core/policy.h"
-#include "core/policy_store.h"
-#include "core/policy_transfer.h"
-#include "core/transport.h"
+#include "core/bus/channels.h"
+#include "core/bus/node.h"
+#include "core/policy/policy.h"
+#include "core/store/policy_store.h"
+#include "core/bus/policy_transfer.h"
+#include "core/bus/transport.h"
 #include "learner/sac_agent.h"
 #include "test_util.h"
 

@@ -7,13 +7,13 @@
 #include <set>
 #include <thread>
 
-#include "core/channels.h"
-#include "core/heartbeat.h"
-#include "core/policy.h"
-#include "core/policy_store.h"
-#include "core/policy_transfer.h"
-#include "core/tdmpc_policy.h"
-#include "core/transport.h"
+#include "core/bus/channels.h"
+#include "core/bus/heartbeat.h"
+#include "core/policy/policy.h"
+#include "core/store/policy_store.h"
+#include "core/bus/policy_transfer.h"
+#include "core/policy/tdmpc_policy.h"
+#include "core/bus/transport.h"
 #include "learner/service.h"
 #include "lane/priority_update_t.hpp"
 #include "test_util.h"

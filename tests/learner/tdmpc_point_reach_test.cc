@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "core/demo_count.h"
-#include "core/mppi.h"
+#include "core/policy/mppi.h"
 #include "core/nn/optim.h"
 #include "learner/tdmpc_agent.h"
 #include "point_env.h"

@@ -1,5 +1,5 @@
-// The TD-MPC model's bytes (core/tdmpc_model.h: encode_tdmpc_model / decode_tdmpc_model) and the
-// actor's TdmpcPolicy (core/tdmpc_policy.h): a round trip keeps every parameter bit for bit and
+// The TD-MPC model's bytes (core/policy/tdmpc_model.h: encode_tdmpc_model / decode_tdmpc_model) and the
+// actor's TdmpcPolicy (core/policy/tdmpc_policy.h): a round trip keeps every parameter bit for bit and
 // plans the same actions as the original model; truncated, corrupted and randomly flipped bytes
 // throw nn::FormatError and nothing else.
 #include <gtest/gtest.h>
@@ -13,7 +13,7 @@
 
 #include "core/nn/augment.h"
 #include "core/nn/serialize.h"
-#include "core/tdmpc_policy.h"
+#include "core/policy/tdmpc_policy.h"
 
 namespace lane {
 namespace {
@@ -99,7 +99,7 @@ MppiOptions small_planner() {
 void put_i32(std::vector<uint8_t>& b, size_t at, int32_t v) { std::memcpy(b.data() + at, &v, 4); }
 void put_f32(std::vector<uint8_t>& b, size_t at, float v) { std::memcpy(b.data() + at, &v, 4); }
 
-// Byte offsets of the LNTM header (core/tdmpc_model.h).
+// Byte offsets of the LNTM header (core/policy/tdmpc_model.h).
 constexpr size_t kNCameras = 8, kHeight = 12, kWidth = 16, kProprio = 20, kAction = 24, kFilters = 28,
                  kNStrides = 44, kStrides = 48;
 size_t floats_at(const TdmpcSpec& s) { return kStrides + 4 * s.obs.strides.size(); }

@@ -3,7 +3,7 @@
 
 #include <random>
 
-#include "core/batch_codec.h"
+#include "core/bus/batch_codec.h"
 #include "learner/sac_config.h"
 
 namespace lane::learner::testing {

@@ -1,4 +1,4 @@
-// Batches through the client's shared-memory slots (core/shm_slots.h): the same bytes as over the
+// Batches through the client's shared-memory slots (core/bus/shm_slots.h): the same bytes as over the
 // bus, the fall-back to the bus when the replay cannot map the segment (another host, a refused
 // object, a restarted replay), hostile requests naming segments, and notices whose slot does not
 // hold the batch.
@@ -8,11 +8,11 @@
 #include <cstdlib>
 #include <cstring>
 
-#include "core/batch_client.h"
-#include "core/batch_codec.h"
-#include "core/channels.h"
+#include "core/bus/batch_client.h"
+#include "core/bus/batch_codec.h"
+#include "core/bus/channels.h"
 #include "core/clock.h"
-#include "core/transport.h"
+#include "core/bus/transport.h"
 #include "lane/batch_chunk_t.hpp"
 #include "replay/service.h"
 #include "tests/replay/test_util.h"

@@ -9,7 +9,7 @@
 #include <map>
 #include <set>
 
-#include "core/batch_codec.h"
+#include "core/bus/batch_codec.h"
 #include "replay/replay_store.h"
 #include "tests/replay/test_util.h"
 

@@ -4,11 +4,11 @@
 
 #include <climits>
 
-#include "core/batch_client.h"
-#include "core/batch_codec.h"
-#include "core/channels.h"
-#include "core/outbox.h"
-#include "core/transport.h"
+#include "core/bus/batch_client.h"
+#include "core/bus/batch_codec.h"
+#include "core/bus/channels.h"
+#include "core/bus/outbox.h"
+#include "core/bus/transport.h"
 #include "lane/ack_t.hpp"
 #include "lane/batch_chunk_t.hpp"
 #include "replay/service.h"

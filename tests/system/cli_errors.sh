@@ -51,5 +51,15 @@ check lane-data 1 import "$tmp/bad.yaml" --out "$tmp/x.db"  # not HDF5: refused,
 [ -e "$tmp/x.db" ] && { echo "FAIL lane-data created $tmp/x.db"; fail=1; }
 check lane-export-policy 2 --db "$tmp/none.db" --out "$tmp/p.onnx"
 if [ -e "$tmp/none.db" ]; then echo "FAIL lane-embedder created $tmp/none.db"; fail=1; fi
+# Fail closed (issue 48): with security.auth on and no key, every process of a run refuses to
+# start with one line, before it opens the bus or a database.
+unset LANE_KEY_FILE LANE_RUN_ID
+check lane-replay 2 --db "$tmp/k.db"
+check lane-learner 2 --db "$tmp/k.db"
+check lane-embedder 2 --db "$tmp/k.db"
+check lane-actor 2 --id 0
+check lane-monitor 2 watch --db "$tmp/k.db"
+grep -q "refusing to run unauthenticated" "$tmp/err" || { echo "FAIL lane-monitor: $(cat "$tmp/err")"; fail=1; }
+[ -e "$tmp/k.db" ] && { echo "FAIL a service created $tmp/k.db without a key"; fail=1; }
 echo "checked $n binaries"
 exit $fail

@@ -6,10 +6,10 @@
 #include <memory>
 #include <string>
 
-#include "core/channels.h"
-#include "core/node.h"
-#include "core/sqlite.h"
-#include "core/transport.h"
+#include "core/bus/channels.h"
+#include "core/bus/node.h"
+#include "core/store/sqlite.h"
+#include "core/bus/transport.h"
 #include "tools/run_monitor.h"
 
 namespace lane {

@@ -125,6 +125,8 @@ TEST_F(HubTest, BadFramesCloseTheirSenderOnly) {
   lcm::LCM pub(url), sub(url);
   Count got;
   sub.subscribe("LANE_.*", &Count::on, &got);
+  Count other;
+  sub.subscribe("OTHER", &Count::on, &other);
   std::this_thread::sleep_for(std::chrono::milliseconds(100));
   auto frame = [](uint32_t type, uint32_t len, uint32_t data_len) {
     std::vector<uint8_t> b;
@@ -151,7 +153,7 @@ TEST_F(HubTest, BadFramesCloseTheirSenderOnly) {
   }
   {
     RawClient c(hub->port());
-    c.subscribe("([");  // not a regex
+    c.subscribe("(a*)*b");  // nested repetition: refused, never matched
     EXPECT_TRUE(c.closed_within(2.0));
   }
   {
@@ -161,7 +163,12 @@ TEST_F(HubTest, BadFramesCloseTheirSenderOnly) {
   EXPECT_EQ(hub->stats().dropped_bad_frame, 5u);
   uint8_t one = 1;
   ASSERT_EQ(pub.publish("LANE_Y", &one, 1), 0);
-  EXPECT_TRUE(handle_until(sub, [&] { return got.n == 1; }));
+  ASSERT_EQ(pub.publish("NOT_LANE_Y", &one, 1), 0);  // matches neither pattern as a whole
+  ASSERT_EQ(pub.publish("OTHER", &one, 1), 0);
+  EXPECT_TRUE(handle_until(sub, [&] { return got.n == 1 && other.n == 1; }));
+  for (int i = 0; i < 20; ++i) sub.handleTimeout(5);
+  EXPECT_EQ(got.n, 1);
+  EXPECT_EQ(other.n, 1);
 }
 
 TEST(TcpqHub, ATakenPortIsAOneLineError) {

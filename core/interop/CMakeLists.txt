@@ -1,0 +1,4 @@
+# lane_interop: formats for other tools: TensorBoard event files (tb_events.h), the ONNX export
+# of a policy (policy_onnx.h, hand-written protobuf: no ONNX or OpenCV dependency here), and the
+# names they share with robomimic and lane_py (names.h). -> core/policy, core/nn, core/ (base).
+lane_add_library(lane_interop SOURCES tb_events.cc policy_onnx.cc DEPS lane_policy lane_nn lane_core)
