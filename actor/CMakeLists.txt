@@ -9,7 +9,7 @@ find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio)
 lane_add_library(lane_env
   SOURCES env_config.cc sim_world.cc tasks.cc bullet_env.cc egl_renderer.cc policies.cc
           demo_recorder.cc step_response.cc
-  DEPS lane_controller lane_bus lane_store lane_interop PkgConfig::BULLET PkgConfig::EGL PkgConfig::OPENGL)
+  DEPS lane_controller lane_store PkgConfig::BULLET PkgConfig::EGL PkgConfig::OPENGL)
 
 lane_add_executable(lane-env SOURCES lane_env_main.cc DEPS lane_actor)
 

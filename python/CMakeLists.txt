@@ -18,7 +18,7 @@ endif()
 # A shared module cannot hold non-PIC code (Debian's default -fPIE is not enough: "relocation
 # R_X86_64_PC32 ... recompile with -fPIC"). Without the global switch, compile just the lane
 # libraries the module links position-independent.
-set(LANE_PY_LIBS lane_env lane_controller lane_bus lane_store lane_interop)
+set(LANE_PY_LIBS lane_env lane_controller lane_store lane_core)
 if(NOT CMAKE_POSITION_INDEPENDENT_CODE)
   message(STATUS "lane_py: compiling ${LANE_PY_LIBS} with -fPIC")
   set_target_properties(${LANE_PY_LIBS} PROPERTIES POSITION_INDEPENDENT_CODE ON)
