@@ -42,6 +42,11 @@ done
 kill -TERM $bulk_logger; wait $bulk_logger 2>/dev/null || true
 cp "$run/lcm.log" "$run/real-main.log"
 [ -f "$run/lane.key" ] || fail "lane train made no bus key"
+# Run files holding bus content or the key are the user's alone (umask 077 in lane train).
+for f in "$run/lane.key" "$run/lcm.log" "$run/lane.db" "$run/logs/replay.log"; do
+  [ "$(stat -c %a "$f")" = 600 ] || fail "$f has mode $(stat -c %a "$f"), want 600"
+done
+[ "$(stat -c %a "$run")" = 700 ] || fail "$run has mode $(stat -c %a "$run"), want 700"
 demo_records=$(q "SELECT COUNT(*) FROM records WHERE is_demo=1")
 "$bin/lane-frame-fuzz" --rate 2000 --seconds 40 --seed $$ >"$run/frame-fuzz.jsonl" 2>"$run/logs/frame-fuzz.log" &
 frame_fuzz=$!
