@@ -1,7 +1,8 @@
 // Periodic LANE_HEARTBEAT and LANE_STATS publisher for a service. tick() is cheap; call it in
-// every loop iteration. With every heartbeat, once the Node refused any received message, it
-// also publishes LANE_STATS `rejected_<channel>` per channel and `rejected_<reason>` per reason
-// (undecodable, unsigned, bad_mac, replayed, stale: core/bus/node.h).
+// every loop iteration. With every heartbeat, once the Node or the transport refused anything, it
+// also publishes LANE_STATS `rejected_<channel>` per channel, `rejected_<reason>` per reason
+// (undecodable, unsigned, bad_mac, replayed, stale: core/bus/node.h) and what was refused below
+// the envelope: `rejected_framing`, `rejected_oversize`, `dropped_queue_bytes` (transport.h).
 // Not thread-safe (uses the service's Node).
 #pragma once
 

@@ -100,7 +100,7 @@ class Fuzzer {
       s += (first ? "\"" : ",\"") + k + "\":" + std::to_string(v);
       first = false;
     }
-    std::printf("%s}}\n", (s).c_str());
+    std::printf("%s}}\n", s.c_str());
   }
 
  private:
