@@ -5,8 +5,9 @@
 namespace lane {
 
 const std::vector<std::string>& task_names() {
-  static const std::vector<std::string> names = {"reach",  "lift",      "stack",    "door",
-                                                 "drawer", "pickplace", "door_push"};
+  // Appended, never inserted: a task's index is part of its demo episode ids (demo_recorder.cc).
+  static const std::vector<std::string> names = {"reach",     "lift",      "stack",  "door", "drawer",
+                                                 "pickplace", "door_push", "lift20"};
   return names;
 }
 

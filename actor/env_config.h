@@ -10,7 +10,7 @@
 namespace lane {
 
 struct EnvConfig {
-  std::string task = "lift";     // reach | lift | stack | door | drawer | pickplace
+  std::string task = "lift";     // reach | lift | lift20 | stack | door | drawer | pickplace | door_push
   int image_size = 64;           // square camera images, pixels
   bool render = true;            // false: observations carry no images (tests, demos of state)
   // What the observation's proprio vector holds: "pose" (tool xyz, quaternion wxyz, gripper

@@ -55,9 +55,12 @@ class Reach : public Task {
   Eigen::Vector3d target_{0.55, 0.12, 0.13};
 };
 
+// lift20: the lift of every RESULTS block before issue 50 (20 Hz, cube 0.50 m ahead, 4 cm of lift).
+// `lift` is the same task until it becomes the authors' lift (issue 50); lift20 keeps this one.
 class Lift : public Task {
  public:
-  const char* name() const override { return "lift"; }
+  explicit Lift(const char* name) : name_(name) {}
+  const char* name() const override { return name_; }
   int max_steps() const override { return 40; }
   Eigen::Vector3d home() const override { return {0.5, 0.0, 0.15}; }
   void build(SimWorld& w, std::mt19937_64& rng) override {
@@ -72,6 +75,7 @@ class Lift : public Task {
     return s.bodies.at(0).pos.z() > z0_ + 0.04;
   }
  private:
+  const char* name_;
   int cube_ = -1;
   double z0_ = 0.02;
 };
@@ -334,7 +338,7 @@ void add_table(SimWorld& w) {
 
 std::unique_ptr<Task> make_task(const std::string& name) {
   if (name == "reach") return std::make_unique<Reach>();
-  if (name == "lift") return std::make_unique<Lift>();
+  if (name == "lift" || name == "lift20") return std::make_unique<Lift>(name == "lift" ? "lift" : "lift20");
   if (name == "stack") return std::make_unique<Stack>();
   if (name == "pickplace") return std::make_unique<PickPlace>();
   if (name == "door") return std::make_unique<Door>();

@@ -262,7 +262,7 @@ class DrawerDemo : public Demonstrator {
 std::unique_ptr<Demonstrator> make_demonstrator(const std::string& task,
                                                 const ActionLimits& lim) {
   if (task == "reach") return std::make_unique<ReachDemo>(lim);
-  if (task == "lift") return std::make_unique<PickDemo>(lim, PickDemo::Place::kNone);
+  if (task == "lift" || task == "lift20") return std::make_unique<PickDemo>(lim, PickDemo::Place::kNone);
   if (task == "stack") return std::make_unique<PickDemo>(lim, PickDemo::Place::kOnBody1);
   if (task == "pickplace") return std::make_unique<PickDemo>(lim, PickDemo::Place::kBin);
   if (task == "door") return std::make_unique<DoorDemo>(lim);

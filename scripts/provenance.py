@@ -2,13 +2,19 @@
 """One JSON line describing where and how a run (segment) was made, for runs/<name>/provenance.jsonl:
 the event (start / resume), the time, the exact command, the git commit and whether the tree was
 dirty, the build type and compiler (the build's CMakeCache.txt) and compile flags (compile_commands.json), the host's CPU model,
-core count and kernel.   Usage: provenance.py --event start --build build -- <command...>"""
+core count and kernel, and with --run the run's config fingerprint (scripts/rundir.py: the same
+fingerprint, the same resolved configuration).
+Usage: provenance.py --event start --build build [--run runs/<name>] -- <command...>"""
 import argparse
 import json
 import os
 import platform
 import subprocess
+import sys
 import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import rundir  # noqa: E402
 
 
 def git(*args):
@@ -61,14 +67,22 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--event", required=True)
     ap.add_argument("--build", required=True)
+    ap.add_argument("--run", help="the run directory: its config fingerprint is recorded")
     ap.add_argument("command", nargs="*")
     a = ap.parse_args()
+    fp = None
+    if a.run:
+        try:
+            fp = rundir.fingerprint(os.path.join(a.build, "bin"), rundir.config_args(a.run))
+        except (rundir.Refusal, OSError) as e:
+            print(f"provenance.py: no config fingerprint: {e}", file=sys.stderr)
     status = git("status", "--porcelain", "--untracked-files=no")
     p = {"event": a.event, "utime": int(time.time() * 1e6), "command": a.command,
          "cwd": os.getcwd(), "git_commit": git("rev-parse", "HEAD"),
          "git_dirty": None if status is None else bool(status),
          **cmake_cache(a.build), "cpu_model": cpu_model(), "cores": os.cpu_count(),
-         "host": platform.node(), "kernel": platform.release()}
+         "host": platform.node(), "kernel": platform.release(),
+         "config_fingerprint": fp}
     print(json.dumps(p, sort_keys=True))
 
 

@@ -17,6 +17,10 @@ results/NAME_curves_new.png.
 Usage: results.py --task T --demos N --steps S --out docs [--variants A,B] [--name NAME]
                   [--command TEXT] [--record-only] [runs/bench-T-<variant>-s<seed> ...]
        results.py --task T --demos N --steps S --out docs --recorded RUN
+       results.py --current | --check [--out docs] [--bin build/bin]
+--current: write the first screen of docs/RESULTS.md, the rows measured with today's configs
+  (scripts/current_results.py); --check: exit 1 when that table is stale or the summary cites a
+  configuration that is not current.
 --record-only: only add the given runs to the record (no block, no PNG): `lane bench-learning`
   records each run as it finishes, so a new checkout (runs/ is not in git) does not rerun it.
 --recorded RUN: exit 0 when the record holds RUN (e.g. bench-lift-modem-s0) at these demos and
@@ -35,6 +39,7 @@ import sys
 
 sys.path.insert(0, os.path.dirname(__file__))
 from run_summary import summary  # noqa: E402
+import current_results  # noqa: E402
 
 import matplotlib  # noqa: E402
 matplotlib.use("Agg")
@@ -50,6 +55,27 @@ def eval_curve(db_path, window=10):
         xs.append(s)
         ys.append(sum(acc) / len(acc))
     return xs, ys
+
+
+def provenance(run):
+    """Which configuration and build a run is (its provenance.jsonl, one line per segment): the config
+    fingerprint (None when a segment has none, "mixed" when segments differ: never current), the
+    commits in order (+dirty: the tree had changes), the first segment's date and CPU."""
+    segs = []
+    try:
+        segs = [json.loads(line) for line in open(os.path.join(run, "provenance.jsonl")) if line.strip()]
+    except (OSError, ValueError):
+        pass
+    fps = {p.get("config_fingerprint") for p in segs}
+    commits = []
+    for p in segs:
+        c = (p.get("git_commit") or "unknown")[:12] + ("+dirty" if p.get("git_dirty") else "")
+        if c not in commits:
+            commits.append(c)
+    return {"fingerprint": None if not segs or None in fps else fps.pop() if len(fps) == 1 else "mixed",
+            "commits": commits,
+            "date": datetime.date.fromtimestamp(segs[0]["utime"] / 1e6).isoformat() if segs else None,
+            "cpu": segs[0].get("cpu_model") if segs else None}
 
 
 def rank_test(a, b, better):
@@ -111,10 +137,13 @@ def comparison(by_variant):
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--task", required=True)
-    ap.add_argument("--demos", type=int, required=True)
-    ap.add_argument("--steps", type=int, required=True)
-    ap.add_argument("--out", required=True)
+    ap.add_argument("--task")
+    ap.add_argument("--demos", type=int)
+    ap.add_argument("--steps", type=int)
+    ap.add_argument("--out")
+    ap.add_argument("--current", action="store_true", help="write the current table of RESULTS.md")
+    ap.add_argument("--check", action="store_true", help="fail when RESULTS.md's current table is stale")
+    ap.add_argument("--bin", help="the services' binaries (default: build/bin)")
     ap.add_argument("--variants", help="comma-separated variants of the block (default: all recorded)")
     ap.add_argument("--name", help="name of the block and its PNG (default: the task)")
     ap.add_argument("--command", help="how the runs were made (markdown)")
@@ -122,6 +151,19 @@ def main():
     ap.add_argument("--recorded", metavar="RUN", help="exit 0 when RUN is recorded at these demos/steps")
     ap.add_argument("runs", nargs="*")
     a = ap.parse_args()
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    if a.current or a.check:
+        out = a.out or os.path.join(root, "docs")
+        block, fps = current_results.table(root, a.bin or os.path.join(root, "build", "bin"), out, rank_test, higher,
+                                           fewer_steps)
+        path = os.path.join(out, "RESULTS.md")
+        if a.check:
+            sys.exit(0 if current_results.check(path, block, fps) else 1)
+        current_results.write(path, block)
+        print(block)
+        return
+    if a.task is None or a.demos is None or a.steps is None or a.out is None:
+        ap.error("--task, --demos, --steps and --out are required (or --current / --check)")
     block_name = a.name or a.task
     if not re.fullmatch(r"[A-Za-z0-9_.-]+", block_name):
         sys.exit(f"results.py: --name '{block_name}' must be letters, digits, '_', '.', '-'")
@@ -145,7 +187,7 @@ def main():
             continue
         name = os.path.basename(r.rstrip("/"))
         entries[name] = {"run": name, "variant": m.group(1), "seed": int(m.group(2)), "demos": a.demos,
-                         "steps": a.steps, "summary": summary(db), "curve": eval_curve(db)}
+                         "steps": a.steps, "summary": summary(db), "curve": eval_curve(db), **provenance(r)}
     with open(record, "w") as f:
         for e in sorted(entries.values(), key=lambda e: (e["variant"], e["seed"], e["steps"], e["demos"])):
             f.write(json.dumps(e, sort_keys=True) + "\n")

@@ -23,7 +23,7 @@ constexpr hsize_t kMaxSamples = 100000;  // env.max_steps' limit
 // robosuite's name of the same task (robomimic's env_name), else ours.
 std::string robosuite_name(const std::string& task) {
   static const std::map<std::string, std::string> names = {
-      {"lift", "Lift"}, {"door", "Door"}, {"stack", "Stack"}, {"pickplace", "PickPlaceCan"}};
+      {"lift", "Lift"}, {"lift20", "Lift"}, {"door", "Door"}, {"stack", "Stack"}, {"pickplace", "PickPlaceCan"}};
   auto it = names.find(task);
   return it == names.end() ? task : it->second;
 }

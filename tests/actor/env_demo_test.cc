@@ -54,7 +54,7 @@ INSTANTIATE_TEST_SUITE_P(AllTasks, DemoSuccess,
                          ::testing::Values(TaskRate{"reach", 20}, TaskRate{"lift", 20},
                                            TaskRate{"stack", 10}, TaskRate{"door", 10},
                                            TaskRate{"drawer", 20}, TaskRate{"pickplace", 10},
-                                           TaskRate{"door_push", 20}),
+                                           TaskRate{"door_push", 20}, TaskRate{"lift20", 20}),
                          [](const auto& info) { return info.param.task; });
 
 TEST(DemoRecorder, WritesStepRecordsInReplayFormat) {

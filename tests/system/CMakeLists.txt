@@ -69,3 +69,13 @@ add_test(NAME system_robomimic_hdf5 COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOU
          WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(system_robomimic_hdf5 PROPERTIES TIMEOUT 120 LABELS integration
   ENVIRONMENT "LANE_BIN=${CMAKE_BINARY_DIR}/bin")
+# The run directory lane train makes and resumes, the config fingerprint and the current results
+# table (scripts/rundir.py, scripts/results.py --current / --check; issue 49).
+add_test(NAME system_rundir COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_rundir.py)
+set_tests_properties(system_rundir PROPERTIES TIMEOUT 120 LABELS integration
+  ENVIRONMENT "LANE_BIN=${CMAKE_BINARY_DIR}/bin")
+# docs/RESULTS.md's first screen is what docs/results/*_runs.jsonl and today's configs give, and its
+# summary cites no configuration that is not today's.
+add_test(NAME results_check COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/results.py --check
+         --bin ${CMAKE_BINARY_DIR}/bin)
+set_tests_properties(results_check PROPERTIES TIMEOUT 120 LABELS integration)
