@@ -95,7 +95,8 @@ class BulletEnv : public Env {
     prev_action_ = a;
     target_ = target_from_action(state_.tool, a, lim_);
     Eigen::Vector3d p = target_.translation();
-    p = p.cwiseMax(Eigen::Vector3d(0.2, -0.45, 0.003)).cwiseMin(Eigen::Vector3d(0.85, 0.45, 0.5));
+    const Task::Box box = task_->workspace();
+    p = p.cwiseMax(box.lo).cwiseMin(box.hi);
     target_.translation() = p;
     target_.linear() = limit_turn(target_.linear(), home_rot_, cfg_.max_turn);
     width_target_ = gripper_width_from_action(a[6], lim_);

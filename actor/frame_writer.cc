@@ -8,6 +8,8 @@
 #include <filesystem>
 #include <stdexcept>
 
+#include "core/interop/mp4_faststart.h"
+
 namespace lane {
 
 struct FrameWriter::Impl {
@@ -22,7 +24,13 @@ FrameWriter::FrameWriter(const std::string& dir, const std::string& video, doubl
   if (!dir.empty()) std::filesystem::create_directories(dir);
 }
 
-FrameWriter::~FrameWriter() = default;
+// The video is finished, then moved to fast start (moov first): a browser plays it while it loads.
+FrameWriter::~FrameWriter() {
+  if (!impl_->writer.isOpened()) return;
+  impl_->writer.release();
+  std::string error;
+  if (!mp4_faststart_file(impl_->video, &error)) spdlog::warn("video left as written (moov last): {}", error);
+}
 
 void FrameWriter::write(const Observation& obs, const std::string& name) {
   if (obs.images.empty()) throw std::runtime_error("no images to write (env.render is false)");

@@ -55,27 +55,41 @@ class Reach : public Task {
   Eigen::Vector3d target_{0.55, 0.12, 0.13};
 };
 
-// lift20: the lift of every RESULTS block before issue 50 (20 Hz, cube 0.50 m ahead, 4 cm of lift).
-// `lift` is the same task until it becomes the authors' lift (issue 50); lift20 keeps this one.
+// Lift a cube 4-4.4 cm on a side (robosuite's Lift: half-sizes 0.020-0.022, +-3 cm, any yaw; a
+// cube's yaw modulo 90 degrees). Two poses of it:
+// - lift: as the LaNE authors run robosuite's (10 Hz in configs/lift.yaml): the cube at the
+//   table's centre, 0.56 m ahead of the base, the hand starting 0.46 m ahead and 0.21 m up
+//   (robosuite's Panda home relative to its base, 21 cm from the cube); success when the cube's
+//   centre is more than 4 cm above the table (robosuite's rule: about 2 cm of lift).
+// - lift20: the lift of every RESULTS block before issue 50 (20 Hz in configs/lift20.yaml): the
+//   cube 0.50 m ahead, the hand 13 cm from it, success after 4 cm of lift.
+struct LiftSpec {
+  const char* name;
+  double cube_x;
+  Eigen::Vector3d home;
+  bool robosuite_rule;  // centre above 4 cm, else raised 4 cm
+};
+
 class Lift : public Task {
  public:
-  explicit Lift(const char* name) : name_(name) {}
-  const char* name() const override { return name_; }
+  explicit Lift(const LiftSpec& spec) : spec_(spec) {}
+  const char* name() const override { return spec_.name; }
   int max_steps() const override { return 40; }
-  Eigen::Vector3d home() const override { return {0.5, 0.0, 0.15}; }
+  Eigen::Vector3d home() const override { return spec_.home; }
   void build(SimWorld& w, std::mt19937_64& rng) override {
     const double s = uniform(rng, 0.04, 0.044);
-    const double x = 0.5 + uniform(rng, -0.03, 0.03), y = uniform(rng, -0.03, 0.03);
+    const double x = spec_.cube_x + uniform(rng, -0.03, 0.03), y = uniform(rng, -0.03, 0.03);
     const double yaw = uniform(rng, -kPi / 4, kPi / 4);
     cube_ = w.add_box(Eigen::Vector3d::Constant(s), pose({x, y, s / 2}, yaw), 0.1, kRed);
     z0_ = s / 2;
   }
   void fill(const SimWorld& w, TaskState* s) const override { s->bodies = {w.body(cube_)}; }
   bool success(const TaskState& s) const override {
-    return s.bodies.at(0).pos.z() > z0_ + 0.04;
+    const double z = s.bodies.at(0).pos.z();
+    return spec_.robosuite_rule ? z > 0.04 : z > z0_ + 0.04;
   }
  private:
-  const char* name_;
+  LiftSpec spec_;
   int cube_ = -1;
   double z0_ = 0.02;
 };
@@ -135,9 +149,19 @@ class PickPlace : public Task {
     c.fovy_deg = 45;
     return c;
   }
+  // The target bin reaches y = 0.625: the box ends past it (the arm's reach, not the box, limits
+  // where the hand can go: docs/ENV.md).
+  Box workspace() const override { return {{0.2, -0.45, 0.003}, {0.85, 0.65, 0.5}}; }
   void build(SimWorld& w, std::mt19937_64& rng) override {
     add_bin(w, kSource, false);
     add_bin(w, kTarget, true);
+    // robosuite's visual copy of the can at its compartment's centre (no collision): the goal is seen.
+    Primitive goal;
+    goal.kind = Primitive::kCylinder;
+    goal.size = Eigen::Vector3d(kRadius, kRadius, kHeight);
+    goal.origin = pose({kTarget.x() + kHalf.x() / 2, kTarget.y() + kHalf.y() / 2, kFloor + kHeight / 2});
+    goal.rgba = kYellow;
+    w.add_marker(goal);
     // robosuite's sampler: +-(half size - 5 cm), less the can's radius (its outline inside).
     const double rx = kHalf.x() - 0.05 - kRadius, ry = kHalf.y() - 0.05 - kRadius;
     const double x = kSource.x() + uniform(rng, -rx, rx), y = kSource.y() + uniform(rng, -ry, ry);
@@ -338,7 +362,8 @@ void add_table(SimWorld& w) {
 
 std::unique_ptr<Task> make_task(const std::string& name) {
   if (name == "reach") return std::make_unique<Reach>();
-  if (name == "lift" || name == "lift20") return std::make_unique<Lift>(name == "lift" ? "lift" : "lift20");
+  if (name == "lift") return std::make_unique<Lift>(LiftSpec{"lift", 0.56, {0.46, 0, 0.21}, true});
+  if (name == "lift20") return std::make_unique<Lift>(LiftSpec{"lift20", 0.50, {0.5, 0, 0.15}, false});
   if (name == "stack") return std::make_unique<Stack>();
   if (name == "pickplace") return std::make_unique<PickPlace>();
   if (name == "door") return std::make_unique<Door>();

@@ -22,6 +22,12 @@ class Task {
   virtual void build(SimWorld& w, std::mt19937_64& rng) = 0;
   virtual void fill(const SimWorld& w, TaskState* s) const = 0;  // bodies, goal, joint
   virtual bool success(const TaskState& s) const = 0;
+  // The box the tool's target is clamped to (robot base frame): the table's working area, or what
+  // the task needs beyond it (pickplace: the target bin's far compartments).
+  struct Box {
+    Eigen::Vector3d lo, hi;
+  };
+  virtual Box workspace() const { return {{0.2, -0.45, 0.003}, {0.85, 0.45, 0.5}}; }
   // The front camera (the wrist camera rides on the hand).
   virtual Camera front_view() const {
     Camera c;

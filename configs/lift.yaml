@@ -1,4 +1,6 @@
-# Lift from pixels with 5 demonstrations. Values not listed take the
+# Lift from pixels with 5 demonstrations, as the LaNE authors run robosuite's Lift: 10 Hz, the cube
+# at the table's centre (0.56 m ahead), robosuite's success rule (actor/tasks.cc; configs/lift20.yaml is
+# the 20 Hz lift of the RESULTS blocks before issue 50). Values not listed take the
 # defaults every binary prints with --print-config; the paper's settings are noted where we differ.
 run:
   seed: 0
@@ -6,7 +8,7 @@ env:
   task: lift
   image_size: 64          # paper 128 -> crop 112 on a GPU; 64 on 2 CPU cores
   render: true
-  policy_hz: 20
+  policy_hz: 10           # the authors' control rate for every task (envs/robosuite.py); 40 steps = 4 s
 actor:
   eval_every: 1000        # env steps per actor between evaluation rounds
   eval_episodes: 5        # x 2 actors = 10 evaluation episodes per round

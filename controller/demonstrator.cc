@@ -178,13 +178,60 @@ class DoorPushDemo : public Demonstrator {
   int phase_ = 0;
 };
 
-// Door (latched): approach the lever along the panel normal, grasp it top and bottom, turn it up
+// Door (latched), as the LaNE authors' door demos open it: translation only (every rotation
+// command 0), the gripper open throughout. The fingers open along world y, across the lever, and
+// the hand is 0.2 m long that way: it cannot straddle the lever (its end would be in the panel),
+// so the panel-side fingertip presses the lever down near its hub past the latch's release
+// (1.16 rad), and the hand pulls toward the robot while it presses: the fingertip hooks the
+// lever by friction and drags the door open, the target following the lever round the hinge.
+// The first builds' grasp-and-roll demonstrator is DoorGraspRollDemo (style "grasp_roll").
+class DoorPressDemo : public Demonstrator {
+ public:
+  explicit DoorPressDemo(const ActionLimits& l) : lim_(l) {}
+  void reset() override { phase_ = 0; }
+  Action act(const TaskState& s) override {
+    const Eigen::Vector3d n = s.goal_normal, tool = s.tool.translation();
+    // The lever runs from its hub toward the hinge (the panel's -x), kOut in front of the panel's
+    // centre plane. The fingertip presses it kAlong from the pivot, so that the contact stays on
+    // the 15 cm lever down to acos(0.045 / 0.15) = 73 degrees; the TCP is kFinger along world y
+    // from that finger's centre and 9 mm above its tip.
+    const Eigen::Vector3d panel_x = n.cross(Eigen::Vector3d::UnitZ()).normalized();
+    const Eigen::Vector3d contact = s.handle_pivot - kAlong * panel_x + kOut * n;
+    const Eigen::Vector3d tcp = contact + Eigen::Vector3d(0, kFinger, 0);
+    const double lever_top = s.handle_pivot.z() + 0.02;
+    switch (phase_) {
+      case 0: {  // the fingertip above the lever
+        const Eigen::Vector3d above(tcp.x(), tcp.y(), lever_top + 0.009 + kHover);
+        if ((tool - above).norm() < 0.006) phase_ = 1;
+        return translate_to(s, above);
+      }
+      case 1:  // press it down past the release
+        if (s.handle > kPressed) phase_ = 2;
+        return translate_to(s, {tcp.x(), tcp.y(), s.handle_pivot.z() - kDepth});
+      default:  // pull toward the robot, pressing: the door follows the fingertip
+        return translate_to(s, Eigen::Vector3d(tcp.x(), tcp.y(), s.handle_pivot.z() - kDepth) + kPull * n);
+    }
+  }
+ private:
+  static constexpr double kAlong = 0.045, kOut = 0.10, kFinger = 0.05, kHover = 0.04, kDepth = 0.15;
+  static constexpr double kPressed = 1.25, kPull = 0.06;
+  // A proportional move with the gripper open and no rotation command.
+  Action translate_to(const TaskState& s, const Eigen::Vector3d& p) const {
+    Action a = move_to(s, p, s.tool.linear(), -1, lim_);
+    a[3] = a[4] = a[5] = 0.f;
+    return a;
+  }
+  ActionLimits lim_;
+  int phase_ = 0;
+};
+
+// Door (latched), the first builds' demonstrations: approach the lever along the panel normal, grasp it top and bottom, turn it up
 // past the latch's release by rolling the hand with it (robosuite's latch releases either way;
 // turning it down from this approach runs joint 7 into its limit), then pull along the panel
 // normal while holding it turned.
-class DoorDemo : public Demonstrator {
+class DoorGraspRollDemo : public Demonstrator {
  public:
-  explicit DoorDemo(const ActionLimits& l) : lim_(l) {}
+  explicit DoorGraspRollDemo(const ActionLimits& l) : lim_(l) {}
   void reset() override { phase_ = 0; count_ = 0; }
   Action act(const TaskState& s) override {
     const Eigen::Vector3d n = s.goal_normal, tool = s.tool.translation();
@@ -259,13 +306,17 @@ class DrawerDemo : public Demonstrator {
 
 }  // namespace
 
-std::unique_ptr<Demonstrator> make_demonstrator(const std::string& task,
-                                                const ActionLimits& lim) {
+std::unique_ptr<Demonstrator> make_demonstrator(const std::string& task, const ActionLimits& lim,
+                                                const std::string& style) {
+  if (!style.empty()) {
+    if (task == "door" && style == "grasp_roll") return std::make_unique<DoorGraspRollDemo>(lim);
+    throw std::invalid_argument("no demonstrator style '" + style + "' for task '" + task + "'");
+  }
   if (task == "reach") return std::make_unique<ReachDemo>(lim);
   if (task == "lift" || task == "lift20") return std::make_unique<PickDemo>(lim, PickDemo::Place::kNone);
   if (task == "stack") return std::make_unique<PickDemo>(lim, PickDemo::Place::kOnBody1);
   if (task == "pickplace") return std::make_unique<PickDemo>(lim, PickDemo::Place::kBin);
-  if (task == "door") return std::make_unique<DoorDemo>(lim);
+  if (task == "door") return std::make_unique<DoorPressDemo>(lim);
   if (task == "door_push") return std::make_unique<DoorPushDemo>(lim);
   if (task == "drawer") return std::make_unique<DrawerDemo>(lim);
   throw std::invalid_argument("unknown task '" + task + "'");

@@ -18,8 +18,9 @@ class Demonstrator {
   virtual Action act(const TaskState& s) = 0;
 };
 
-// Throws std::invalid_argument for an unknown task.
-std::unique_ptr<Demonstrator> make_demonstrator(const std::string& task,
-                                                const ActionLimits& lim = {});
+// The task's demonstrator, or with `style` another one for it ("grasp_roll" for door: the first
+// builds' grasp-and-roll demos). Throws std::invalid_argument for an unknown task or style.
+std::unique_ptr<Demonstrator> make_demonstrator(const std::string& task, const ActionLimits& lim = {},
+                                                const std::string& style = "");
 
 }  // namespace lane

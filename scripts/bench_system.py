@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """Whole-system learning throughput (issue 27), JSON lines on stdout (CONVENTIONS.md).
 
-A real run of `lane train` (default: lift, 5 demos, configs/lift.yaml, 3,000 env steps, seed 0),
+A real run of `lane train` (default: lift20, the 20 Hz lift of every earlier system figure, 5 demos, configs/lift20.yaml, 3,000 env steps, seed 0),
 sampled every 0.5 s through /proc, and its figures:
   system_env_steps_per_s  online env steps / wall time from the first online record to the last
   system_updates_per_s    the learner's SAC updates over the same time
@@ -13,7 +13,7 @@ sampled every 0.5 s through /proc, and its figures:
 The baseline in the same run: lane-bench-learner's pure update rate on this build (the learner's
 networks and batch with nothing else on the bus), the upper bound of updates/s at utd 1.
 Run it inside a private network namespace (scripts/bench system does), on a quiet machine.
-  bench_system.py [--task lift] [--demos 5] [--steps 3000] [--config configs/lift.yaml]
+  bench_system.py [--task lift20] [--demos 5] [--steps 3000] [--config configs/lift20.yaml]
                   [--seed 0] [--keep] [--set k=v]...
 """
 import argparse
@@ -75,10 +75,10 @@ def learner_baseline(bin_dir, layernorm):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--task", default="lift")
+    ap.add_argument("--task", default="lift20")
     ap.add_argument("--demos", type=int, default=5)
     ap.add_argument("--steps", type=int, default=3000)
-    ap.add_argument("--config", default=os.path.join(ROOT, "configs", "lift.yaml"))
+    ap.add_argument("--config", default=os.path.join(ROOT, "configs", "lift20.yaml"))
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--set", action="append", default=[], help="config override passed to lane train")
     ap.add_argument("--keep", action="store_true", help="keep the run directory")

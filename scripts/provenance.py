@@ -1,6 +1,6 @@
 #!/usr/bin/python3
 """One JSON line describing where and how a run (segment) was made, for runs/<name>/provenance.jsonl:
-the event (start / resume), the time, the exact command, the git commit and whether the tree was
+the event (start / resume), the time, the exact command, the git commit and whether the tree (outside docs/) was
 dirty, the build type and compiler (the build's CMakeCache.txt) and compile flags (compile_commands.json), the host's CPU model,
 core count and kernel, and with --run the run's config fingerprint (scripts/rundir.py: the same
 fingerprint, the same resolved configuration).
@@ -76,7 +76,8 @@ def main():
             fp = rundir.fingerprint(os.path.join(a.build, "bin"), rundir.config_args(a.run))
         except (rundir.Refusal, OSError) as e:
             print(f"provenance.py: no config fingerprint: {e}", file=sys.stderr)
-    status = git("status", "--porcelain", "--untracked-files=no")
+    # Dirty: tracked changes outside docs/ (a bench rewrites docs/RESULTS.md and its record as it runs).
+    status = git("status", "--porcelain", "--untracked-files=no", "--", ".", ":(exclude)docs")
     p = {"event": a.event, "utime": int(time.time() * 1e6), "command": a.command,
          "cwd": os.getcwd(), "git_commit": git("rev-parse", "HEAD"),
          "git_dirty": None if status is None else bool(status),

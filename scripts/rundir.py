@@ -19,8 +19,11 @@ child reads) that scripts/lane evaluates. Errors are one line and exit 2.
   rundir.py variant-sets FILE STEPS   a configs/variants/<v>.sets file's --set values, one per line
 The config fingerprint: 12 hex digits of SHA-256 over every configuration key the four services
 resolve (their --print-config: code defaults, config file and --sets), without the keys that only
-name this run (run.seed, security.*, actor.video_dir). Two runs with the same fingerprint ran the
-same configuration; rows of docs/results/*_runs.jsonl carry it (scripts/results.py)."""
+name this run (run.seed, security.*, actor.video_dir), and without a key added later at the value
+that reproduces the behaviour before it (configs/fingerprint_neutral.txt: `key: value` lines, each
+with why it changes nothing), so adding a key does not make every earlier row history. Two runs
+with the same fingerprint ran the same configuration; rows of docs/results/*_runs.jsonl carry it
+(scripts/results.py)."""
 import argparse
 import hashlib
 import os
@@ -110,16 +113,30 @@ def run_ended(db):
 
 # --- the configuration's fingerprint ----------------------------------------------------------
 
+def neutral_keys():
+    """configs/fingerprint_neutral.txt: {key: value} of keys that at that value change nothing."""
+    path = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "configs",
+                        "fingerprint_neutral.txt")
+    out = {}
+    with open(path) as f:
+        for line in f:
+            k, sep, v = line.split("#", 1)[0].strip().partition(": ")
+            if sep:
+                out[k] = v.strip()
+    return out
+
+
 def resolved_config(bin_dir, args):
-    """Every key the services resolve, 'key: value' (help comments dropped), sorted, deduplicated."""
-    keys = {}
+    """Every key the services resolve, 'key: value' (help comments dropped), sorted, deduplicated,
+    without the neutral ones at their neutral value."""
+    keys, neutral = {}, neutral_keys()
     for b in SERVICES:
         out = subprocess.run([os.path.join(bin_dir, b), *args, "--print-config"], capture_output=True, text=True)
         if out.returncode != 0:
             raise Refusal(f"{b} --print-config: " + (out.stderr.strip().splitlines() or ["failed"])[-1])
         for line in out.stdout.splitlines():
             k, sep, v = line.split("  #", 1)[0].partition(": ")
-            if sep and k not in RUN_ONLY_KEYS and not k.startswith("security."):
+            if sep and k not in RUN_ONLY_KEYS and not k.startswith("security.") and neutral.get(k) != v.strip():
                 keys[k] = v.strip()
     return keys
 

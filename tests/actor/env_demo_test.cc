@@ -51,7 +51,7 @@ TEST_P(DemoSuccess, AtLeast95PercentOver20Seeds) {
 }
 
 INSTANTIATE_TEST_SUITE_P(AllTasks, DemoSuccess,
-                         ::testing::Values(TaskRate{"reach", 20}, TaskRate{"lift", 20},
+                         ::testing::Values(TaskRate{"reach", 20}, TaskRate{"lift", 10},
                                            TaskRate{"stack", 10}, TaskRate{"door", 10},
                                            TaskRate{"drawer", 20}, TaskRate{"pickplace", 10},
                                            TaskRate{"door_push", 20}, TaskRate{"lift20", 20}),

@@ -5,6 +5,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <random>
+#include <string>
+#include <utility>
 
 #include "actor/env.h"
 #include "actor/env_config.h"
@@ -24,7 +27,7 @@ EnvConfig state_cfg(const std::string& task, double policy_hz = 10) {
 
 TEST(Door, LatchHoldsUntilTheHandleIsTurned) {
   auto env = make_env(state_cfg("door"));
-  auto demo = make_demonstrator("door");
+  auto demo = make_demonstrator("door", {}, "grasp_roll");  // it grasps the lever: a hard pull
   env->reset(5);
   demo->reset();
   const TaskState& s = env->true_state();
@@ -66,6 +69,77 @@ TEST(Door, LatchHoldsUntilTheHandleIsTurned) {
   EXPECT_TRUE(released);
   EXPECT_TRUE(opened) << "the door did not open once the handle was turned";
   EXPECT_GT(s.joint, 0.3);
+}
+
+// The authors' door demos: the hand only translates (every rotation command 0) with the gripper
+// open (never closing on the lever), presses the lever past the release and pulls the door open.
+TEST(Door, OpenedByPressAndPullAloneWithoutAGrasp) {
+  auto env = make_env(state_cfg("door"));
+  auto demo = make_demonstrator("door");
+  int opened = 0;
+  for (uint64_t seed : {5, 6, 7}) {
+    env->reset(seed);
+    demo->reset();
+    const TaskState& s = env->true_state();
+    double min_width = 1, max_handle = 0;
+    bool released_pressed = false;
+    for (int k = 0; k < env->max_steps(); ++k) {
+      const Action a = demo->act(s);
+      EXPECT_EQ(a[3], 0.f);
+      EXPECT_EQ(a[4], 0.f);
+      EXPECT_EQ(a[5], 0.f);
+      EXPECT_EQ(a[6], -1.f) << "the gripper is commanded open throughout";
+      const bool was_latched = s.latched;
+      const StepResult r = env->step(a);
+      min_width = std::min(min_width, s.gripper_width);
+      max_handle = std::max(max_handle, s.handle);
+      if (was_latched && !s.latched) released_pressed = s.handle >= 1.16;
+      if (r.success) {
+        ++opened;
+        break;
+      }
+    }
+    EXPECT_GT(min_width, 0.075) << "seed " << seed << ": the fingers closed on something";
+    EXPECT_GE(max_handle, 1.16) << "seed " << seed << ": the lever was not pressed down";
+    EXPECT_TRUE(released_pressed) << "seed " << seed << ": the latch released without the lever pressed";
+  }
+  EXPECT_EQ(opened, 3);
+}
+
+// lift: robosuite's rule, the cube's centre above 4 cm (a 4 cm cube resting has its centre at
+// 2 cm: about 2 cm of lift); lift20: raised 4 cm from where it rested (built with its cube).
+TEST(TaskSuccess, LiftByRobosuitesHeightRuleAndLift20ByFourCentimetres) {
+  auto lift = make_task("lift");
+  TaskState s;
+  s.bodies.resize(1);
+  s.bodies[0].pos = {0.56, 0, 0.041};
+  EXPECT_TRUE(lift->success(s));
+  s.bodies[0].pos.z() = 0.039;
+  EXPECT_FALSE(lift->success(s));
+  EXPECT_EQ(lift->home(), Eigen::Vector3d(0.46, 0, 0.21));
+  auto env = make_env(state_cfg("lift20", 20));
+  env->reset(3);
+  const double z0 = env->true_state().bodies.at(0).pos.z();  // resting: half the cube's side
+  EXPECT_NEAR(z0, 0.021, 0.0015);
+  auto lift20 = make_task("lift20");
+  EXPECT_EQ(std::string(lift20->name()), "lift20");
+  s.bodies[0].pos.z() = 0.041;  // robosuite's rule would count it; lift20 needs z0 + 0.04 (z0 = 0.02 unbuilt)
+  EXPECT_FALSE(lift20->success(s));
+  s.bodies[0].pos.z() = 0.061;
+  EXPECT_TRUE(lift20->success(s));
+}
+
+// Where the cube starts: robosuite's table centre for lift (0.56 m ahead, +-3 cm), 0.50 m for lift20.
+TEST(TaskReset, LiftCubeAtRobosuitesTableCentre) {
+  for (const auto& [task, x] : {std::pair<std::string, double>{"lift", 0.56}, {"lift20", 0.50}}) {
+    auto env = make_env(state_cfg(task));
+    for (uint64_t seed = 0; seed < 20; ++seed) {
+      env->reset(seed);
+      const Eigen::Vector3d p = env->true_state().bodies.at(0).pos;
+      EXPECT_NEAR(p.x(), x, 0.0301) << task;
+      EXPECT_NEAR(p.y(), 0, 0.0301) << task;
+    }
+  }
 }
 
 TEST(TaskSuccess, DoorByHingeAngleAsRobosuite) {

@@ -5,6 +5,7 @@ lane_add_test(core_node_test SOURCES node_test.cc DEPS lane_bus)
 lane_add_test(core_lcmtypes_test SOURCES lcmtypes_test.cc DEPS lane_bus)
 lane_add_test(core_record_db_test SOURCES record_db_test.cc DEPS lane_store)
 lane_add_test(core_tb_events_test SOURCES tb_events_test.cc DEPS lane_interop)
+lane_add_test(core_mp4_faststart_test SOURCES mp4_faststart_test.cc DEPS lane_interop)
 lane_add_test(core_shm_slots_test SOURCES shm_slots_test.cc DEPS lane_bus)
 
 lane_add_executable(lane-lcm-probe SOURCES lcm_probe_main.cc DEPS lane_bus)

@@ -90,6 +90,16 @@ with tempfile.TemporaryDirectory() as tmp:
     assert rundir.fingerprint(bin_dir, rundir.config_args(run)) == fp(
         os.path.join(run, "config.yaml"), *[s for s in rundir.overrides(run)])
 
+    # A key listed in configs/fingerprint_neutral.txt at its value is left out (added later at the
+    # value that changes nothing), at another value it counts.
+    assert rundir.neutral_keys() is not None  # the shipped file parses
+    real = rundir.neutral_keys
+    rundir.neutral_keys = lambda: {"learner.utd": "1"}
+    args = ["--config", reach, "--set", "env.task=reach"]
+    assert "learner.utd" not in rundir.resolved_config(bin_dir, args)
+    assert rundir.resolved_config(bin_dir, args + ["--set", "learner.utd=2"])["learner.utd"] == "2"
+    rundir.neutral_keys = real
+
     # results.py --current / --check on a record: a row of today's reach/lane configuration is
     # current, one of another fingerprint is history; the summary may cite only current ones.
     docs = os.path.join(tmp, "docs")
