@@ -192,9 +192,10 @@ class DoorPressDemo : public Demonstrator {
   Action act(const TaskState& s) override {
     const Eigen::Vector3d n = s.goal_normal, tool = s.tool.translation();
     // The lever runs from its hub toward the hinge (the panel's -x), kOut in front of the panel's
-    // centre plane. The fingertip presses it kAlong from the pivot, so that the contact stays on
-    // the 15 cm lever down to acos(0.045 / 0.15) = 73 degrees; the TCP is kFinger along world y
-    // from that finger's centre and 9 mm above its tip.
+    // centre plane. The finger (2.2 cm wide) is centred kAlong from the pivot: the hand's 5 cm
+    // then clears the hub (2 cm radius) by 1 cm, and the lever, tilting away from the pivot,
+    // bears on the finger's near edge, 4.4 cm out, to acos(0.044 / 0.15) = 73 degrees. The TCP
+    // is kFinger along world y from that finger's centre and 9 mm above its tip.
     const Eigen::Vector3d panel_x = n.cross(Eigen::Vector3d::UnitZ()).normalized();
     const Eigen::Vector3d contact = s.handle_pivot - kAlong * panel_x + kOut * n;
     const Eigen::Vector3d tcp = contact + Eigen::Vector3d(0, kFinger, 0);
@@ -213,8 +214,8 @@ class DoorPressDemo : public Demonstrator {
     }
   }
  private:
-  static constexpr double kAlong = 0.045, kOut = 0.10, kFinger = 0.05, kHover = 0.04, kDepth = 0.15;
-  static constexpr double kPressed = 1.25, kPull = 0.06;
+  static constexpr double kAlong = 0.055, kOut = 0.10, kFinger = 0.05, kHover = 0.04, kDepth = 0.15;
+  static constexpr double kPressed = 1.22, kPull = 0.06;  // 70 degrees: past the release (66)
   // A proportional move with the gripper open and no rotation command.
   Action translate_to(const TaskState& s, const Eigen::Vector3d& p) const {
     Action a = move_to(s, p, s.tool.linear(), -1, lim_);

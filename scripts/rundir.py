@@ -149,7 +149,7 @@ def fingerprint(bin_dir, args):
 # --- lane train: a new run or a resume ----------------------------------------------------------
 
 def parse_train(argv):
-    ap = argparse.ArgumentParser(prog="lane train", add_help=False)
+    ap = argparse.ArgumentParser(prog="lane train", add_help=False, allow_abbrev=False)  # --dem is no --demos
     for k in ("task", "config", "name", "resume"):
         ap.add_argument(f"--{k}")
     ap.add_argument("--demos-from", dest="demos_from")

@@ -57,7 +57,8 @@ with tempfile.TemporaryDirectory() as tmp:
     for args, msg in [(["--task", "reach", "--demos", "x"], "--demos must be a number"),
                       (["--task", "nope"], "no configs/nope.yaml"), (["--bogus"], "unknown argument '--bogus'"),
                       (["--task", "reach", "--actors", "0"], "needs --set actor.count=N"),
-                      (["--task", "reach", "--hub", "host"], "--hub must be ADDR:PORT")]:
+                      (["--task", "reach", "--hub", "host"], "--hub must be ADDR:PORT"),
+                      (["--task", "reach", "--dem", "3"], "unknown argument '--dem'")]:
         rc, _, err = prepare(tmp, *args)
         assert rc == 2 and msg in err and err.startswith("lane: ") and "\n" not in err, (args, err)
     # A key made once, mode 0600, when auth is on and the config names none.
