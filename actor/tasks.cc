@@ -167,11 +167,17 @@ class PickPlace : public Task {
     const double x = kSource.x() + uniform(rng, -rx, rx), y = kSource.y() + uniform(rng, -ry, ry);
     can_ = w.add_cylinder(kRadius, kHeight, pose({x, y, kFloor + kHeight / 2}, uniform(rng, 0, 2 * kPi)),
                           0.2, kYellow, 0.95);
+    // The demonstrator's drop point: anywhere in the compartment 4.5 cm in from its walls, within
+    // the arm's reach with the hand tilted (kReach from the base; docs/ENV.md, "The can's reach").
+    do {
+      drop_ = Eigen::Vector3d(uniform(rng, kTarget.x() + kInset, kTarget.x() + kHalf.x() - kInset),
+                              uniform(rng, kTarget.y() + kInset, kTarget.y() + kHalf.y() - kInset),
+                              kFloor);
+    } while (drop_.head<2>().norm() > kReach);
   }
   void fill(const SimWorld& w, TaskState* s) const override {
     s->bodies = {w.body(can_)};
-    // The demonstrator's drop point: the compartment's corner nearest the robot, 4.5 cm in.
-    s->goal = Eigen::Vector3d(kTarget.x() + 0.045, kTarget.y() + 0.045, kFloor);
+    s->goal = drop_;
   }
   bool success(const TaskState& s) const override {
     const Eigen::Vector3d c = s.bodies.at(0).pos;
@@ -198,7 +204,9 @@ class PickPlace : public Task {
   static inline const Eigen::Vector2d kHalf{0.195, 0.245};  // bin half extents
   static constexpr double kWall = 0.01, kWallHeight = 0.1, kFloor = 0.02;
   static constexpr double kRadius = 0.028, kHeight = 0.1;  // can
+  static constexpr double kInset = 0.045, kReach = 0.88;
   int can_ = -1;
+  Eigen::Vector3d drop_ = Eigen::Vector3d::Zero();
 };
 
 Part cylinder_part(double r, double h, const Eigen::Isometry3d& at, const Eigen::Vector4f& c) {
@@ -248,10 +256,10 @@ class Door : public Task {
     d.base_parts = {cylinder_part(0.03, 0.5, vertical, kSteel),
                     cylinder_part(0.03, 0.5, pose({0.51, 0, 0.25}), kSteel)};
     HandleSpec h;
-    Eigen::Isometry3d hub = pose(kPivot + Eigen::Vector3d(0, 0.06, 0));
+    Eigen::Isometry3d hub = pose(kPivot + Eigen::Vector3d(0, 0.065, 0));
     hub.linear() = Eigen::AngleAxisd(kPi / 2, Eigen::Vector3d::UnitX()).toRotationMatrix();
-    h.parts = {cylinder_part(0.02, 0.08, hub, kSteel),
-               box_part({0.15, 0.03, 0.04}, kPivot + Eigen::Vector3d(-0.075, 0.10, 0), kSteel)};
+    h.parts = {cylinder_part(0.02, 0.09, hub, kSteel),
+               box_part({0.15, 0.03, 0.04}, kPivot + Eigen::Vector3d(-0.075, kLeverOut, 0), kSteel)};
     h.pivot = kPivot;
     h.axis = -Eigen::Vector3d::UnitY();
     h.lower = -1.57;
@@ -275,10 +283,13 @@ class Door : public Task {
   }
   bool success(const TaskState& s) const override { return s.joint > 0.3; }
  private:
-  // The handle's pivot (on the panel's face) and the grasp point on its lever (0.10 m from the
-  // pivot, 0.10 m off the panel's centre plane), in H.
+  // The handle's pivot (on the panel's centre plane) and the grasp point on its lever (0.10 m
+  // from the pivot), in H. The lever's centre line stands kLeverOut off the centre plane:
+  // robosuite's 0.10 plus 1 cm, so that the open hand's panel-side finger fits between panel
+  // and lever with the palm clear of the panel (docs/DECISIONS.md, "The door's lever").
+  static constexpr double kLeverOut = 0.11;
   static inline const Eigen::Vector3d kPivot{0.43, 0.0, 0.163};
-  static inline const Eigen::Vector3d kGrasp{0.33, 0.10, 0.163};
+  static inline const Eigen::Vector3d kGrasp{0.33, kLeverOut, 0.163};
   int door_ = -1;
 };
 

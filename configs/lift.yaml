@@ -10,8 +10,8 @@ env:
   render: true
   policy_hz: 10           # the authors' control rate for every task (envs/robosuite.py); 40 steps = 4 s
 actor:
-  eval_every: 1000        # env steps per actor between evaluation rounds
-  eval_episodes: 5        # x 2 actors = 10 evaluation episodes per round
+  eval_every: 1000        # env steps per actor between evaluation rounds: 2 actors, a round every 2,000 (the authors')
+  eval_episodes: 10       # x 2 actors = 20 evaluation episodes per round (the authors')
   max_lead_steps: 50
 replay:
   capacity: 100000

@@ -12,8 +12,8 @@ env:
   render: true
   policy_hz: 10           # the authors' control rate (envs/robosuite.py); demos ~60 steps
 actor:
-  eval_every: 2000        # env steps per actor between evaluation rounds (authors: 2,000)
-  eval_episodes: 5        # x 2 actors = 10 evaluation episodes per round (authors: 20)
+  eval_every: 1000        # env steps per actor between evaluation rounds: 2 actors, a round every 2,000 (the authors')
+  eval_episodes: 10       # x 2 actors = 20 evaluation episodes per round (the authors')
   max_lead_steps: 50
 replay:
   capacity: 100000        # lift's (FIFO over the authors' 250,000 steps: the last 100,000 kept)

@@ -73,6 +73,7 @@ class PickDemo : public Demonstrator {
     const bool can = place_ == Place::kBin;
     const double yaw = can ? 0.0 : grasp_yaw(s);
     const Eigen::Matrix3d r = down(yaw);
+    const Eigen::Matrix3d rp = tilt(s) * r;  // the hand's orientation from the carry on
     const Eigen::Vector3d tool = s.tool.translation();
     // Grasp height: cube centre (slightly below for short cubes); can upper half.
     const double grasp_z = can ? b.pos.z() + 0.015 : std::max(b.pos.z() - 0.002, 0.012);
@@ -98,22 +99,22 @@ class PickDemo : public Demonstrator {
       }
       case 4: {  // carry over the place target
         const Eigen::Vector3d dst = place_xy(s) + Eigen::Vector3d(0, 0, carry_z(s));
-        if (xy_dist(tool, dst) < 0.008) next();
-        return move_to(s, dst, r, 1, lim_);
+        if (xy_dist(tool, dst) < 0.008 && (place_ != Place::kBin || rot_dist(s, rp) < 0.05)) next();
+        return move_to(s, dst, rp, 1, lim_);
       }
       case 5: {  // lower
         const Eigen::Vector3d dst = place_xy(s) + Eigen::Vector3d(0, 0, release_z(s));
         if (std::abs(tool.z() - dst.z()) < 0.006) next();
-        return move_to(s, dst, r, 1, lim_);
+        return move_to(s, dst, rp, 1, lim_);
       }
       case 6: {  // open and hold
         const Eigen::Vector3d dst = place_xy(s) + Eigen::Vector3d(0, 0, release_z(s));
         if (++count_ >= 4) next();
-        return move_to(s, dst, r, -1, lim_);
+        return move_to(s, dst, rp, -1, lim_);
       }
       default: {  // retreat upward, open
         const Eigen::Vector3d dst(tool.x(), tool.y(), release_z(s) + 0.08);
-        return move_to(s, dst, r, -1, lim_);
+        return move_to(s, dst, rp, -1, lim_);
       }
     }
   }
@@ -132,25 +133,40 @@ class PickDemo : public Demonstrator {
     const double other = y > 0 ? y - kPi / 2 : y + kPi / 2;
     return along(other) < along(y) ? other : y;
   }
+  // The can's drop points beyond kUpright from the base are reached with the hand tilted about
+  // the horizontal axis across the line from the base, the fingers leaning outward: kTilt at
+  // kFar (measured reach: docs/ENV.md, "The can's reach"). Identity for the other tasks.
+  Eigen::Matrix3d tilt(const TaskState& s) const {
+    if (place_ != Place::kBin) return Eigen::Matrix3d::Identity();
+    const Eigen::Vector3d radial(s.goal.x(), s.goal.y(), 0);
+    const double f = std::clamp((radial.norm() - kUpright) / (kFar - kUpright), 0.0, 1.0);
+    const Eigen::Vector3d across = Eigen::Vector3d::UnitZ().cross(radial.normalized());
+    return Eigen::AngleAxisd(-f * kTilt, across).toRotationMatrix();
+  }
+  // The held body's centre from the tool, the hand turned as it is at the place.
+  Eigen::Vector3d held_offset(const TaskState& s) const { return tilt(s) * offset_; }
   // Tool xy that puts the held body over the target.
   Eigen::Vector3d place_xy(const TaskState& s) const {
     Eigen::Vector3d t = place_ == Place::kOnBody1 ? s.bodies.at(1).pos : s.goal;
-    t -= offset_;
+    t -= held_offset(s);
     t.z() = 0;
     return t;
   }
   double carry_z(const TaskState& s) const {
     return place_ == Place::kBin ? 0.2 : s.bodies.at(1).pos.z() + 0.12;
   }
-  // Tool height at release: body bottom just above the support surface.
+  // Tool height at release: body bottom just above the support surface (a tilted can's lowest
+  // rim: half its height and its radius projected on the vertical).
   double release_z(const TaskState& s) const {
     const BodyState& b = s.bodies.at(0);
-    const double half = 0.5 * b.size.z();
+    const double c = tilt(s)(2, 2), sn = std::sqrt(std::max(0.0, 1 - c * c));
+    const double half = 0.5 * b.size.z() * c + b.size.x() * sn;  // a cylinder's size.x: its radius
     double support = place_ == Place::kOnBody1
                          ? s.bodies.at(1).pos.z() + 0.5 * s.bodies.at(1).size.z()
                          : s.goal.z() + 0.03;
-    return support + half + 0.006 - offset_.z();
+    return support + half + 0.006 - held_offset(s).z();
   }
+  static constexpr double kUpright = 0.80, kFar = 0.88, kTilt = 35 * kPi / 180;
   ActionLimits lim_;
   Place place_;
   int phase_ = 0, count_ = 0;
@@ -178,12 +194,20 @@ class DoorPushDemo : public Demonstrator {
   int phase_ = 0;
 };
 
-// Door (latched), as the LaNE authors' door demos open it: translation only (every rotation
-// command 0), the gripper open throughout. The fingers open along world y, across the lever, and
-// the hand is 0.2 m long that way: it cannot straddle the lever (its end would be in the panel),
-// so the panel-side fingertip presses the lever down near its hub past the latch's release
-// (1.16 rad), and the hand pulls toward the robot while it presses: the fingertip hooks the
-// lever by friction and drags the door open, the target following the lever round the hinge.
+// Door (latched), as the LaNE authors' door demos open it: the gripper open throughout, the
+// hand moving by translation only, its orientation held at the start's (pointing down). The
+// fingers open along world y, across the lever: the hand straddles the lever, the panel-side
+// finger between panel and lever, and
+//   1. from above, the palm's underside presses the lever down past the latch's release
+//      (1.16 rad), the hand following the lever's turn toward the pivot (as the authors' target
+//      follows the moving handle site) until the palm's near edge is kNear from the pivot;
+//   2. pulled toward the robot while it presses, the lever drags the door open by friction;
+//   3. the door cracked past the latch (kCracked), the hand rises to the lever's height, the
+//      lever springing back under the palm, still pulling;
+//   4. the panel-side finger, now level with the lever, hooks it and pulls the door open.
+// Rotation commands only hold the orientation: this env re-bases the target orientation on the
+// measured one every step (as robosuite's OSC does), and with zero rotation commands the press's
+// contact torques turn the hand by up to 80 degrees and no door opens (DECISIONS, "Door demos").
 // The first builds' grasp-and-roll demonstrator is DoorGraspRollDemo (style "grasp_roll").
 class DoorPressDemo : public Demonstrator {
  public:
@@ -191,36 +215,62 @@ class DoorPressDemo : public Demonstrator {
   void reset() override { phase_ = 0; }
   Action act(const TaskState& s) override {
     const Eigen::Vector3d n = s.goal_normal, tool = s.tool.translation();
-    // The lever runs from its hub toward the hinge (the panel's -x), kOut in front of the panel's
-    // centre plane. The finger (2.2 cm wide) is centred kAlong from the pivot: the hand's 5 cm
-    // then clears the hub (2 cm radius) by 1 cm, and the lever, tilting away from the pivot,
-    // bears on the finger's near edge, 4.4 cm out, to acos(0.044 / 0.15) = 73 degrees. The TCP
-    // is kFinger along world y from that finger's centre and 9 mm above its tip.
     const Eigen::Vector3d panel_x = n.cross(Eigen::Vector3d::UnitZ()).normalized();
-    const Eigen::Vector3d contact = s.handle_pivot - kAlong * panel_x + kOut * n;
-    const Eigen::Vector3d tcp = contact + Eigen::Vector3d(0, kFinger, 0);
-    const double lever_top = s.handle_pivot.z() + 0.02;
+    const double out = (s.goal - s.handle_pivot).dot(n);  // the lever's centre line off the panel's
+    const double th = std::abs(s.handle);
+    // The hand's centre `beyond` further out than the lever's centre line: midway between the
+    // palm's panel-side end touching the panel and the panel-side finger touching the lever
+    // (the hand keeps world axes; the panel is turned by up to 0.25 rad).
+    const double c = std::abs(n.y()), sn = std::abs(n.x());
+    const double beyond_lo = kPanelHalf + kPalmHalfLen * c + kPalmHalfWid * sn - out;
+    const double beyond_hi = -kLeverHalf + kFingerIn * c - kFingerHalfWid * sn;
+    const double beyond = 0.5 * (beyond_lo + beyond_hi);
+    // The TCP with the hand's centre h from the pivot along the lever and the palm's underside
+    // at height palm_z.
+    auto over = [&](double h, double palm_z) {
+      Eigen::Vector3d p = s.handle_pivot - h * panel_x + (out + beyond) * n;
+      p.z() = palm_z - kPalm;
+      return p;
+    };
+    const double lever_top = s.handle_pivot.z() + kLeverHalfHeight;
+    const Eigen::Vector3d press =
+        over(std::max(kReach * std::cos(th), kNear) + kPalmHalfWid, s.handle_pivot.z() - kDepth);
     switch (phase_) {
-      case 0: {  // the fingertip above the lever
-        const Eigen::Vector3d above(tcp.x(), tcp.y(), lever_top + 0.009 + kHover);
-        if ((tool - above).norm() < 0.006) phase_ = 1;
-        return translate_to(s, above);
+      case 0: {  // above the lever, the fingers either side of it
+        const Eigen::Vector3d above = over(kReach + kPalmHalfWid, lever_top + kHover);
+        if ((tool - above).norm() < 0.01) phase_ = 1;
+        return hold(s, above);
       }
       case 1:  // press it down past the release
-        if (s.handle > kPressed) phase_ = 2;
-        return translate_to(s, {tcp.x(), tcp.y(), s.handle_pivot.z() - kDepth});
-      default:  // pull toward the robot, pressing: the door follows the fingertip
-        return translate_to(s, Eigen::Vector3d(tcp.x(), tcp.y(), s.handle_pivot.z() - kDepth) + kPull * n);
+        if (th > kPressed) phase_ = 2;
+        return hold(s, press);
+      case 2:  // pull, pressing: the door moves past the latch
+        if (s.joint > kCracked) phase_ = 3;
+        return hold(s, press + kPull * n);
+      case 3: {  // rise to the lever, still pulling
+        const Eigen::Vector3d up = over(kReach, lever_top) + kPull * n;
+        if (tool.z() > up.z() - 0.01) phase_ = 4;
+        return hold(s, up);
+      }
+      default:  // the finger hooks the lever: pull the door open, the target going round with it
+        return hold(s, over(kReach, lever_top) + kPullOpen * n);
     }
   }
  private:
-  static constexpr double kAlong = 0.055, kOut = 0.10, kFinger = 0.05, kHover = 0.04, kDepth = 0.15;
-  static constexpr double kPressed = 1.22, kPull = 0.06;  // 70 degrees: past the release (66)
-  // A proportional move with the gripper open and no rotation command.
-  Action translate_to(const TaskState& s, const Eigen::Vector3d& p) const {
-    Action a = move_to(s, p, s.tool.linear(), -1, lim_);
-    a[3] = a[4] = a[5] = 0.f;
-    return a;
+  // The door's and the hand's geometry (tasks.cc Door, panda.urdf), m.
+  static constexpr double kPanelHalf = 0.02, kLeverHalf = 0.015, kLeverHalfHeight = 0.02;
+  static constexpr double kPalmHalfLen = 0.1, kPalmHalfWid = 0.025, kPalm = 0.046;
+  static constexpr double kFingerIn = 0.04, kFingerHalfWid = 0.011;
+  // The motion: where the palm first bears on the lever, its nearest approach to the pivot, how
+  // far below the pivot the palm is sent, the hover above the lever, the pulls, m.
+  static constexpr double kReach = 0.12, kNear = 0.047, kDepth = 0.10, kHover = 0.07;
+  static constexpr double kPull = 0.02, kPullOpen = 0.10;
+  // The lever's angle that starts the pull (the release is 1.16) and the door's angle (rad) past
+  // which the latch stays open (it closes again below 0.0125 with the lever up).
+  static constexpr double kPressed = 1.17, kCracked = 0.06;
+  // A proportional move with the gripper open, holding the hand's start orientation.
+  Action hold(const TaskState& s, const Eigen::Vector3d& p) const {
+    return move_to(s, p, down(0), -1, lim_);
   }
   ActionLimits lim_;
   int phase_ = 0;

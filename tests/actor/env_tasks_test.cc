@@ -71,8 +71,9 @@ TEST(Door, LatchHoldsUntilTheHandleIsTurned) {
   EXPECT_GT(s.joint, 0.3);
 }
 
-// The authors' door demos: the hand only translates (every rotation command 0) with the gripper
-// open (never closing on the lever), presses the lever past the release and pulls the door open.
+// The authors' door demos: the hand only translates (its orientation held within 0.35 rad of the
+// start's, pointing down) with the gripper open (never closing on the lever), presses the lever
+// past the release and pulls the door open.
 TEST(Door, OpenedByPressAndPullAloneWithoutAGrasp) {
   auto env = make_env(state_cfg("door"));
   auto demo = make_demonstrator("door");
@@ -81,18 +82,17 @@ TEST(Door, OpenedByPressAndPullAloneWithoutAGrasp) {
     env->reset(seed);
     demo->reset();
     const TaskState& s = env->true_state();
-    double min_width = 1, max_handle = 0;
+    const Eigen::Quaterniond start(s.tool.linear());
+    double min_width = 1, max_handle = 0, max_turn = 0;
     bool released_pressed = false;
     for (int k = 0; k < env->max_steps(); ++k) {
       const Action a = demo->act(s);
-      EXPECT_EQ(a[3], 0.f);
-      EXPECT_EQ(a[4], 0.f);
-      EXPECT_EQ(a[5], 0.f);
       EXPECT_EQ(a[6], -1.f) << "the gripper is commanded open throughout";
       const bool was_latched = s.latched;
       const StepResult r = env->step(a);
       min_width = std::min(min_width, s.gripper_width);
       max_handle = std::max(max_handle, s.handle);
+      max_turn = std::max(max_turn, start.angularDistance(Eigen::Quaterniond(s.tool.linear())));
       if (was_latched && !s.latched) released_pressed = s.handle >= 1.16;
       if (r.success) {
         ++opened;
@@ -100,6 +100,7 @@ TEST(Door, OpenedByPressAndPullAloneWithoutAGrasp) {
       }
     }
     EXPECT_GT(min_width, 0.075) << "seed " << seed << ": the fingers closed on something";
+    EXPECT_LT(max_turn, 0.35) << "seed " << seed << ": the hand turned";
     EXPECT_GE(max_handle, 1.16) << "seed " << seed << ": the lever was not pressed down";
     EXPECT_TRUE(released_pressed) << "seed " << seed << ": the latch released without the lever pressed";
   }
@@ -194,6 +195,35 @@ TEST(TaskSuccess, CanInItsCompartmentAndLetGo) {
   EXPECT_FALSE(pp->success(s));
   s.bodies[0].pos = {0.79, 0.62, 0.05};  // far corner, lying down
   EXPECT_TRUE(pp->success(s));
+}
+
+// The demonstrator drops the can across its compartment, not at one corner: the drop points of
+// 20 seeds span more than 6 cm either way, inside the compartment and the tilted hand's reach.
+TEST(Can, DemonstratorDropsAcrossTheCompartment) {
+  auto env = make_env(state_cfg("pickplace"));
+  auto demo = make_demonstrator("pickplace");
+  Eigen::Vector2d lo(1, 1), hi(-1, -1);
+  int ok = 0;
+  for (uint64_t seed = 0; seed < 20; ++seed) {
+    env->reset(seed);
+    demo->reset();
+    const TaskState& s = env->true_state();
+    EXPECT_GT(s.goal.x(), 0.6 + 0.045);
+    EXPECT_LT(s.goal.x(), 0.795 - 0.045);
+    EXPECT_GT(s.goal.y(), 0.38 + 0.045);
+    EXPECT_LT(s.goal.y(), 0.625 - 0.045);
+    EXPECT_LE(s.goal.head<2>().norm(), 0.88);
+    for (int k = 0; k < env->max_steps(); ++k)
+      if (env->step(demo->act(s)).success) {
+        ++ok;
+        lo = lo.cwiseMin(s.bodies.at(0).pos.head<2>());
+        hi = hi.cwiseMax(s.bodies.at(0).pos.head<2>());
+        break;
+      }
+  }
+  EXPECT_GE(ok, 19);
+  EXPECT_GT(hi.x() - lo.x(), 0.06);
+  EXPECT_GT(hi.y() - lo.y(), 0.06);
 }
 
 class SeededReset : public ::testing::TestWithParam<std::string> {};
