@@ -10,11 +10,14 @@ sampled every 0.5 s through /proc, and its figures:
                           busy_cores = the role's CPU seconds / the stepping wall time
   embedder_iters          the embedder's gradient steps over the run (its rounds stop at a plateau,
                           so its work varies from run to run), with its CPU ms per step
+  top_function            with --perf: `perf record -a` over the whole run, each role's functions
+                          with their share of the role's samples and CPU-s per 1,000 env steps
+                          (the role's cpu_s_per_1k_steps times that share), the top --perf-top
 The baseline in the same run: lane-bench-learner's pure update rate on this build (the learner's
 networks and batch with nothing else on the bus), the upper bound of updates/s at utd 1.
 Run it inside a private network namespace (scripts/bench system does), on a quiet machine.
   bench_system.py [--task lift20] [--demos 5] [--steps 3000] [--config configs/lift20.yaml]
-                  [--seed 0] [--keep] [--set k=v]...
+                  [--seed 0] [--keep] [--set k=v]... [--perf FILE [--perf-top 12]]
 """
 import argparse
 import json
@@ -56,6 +59,29 @@ def run_processes(marker):
     return out
 
 
+def perf_top(path, top):
+    """[(role, function, share of the role's samples)], each role's `top` functions, from `perf report`
+    grouped by command and symbol (threads carry their process's name)."""
+    p = subprocess.run(["perf", "report", "-i", path, "--stdio", "--no-children", "--sort", "comm,sym",
+                        "--percent-limit", "0.01", "-q"], capture_output=True, text=True, check=True)
+    rows = {}  # role -> {function: percent of all samples}
+    for line in p.stdout.splitlines():
+        m = re.match(r"\s*([\d.]+)%\s+(\S+)\s+\[[.k]\]\s+(.*\S)", line)
+        if not m:
+            continue
+        role = ROLES.get(m.group(2), None)
+        if role is None:
+            continue
+        fn = rows.setdefault(role, {})
+        fn[m.group(3)] = fn.get(m.group(3), 0.0) + float(m.group(1))
+    out = []
+    for role, fns in rows.items():
+        total = sum(fns.values())
+        for f, pct in sorted(fns.items(), key=lambda kv: -kv[1])[:top]:
+            out.append((role, f, pct / total))
+    return out
+
+
 def learner_baseline(bin_dir, layernorm):
     args = [os.path.join(bin_dir, "lane-bench-learner"), "--updates", "30", "--rounds", "2"]
     if layernorm:
@@ -82,6 +108,8 @@ def main():
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--set", action="append", default=[], help="config override passed to lane train")
     ap.add_argument("--keep", action="store_true", help="keep the run directory")
+    ap.add_argument("--perf", metavar="FILE", help="profile the whole machine during the run into FILE (perf record -a)")
+    ap.add_argument("--perf-top", type=int, default=12, help="functions per role to print with --perf")
     a = ap.parse_args()
     bin_dir = os.environ.get("LANE_BIN", os.path.join(ROOT, "build", "bin"))
     layernorm = "critic_layernorm: true" in open(a.config).read()
@@ -96,6 +124,8 @@ def main():
     os.makedirs(os.path.join(ROOT, "runs"), exist_ok=True)
     err = open(os.path.join(ROOT, "runs", name + ".err"), "w")
     train = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=err)
+    perf = subprocess.Popen(["perf", "record", "-F", "499", "-a", "-q", "-o", a.perf], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL) if a.perf else None
     marker = f"runs/{name}/".encode()
     cpu = {}  # pid -> (role, last cpu seconds seen)
     t0 = time.time()
@@ -105,6 +135,9 @@ def main():
         if time.time() - t0 > 6 * 3600:
             train.kill()
             sys.exit("bench_system: the run took more than 6 hours")
+    if perf:
+        perf.send_signal(2)  # SIGINT: perf writes its file and exits
+        perf.wait()
     if train.returncode != 0:
         sys.exit(f"bench_system: lane train failed ({train.returncode}); see runs/{name}.err and {run}/logs")
     db = sqlite3.connect(os.path.join(run, "lane.db"))
@@ -124,6 +157,10 @@ def main():
         emit("cpu_s_per_1k_steps", 1000 * c / n, "cpu-s", role=role, busy_cores=round(c / wall, 3))
     emit("cpu_s_per_1k_steps", 1000 * sum(by_role.values()) / n, "cpu-s", role="all",
          busy_cores=round(sum(by_role.values()) / wall, 3))
+    if perf:
+        for role, fn, share in perf_top(a.perf, a.perf_top):
+            emit("top_function", 1000 * by_role.get(role, 0.0) * share / n, "cpu-s", role=role, function=fn,
+                 share_of_role=round(share, 4))
     # The embedder's work varies between runs (each round stops when its reconstruction plateaus):
     # its gradient steps, to tell a change of speed from a change of work.
     iters = 0

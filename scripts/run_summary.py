@@ -11,7 +11,8 @@ env_steps (online env steps stored by the replay over the whole run, resumes inc
 wall_s (running time: the sum over the run's segments, each from its start or resume to its last
 sign of life, the monitor's alive mark or the end; the gaps between a stop and a resume are not
 counted), best_policy_version and best_policy_success (the best-evaluated stored policy; -1 if
-none).   Usage: run_summary.py lane.db [window]"""
+none), eval_steps (env steps of the evaluation episodes, which env_steps does not count).
+Usage: run_summary.py lane.db [window]"""
 import json
 import sqlite3
 import sys
@@ -22,6 +23,8 @@ def summary(db_path, window=10):
     has = lambda t: db.execute("SELECT 1 FROM sqlite_master WHERE type='table' AND name=?", (t,)).fetchone()
     eps = db.execute("SELECT run_env_steps, success, eval, utime, actor_id, actor_env_steps FROM episodes "
                      "ORDER BY utime").fetchall() if has("episodes") else []
+    eval_steps = db.execute("SELECT COALESCE(SUM(length), 0) FROM episodes WHERE eval=1").fetchone()[0] \
+        if has("episodes") else 0
     # An episode's run step is at least the actors' own steps so far (the monitor's stored count
     # lagged at a run's start before 2026-12-17: a success 37 steps in was recorded at step 0).
     latest, bounded = {}, []
@@ -61,7 +64,8 @@ def summary(db_path, window=10):
         if has("best_policy") else None
     return {"first_success_step": first, "steps_to_80pct": to80, "rounds_to_80pct": rounds80, "final_success": final,
             "train_success": train_success, "env_steps": steps, "wall_s": wall,
-            "best_policy_version": best[0] if best else -1, "best_policy_success": best[1] if best else -1.0}
+            "best_policy_version": best[0] if best else -1, "best_policy_success": best[1] if best else -1.0,
+            "eval_steps": eval_steps}
 
 
 def wall_seconds(db):
@@ -84,6 +88,6 @@ if __name__ == "__main__":
              "final_success": "fraction",
              "train_success": "fraction",
              "env_steps": "steps", "wall_s": "s", "best_policy_version": "version",
-             "best_policy_success": "fraction"}
+             "best_policy_success": "fraction", "eval_steps": "steps"}
     for k, v in s.items():
         print(json.dumps({"bench": "run", "name": k, "value": v, "unit": units[k]}))

@@ -1,4 +1,4 @@
-lane_add_library(lane_monitor SOURCES run_monitor.cc DEPS lane_bus lane_store lane_interop)
+lane_add_library(lane_monitor SOURCES run_monitor.cc eval_rounds.cc DEPS lane_bus lane_store lane_interop)
 lane_add_executable(lane-monitor SOURCES monitor_main.cc DEPS lane_monitor)
 
 # lane-data: records <-> robomimic HDF5 (HDF5's C++ API, Debian's serial build).

@@ -55,6 +55,16 @@ RunMonitor::RunMonitor(Node& node, const std::string& db_path, int eval_window, 
                                      channel::kSmallQueue);
 }
 
+RunMonitor::~RunMonitor() {
+  for (const auto& r : rounds_.flush()) tb_round(r);
+  if (!tb_) return;
+  try {
+    tb_->flush();
+  } catch (const TbError& e) {
+    spdlog::warn("TensorBoard events stopped: {}", e.what());
+  }
+}
+
 void RunMonitor::load_history() {
   Stmt n = db_->prepare("SELECT COUNT(*), COALESCE(MAX(policy_version), -1) FROM episodes WHERE eval=1");
   if (n.step()) {
@@ -113,6 +123,17 @@ void RunMonitor::tb_scalar(const std::string& tag, double v) {
   }
 }
 
+void RunMonitor::tb_round(const EvalRounds::Round& r) {
+  if (!tb_) return;
+  try {
+    tb_->add_scalar("eval/success_rate", r.success_rate, r.step);
+    tb_->add_scalar("eval/return_mean", r.return_mean, r.step);
+  } catch (const TbError& e) {
+    spdlog::warn("TensorBoard events stopped: {}", e.what());
+    tb_.reset();
+  }
+}
+
 // The best policy: highest mean evaluation success over a version's evaluation episodes (at
 // least best_min_episodes of them), ties to the newer version, among the stored versions.
 void RunMonitor::update_best() {
@@ -136,6 +157,8 @@ void RunMonitor::on_episode(const episode_t& e) {
   int64_t& steps = actor_steps_[e.header.sender];
   steps = std::max(steps, e.env_steps);
   if (e.policy_version > policy_version_) policy_version_ = e.policy_version;
+  for (const auto& r : rounds_.add(e.actor_id, e.env_steps, e.eval, e.success, e.episode_return, record_steps()))
+    tb_round(r);
   if (e.eval) {
     eval_recent_.push_back(e.success);
     if (static_cast<int>(eval_recent_.size()) > eval_window_) eval_recent_.erase(eval_recent_.begin());

@@ -2,7 +2,8 @@
 // status; records episodes and embedder status into the run database (`episodes`, `metrics`,
 // `heartbeats`), marks the best-evaluated policy (core/store/policy_store.h) and keeps the run's
 // `alive` mark in `run_events` fresh (running time, over stops and resumes); writes TensorBoard
-// scalars (learner stats, embedder status, evaluation and training episodes, env steps/s) into
+// scalars (learner stats, embedder status, evaluation and training episodes, the mean of each
+// evaluation round as scripts/run_summary.py counts rounds (tools/eval_rounds.h), env steps/s) into
 // <db's directory>/tb/, each at the run's env step (core/interop/tb_events.h); renders the one-line
 // progress and the status table; decides when the env-step budget is spent, counted as the
 // replay's stored online steps (replay_meta), so a resumed run counts the whole run.
@@ -21,6 +22,7 @@
 #include "core/store/policy_store.h"
 #include "core/store/sqlite.h"
 #include "core/interop/tb_events.h"
+#include "tools/eval_rounds.h"
 #include "lane/embedder_status_t.hpp"
 #include "lane/episode_t.hpp"
 #include "lane/heartbeat_t.hpp"
@@ -35,6 +37,8 @@ class RunMonitor {
   // it: a restarted monitor carries on. best_min_episodes: evaluation episodes a policy version
   // needs before it can be the best.
   RunMonitor(Node& node, const std::string& db_path, int eval_window = 10, int best_min_episodes = 5);
+  // Writes the evaluation rounds still open (the run's last) to TensorBoard.
+  ~RunMonitor();
 
   // Online env steps of the run: the replay's stored count when there is a database (refreshed
   // by poll_db), else the sum over actors of their latest reported env steps.
@@ -80,6 +84,8 @@ class RunMonitor {
   void record_rejects(const std::string& sender, const std::string& name, double v, int64_t utime);
   void update_best();
   void tb_scalar(const std::string& tag, double v);
+  // A finished evaluation round: eval/success_rate and eval/return_mean at the round's step.
+  void tb_round(const EvalRounds::Round& r);
 
   std::unique_ptr<TbEventWriter> tb_;
   int64_t tb_rate_steps_ = -1;  // env steps at the last env_steps_per_s point
@@ -98,6 +104,7 @@ class RunMonitor {
   std::map<std::string, uint64_t> invalid_;  // channel -> decoded messages with unusable values
   std::map<std::string, Beat> beats_;
   std::map<std::string, int64_t> actor_steps_;
+  EvalRounds rounds_;
   std::vector<bool> eval_recent_;
   int eval_count_ = 0;
   int64_t policy_version_ = -1;

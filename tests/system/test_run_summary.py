@@ -16,23 +16,23 @@ from results import fewer_steps, higher, rank_test  # noqa: E402
 def make_db(path, second_round_ok, second_round_at=1001):
     db = sqlite3.connect(path)
     db.execute("CREATE TABLE episodes(actor_id INTEGER, episode_id INTEGER, success INTEGER, eval INTEGER,"
-               " run_env_steps INTEGER, utime INTEGER, actor_env_steps INTEGER)")
+               " run_env_steps INTEGER, utime INTEGER, actor_env_steps INTEGER, length INTEGER)")
     db.execute("CREATE TABLE records(is_demo INTEGER, step INTEGER)")
     db.execute("CREATE TABLE run_events(utime INTEGER, event TEXT, detail TEXT)")
     rows, t = [], 0
     # Training episodes: 2 of 4 reach the goal, the first at 200 steps.
     for steps, ok in [(100, 0), (200, 1), (300, 0), (400, 1)]:
         t += 1
-        rows.append((0, t, ok, 0, steps, t, steps))
+        rows.append((0, t, ok, 0, steps, t, steps, 40))
     # Evaluation round 1 at 500 steps: 5/10. Round 2 at 1001..1010 by default (actor 1 at 1000 of its own
     # steps throughout the round): second_round_ok of 10.
     for i, ok in enumerate([1, 1, 1, 1, 1, 0, 0, 0, 0, 0]):
         t += 1
-        rows.append((1, t, ok, 1, 500, t, 250))
+        rows.append((1, t, ok, 1, 500, t, 250, 30 if ok else 80))
     for i in range(10):
         t += 1
-        rows.append((1, t, 1 if i < second_round_ok else 0, 1, second_round_at + i, t, 500))
-    db.executemany("INSERT INTO episodes VALUES(?,?,?,?,?,?,?)", rows)
+        rows.append((1, t, 1 if i < second_round_ok else 0, 1, second_round_at + i, t, 500, 80))
+    db.executemany("INSERT INTO episodes VALUES(?,?,?,?,?,?,?,?)", rows)
     # 1,200 online steps (step 0 of an episode is its reset, not a step), 5 demo records.
     db.executemany("INSERT INTO records VALUES(?,?)", [(0, 1 + i % 40) for i in range(1200)] +
                    [(0, 0)] * 30 + [(1, 1)] * 5)
@@ -57,9 +57,10 @@ assert rank_test([-1], [700], fewer_steps) == (0, 1, 1.0)
 with tempfile.TemporaryDirectory() as tmp:
     make_db(os.path.join(tmp, "a.db"), 10)
     # Window of the last 10 evaluations after k of round 2 (all succeeding): round 1's last 10-k
-    # plus k -> 5, 5, 5, 5, 5, 5, 6, 7, 8: >= 8 first at k = 8, step 1008.
+    # plus k -> 5, 5, 5, 5, 5, 5, 6, 7, 8: >= 8 first at k = 8, step 1008. Evaluation steps: round 1
+    # 5 x 30 + 5 x 80 = 550, round 2 10 x 80 = 800 -> 1,350 (the training episodes' 160 not counted).
     check(summary(os.path.join(tmp, "a.db")), {"first_success_step": 200, "steps_to_80pct": 1008, "rounds_to_80pct": 2,
-          "final_success": 1.0, "train_success": 0.5, "env_steps": 1200, "wall_s": 60.0})
+          "final_success": 1.0, "train_success": 0.5, "env_steps": 1200, "wall_s": 60.0, "eval_steps": 1350})
     # The same round 2 at other run steps (the other actor trained on meanwhile): same round count.
     make_db(os.path.join(tmp, "c.db"), 10, 1201)
     check(summary(os.path.join(tmp, "c.db")), {"steps_to_80pct": 1208, "rounds_to_80pct": 2})
@@ -95,7 +96,7 @@ with tempfile.TemporaryDirectory() as tmp:
     empty = os.path.join(tmp, "empty.db")
     sqlite3.connect(empty).close()
     check(summary(empty), {"first_success_step": -1, "steps_to_80pct": -1, "rounds_to_80pct": -1, "final_success": -1,
-          "train_success": -1, "env_steps": 0, "wall_s": 0, "best_policy_version": -1})
+          "train_success": -1, "env_steps": 0, "wall_s": 0, "best_policy_version": -1, "eval_steps": 0})
 
     # results.py: two seeds of each of two variants -> per-seed rows, the mean rows, the rank test.
     runs = []
