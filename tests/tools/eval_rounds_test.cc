@@ -80,7 +80,7 @@ TEST(RunMonitor, WritesEachEvaluationRoundsMeanToTensorBoard) {
   std::string events;
   {
     RunMonitor monitor(monitor_node, dir + "/lane.db");
-    auto send = [&](const episode_t& e) {
+    auto send = [&](episode_t e) {
       actor.publish(channel::kEpisode, e);
       monitor_node.spin_once(0);
     };
