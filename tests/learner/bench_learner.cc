@@ -3,6 +3,7 @@
 // Run inside a private network namespace: scripts/netns build-x/bin/lane-bench-learner
 // It starts lane-replay (temp DB) and fills it with lane-replay-testactor (2 x 64x64 cameras, 7-d
 // actions, demos + online episodes), then measures. Figures: one JSON object per line.
+#include <fcntl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -10,6 +11,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <random>
 #include <string>
 
 #include "core/bus/batch_client.h"
@@ -78,6 +80,20 @@ int run(const char* argv0, int n, int rounds, int hidden, bool critic_layernorm)
   const std::string bin = bin_dir(argv0);
   char tmpl[] = "/tmp/lane-bench-learner-XXXXXX";
   const std::string dir = mkdtemp(tmpl);
+  // The bus is authenticated (docs/SECURITY.md): a fresh key for the replay, its test actors and
+  // this process, as lane train makes one per run.
+  const std::string key = dir + "/lane.key";
+  {
+    std::random_device rd;
+    char hex[65];
+    for (int i = 0; i < 32; ++i) std::snprintf(hex + 2 * i, 3, "%02x", unsigned(rd() & 0xff));
+    const int fd = open(key.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW, 0600);
+    if (fd < 0 || write(fd, hex, 64) != 64 || close(fd) != 0) {
+      std::fprintf(stderr, "lane-bench-learner: cannot write %s\n", key.c_str());
+      return 1;
+    }
+    setenv("LANE_KEY_FILE", key.c_str(), 1);
+  }
   pid_t replay = fork();
   if (replay == 0) {
     execl((bin + "/lane-replay").c_str(), "lane-replay", "--db", (dir + "/lane.db").c_str(), "--log-level", "warn",
@@ -96,7 +112,7 @@ int run(const char* argv0, int n, int rounds, int hidden, bool critic_layernorm)
   c.critic_layernorm = critic_layernorm;
   lane::learner::SacAgent agent(c);
   auto transport = lane::make_lcm_transport(lane::default_lcm_url());
-  lane::Node node(*transport, "bench-learner");
+  lane::Node node(*transport, "bench-learner", lane::MacKey::load(key));
   lane::BatchClientOptions bo;
   bo.client = "bench-learner";
   bo.batch_size = c.batch_size;
