@@ -354,7 +354,8 @@ TEST(ActorService, EvaluateRunsDeterministicEpisodesWithoutTransitions) {
 }
 
 // The first evaluation round writes a video of its first episode (H.264 in an MP4: the 'avc1'
-// sample entry), later rounds only once eval_video_every env steps have passed.
+// sample entry; the index, 'moov', before the media data, 'mdat', so a browser plays it while it
+// loads), later rounds only once eval_video_every env steps have passed.
 TEST(ActorService, EvaluationVideoIsH264AndPeriodic) {
   Peer peer;
   MemoryTransport t(peer.bus);
@@ -387,6 +388,22 @@ TEST(ActorService, EvaluationVideoIsH264AndPeriodic) {
   std::ifstream f(dir + "/" + files[0], std::ios::binary);
   const std::string bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
   EXPECT_NE(bytes.find("avc1"), std::string::npos) << "not H.264";
+  std::vector<std::string> top;  // the file's top-level boxes: 32-bit big-endian size, then type
+  for (size_t at = 0; at + 8 <= bytes.size();) {
+    uint64_t size = 0;
+    for (int i = 0; i < 4; ++i) size = size << 8 | uint8_t(bytes[at + size_t(i)]);
+    top.push_back(bytes.substr(at + 4, 4));
+    if (size == 1 && at + 16 <= bytes.size()) {  // a 64-bit size follows the type
+      size = 0;
+      for (int i = 8; i < 16; ++i) size = size << 8 | uint8_t(bytes[at + size_t(i)]);
+    }
+    if (size < 8) break;
+    at += size;
+  }
+  const auto moov = std::find(top.begin(), top.end(), "moov"), mdat = std::find(top.begin(), top.end(), "mdat");
+  ASSERT_NE(moov, top.end());
+  ASSERT_NE(mdat, top.end());
+  EXPECT_LT(moov - top.begin(), mdat - top.begin()) << "moov after mdat: not fast start";
   std::filesystem::remove_all(dir);
 }
 
