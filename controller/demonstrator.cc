@@ -216,7 +216,7 @@ class DoorPressDemo : public Demonstrator {
   Action act(const TaskState& s) override {
     const Eigen::Vector3d n = s.goal_normal, tool = s.tool.translation();
     const Eigen::Vector3d panel_x = n.cross(Eigen::Vector3d::UnitZ()).normalized();
-    const double out = (s.goal - s.handle_pivot).dot(n);  // the lever's centre line off the panel's
+    const double out = (s.goal - s.handle_pivot).dot(n);  // lever centre line to panel centre plane
     const double th = std::abs(s.handle);
     // The hand's centre `beyond` further out than the lever's centre line: midway between the
     // palm's panel-side end touching the panel and the panel-side finger touching the lever
