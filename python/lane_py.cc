@@ -18,6 +18,7 @@
 
 #include <algorithm>
 #include <cstring>
+#include <fstream>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -593,6 +594,26 @@ clamped (info["clamped"] counts them).)")
       .def(py::init<std::optional<std::string>, std::optional<std::string>, py::object, std::optional<bool>>(),
            py::arg("task") = py::none(), py::arg("config") = py::none(), py::arg("overrides") = py::none(),
            py::arg("render") = py::none())
+      .def_static(
+          "from_run",
+          [](const std::string& run, std::optional<bool> render) {
+            // The env exactly as the run's actors built it: its config.yaml, then its overrides.txt
+            // (scripts/rundir.py: the actors take --config and these --sets; other sections skipped).
+            const std::string config = run + "/config.yaml", overrides = run + "/overrides.txt";
+            struct stat st {};
+            if (::stat(config.c_str(), &st) != 0)
+              throw ConfigError(run + ": not a run directory (no config.yaml)");
+            py::list sets;
+            if (::stat(overrides.c_str(), &st) == 0) {
+              std::ifstream f(overrides);
+              for (std::string line; std::getline(f, line);)
+                if (line.find_first_not_of(" \t\r") != std::string::npos) sets.append(line);
+            }
+            return std::make_unique<PyEnv>(std::nullopt, config, sets, render);
+          },
+          py::arg("run"), py::arg("render") = py::none(),
+          "Env.from_run('runs/<name>'): the env as the run's actors built it (its config.yaml and "
+          "overrides.txt), so a run's policy meets the rate, limits and cameras it was trained with")
       .def("reset", &PyEnv::reset, py::arg("seed") = py::none(),
            "-> (obs, info). Without a seed: the previous episode's seed + 1 (the first: 0). "
            "The same seed gives the same images and proprio.")

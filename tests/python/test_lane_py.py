@@ -125,6 +125,29 @@ class EnvTest(unittest.TestCase):
         with self.assertRaises(RuntimeError):
             env.reset()  # closed
 
+    def test_from_run_builds_the_env_as_the_runs_actors(self):
+        # A run directory as `lane train` writes it: the config copy and the --set overrides (the
+        # learner's line is another service's, skipped here as the actors skip it).
+        with tempfile.TemporaryDirectory() as run:
+            with open(CONFIG) as src, open(os.path.join(run, "config.yaml"), "w") as dst:
+                dst.write(src.read())
+            with open(os.path.join(run, "overrides.txt"), "w") as f:
+                f.write("env.task=reach\nenv.max_steps=17\nenv.policy_hz=10\nlearner.hidden=64\n\n")
+            with lane_py.Env.from_run(run, render=False) as env:
+                self.assertEqual(env.task, "reach")
+                self.assertEqual(env.max_episode_steps, 17)
+                self.assertEqual(env.control_hz, 10)
+                direct = lane_py.Env(config=os.path.join(run, "config.yaml"), render=False,
+                                     overrides=["env.task=reach", "env.max_steps=17", "env.policy_hz=10"])
+                self.assertEqual(env.config_yaml, direct.config_yaml)
+                direct.close()
+            # Without overrides.txt: the config alone (reach.yaml's 5 Hz).
+            os.remove(os.path.join(run, "overrides.txt"))
+            with lane_py.Env.from_run(run, render=False) as env:
+                self.assertEqual(env.control_hz, 5)
+            with self.assertRaisesRegex(lane_py.ConfigError, "not a run directory"):
+                lane_py.Env.from_run(os.path.join(run, "nope"))
+
     def test_bad_inputs_raise(self):
         env = self.env
         env.reset(seed=0)
