@@ -207,7 +207,8 @@ class DoorPushDemo : public Demonstrator {
 //   4. the panel-side finger, now level with the lever, hooks it and pulls the door open.
 // Rotation commands only hold the orientation: this env re-bases the target orientation on the
 // measured one every step (as robosuite's OSC does), and with zero rotation commands the press's
-// contact torques turn the hand by up to 80 degrees and no door opens (DECISIONS, "Door demos").
+// contact torques turn the hand by up to 80 degrees and no door opens (DECISIONS, "Door demos as
+// the authors make them").
 // The first builds' grasp-and-roll demonstrator is DoorGraspRollDemo (style "grasp_roll").
 class DoorPressDemo : public Demonstrator {
  public:
