@@ -155,7 +155,8 @@ class PickPlace : public Task {
   void build(SimWorld& w, std::mt19937_64& rng) override {
     add_bin(w, kSource, false);
     add_bin(w, kTarget, true);
-    // robosuite's visual copy of the can at its compartment's centre (no collision): the goal is seen.
+    // robosuite's visual copy of the can at its compartment's centre (no collision): the goal
+    // is seen.
     Primitive goal;
     goal.kind = Primitive::kCylinder;
     goal.size = Eigen::Vector3d(kRadius, kRadius, kHeight);
@@ -286,7 +287,8 @@ class Door : public Task {
   // The handle's pivot (on the panel's centre plane) and the grasp point on its lever (0.10 m
   // from the pivot), in H. The lever's centre line stands kLeverOut off the centre plane:
   // robosuite's 0.10 plus 1 cm, so that the open hand's panel-side finger fits between panel
-  // and lever with the palm clear of the panel (docs/DECISIONS.md, "Door demos as the authors make them").
+  // and lever with the palm clear of the panel (docs/DECISIONS.md, "Door demos as the authors
+  // make them").
   static constexpr double kLeverOut = 0.11;
   static inline const Eigen::Vector3d kPivot{0.43, 0.0, 0.163};
   static inline const Eigen::Vector3d kGrasp{0.33, kLeverOut, 0.163};
