@@ -69,9 +69,9 @@ int Embedder::add_scan(const Batch& b, std::vector<int64_t>* reached, bool misse
     const RecordKey k{b.actor_id[i], b.episode_id[i], b.step[i]};
     const float* pp = b.proprio_dim ? b.proprio.data() + i * size_t(b.proprio_dim) : nullptr;
     const float* np = b.proprio_dim ? b.next_proprio.data() + i * size_t(b.proprio_dim) : nullptr;
-    if (k.step > 0 && !cache_.contains({k.actor_id, k.episode_id, k.step - 1})) {
+    if (k.step == 1 && !cache_.contains({k.actor_id, k.episode_id, 0})) {
       ObservationView o{b.n_cameras, b.height, b.width, b.obs.data() + i * ib, pp, b.proprio_dim};
-      added += add_record({k.actor_id, k.episode_id, k.step - 1}, o, nullptr, 0, b.is_demo[i], false,
+      added += add_record({k.actor_id, k.episode_id, 0}, o, nullptr, 0, b.is_demo[i], false,
                           missed_from_stream) >= 0;
     }
     ObservationView o2{b.n_cameras, b.height, b.width, b.next_obs.data() + i * ib, np, b.proprio_dim};

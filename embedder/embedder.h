@@ -79,8 +79,10 @@ class Embedder {
   int64_t add_record(const RecordKey& key, const ObservationView& obs, const float* action, int action_dim,
                      bool is_demo, bool terminal, bool from_stream);
   int64_t add_transition(const transition_t& t, bool from_stream = true);
-  // Both observations of every tuple of a replay scan page (o has step - 1). Returns records
-  // added; `reached` (when given) gets the cache index of each tuple's o', new or already cached.
+  // The observations of every tuple of a replay scan page (o has step - 1): o' with the tuple's
+  // action, and o when it is a reset (step 0). A mid-episode o is left to its own tuple: a page
+  // does not carry the action that reached it, and a record is never cached without it (a later
+  // link would make a transition of a zero action). Returns records added; `reached` (when given) gets the cache index of each tuple's o', new or already cached.
   // missed_from_stream: the records are ones the live stream lost (a rescan), so new online ones
   // count as env steps for the round schedule; a start-up scan's are counted by the checkpoint.
   int add_scan(const Batch& b, std::vector<int64_t>* reached = nullptr, bool missed_from_stream = false);

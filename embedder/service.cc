@@ -3,6 +3,8 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <stdexcept>
+#include <string>
 
 #include "core/bus/batch_client.h"
 #include "core/bus/channels.h"
@@ -63,30 +65,7 @@ void EmbedderService::start(bool scan_replay) {
         0, -1, true);
     spdlog::info("loaded {} demo records from {}", n, cfg_.demo_db);
   }
-  if (scan_replay) {
-    BatchClientOptions bo;
-    bo.client = "embedder";
-    bo.mode = batch_request_t::MODE_SCAN;
-    BatchClient client(node_, bo);
-    int64_t after = 0;
-    int64_t added = 0;
-    for (;;) {
-      auto page = client.scan(after, cfg_.scan_page, 2.0);
-      if (!page) {
-        spdlog::warn("replay scan: no answer after id {}; continuing with the live stream", after);
-        break;
-      }
-      try {
-        added += emb_->add_scan(*page);
-      } catch (const FeatureError& e) {
-        spdlog::error("replay scan: rejected a page: {}", e.what());
-      }
-      if (!page->ids.empty()) after = page->ids.back();
-      if (page->scan_end || page->ids.empty()) break;
-    }
-    spdlog::info("replay scan: {} records cached", added);
-    emb_->count_cached_steps();
-  }
+  if (scan_replay) scan_replay_store();
   ingest_pending();
   if (emb_->status().model_version > 0) {
     publish_bonuses(emb_->relabel());
@@ -94,6 +73,53 @@ void EmbedderService::start(bool scan_replay) {
     publish_planner(true);
   }
   next_rescan_s_ = mono_s() + cfg_.rescan_s;
+}
+
+void EmbedderService::scan_replay_store() {
+  // The replay may still be opening a large store (a resume: seconds for gigabytes), or a page may
+  // be lost: every page is asked for until it comes. Training on a partial cache would serve a
+  // model of whatever the stream brings next (no demos, epsilon 0), so there is no fallback: a
+  // replay silent for kPatienceS is an error the orchestrator sees.
+  constexpr double kPatienceS = 300, kNoteS = 10;
+  BatchClientOptions bo;
+  bo.client = "embedder";
+  bo.mode = batch_request_t::MODE_SCAN;
+  BatchClient client(node_, bo);
+  int64_t after = 0, added = 0, store_tuples = 0;
+  const double t0 = mono_s();
+  double answered_s = t0, next_note_s = t0 + kNoteS;
+  heartbeat_.set_state("scanning");
+  while (!stop_requested()) {
+    heartbeat_.set_detail(std::to_string(added) + " records cached");
+    heartbeat_.tick();
+    auto page = client.scan(after, cfg_.scan_page, 2.0);
+    const double now = mono_s();
+    if (!page) {
+      if (now - answered_s >= kPatienceS)
+        throw std::runtime_error("replay scan: no answer from the replay for " + std::to_string(int(kPatienceS)) +
+                                 " s after tuple " + std::to_string(after) + " (is lane-replay running on this bus?)");
+      if (now >= next_note_s) {
+        spdlog::warn("replay scan: no answer after tuple {} for {:.0f} s; asking again", after, now - answered_s);
+        next_note_s = now + kNoteS;
+      }
+      continue;
+    }
+    answered_s = now;
+    store_tuples = page->store_tuples;
+    try {
+      added += emb_->add_scan(*page);
+    } catch (const FeatureError& e) {
+      spdlog::error("replay scan: rejected a page: {}", e.what());
+    }
+    if (!page->ids.empty()) after = page->ids.back();
+    if (page->scan_end || page->ids.empty()) break;
+    if (now >= next_note_s) {
+      spdlog::info("replay scan: {} records cached, at tuple {} ({} tuples stored)", added, after, store_tuples);
+      next_note_s = now + kNoteS;
+    }
+  }
+  spdlog::info("replay scan: {} records cached in {:.1f} s ({} tuples stored)", added, mono_s() - t0, store_tuples);
+  emb_->count_cached_steps();
 }
 
 void EmbedderService::publish_planner(bool force) {

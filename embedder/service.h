@@ -49,6 +49,8 @@ class EmbedderService {
 
  private:
   void ingest_pending();
+  // Fills the cache from the replay's scan mode, asking until every page came (start()).
+  void scan_replay_store();
   void publish_bonuses(const std::vector<BonusEntry>& b);
   void publish_status();
   void save_checkpoint();

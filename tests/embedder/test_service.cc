@@ -9,6 +9,7 @@
 #include <set>
 #include <vector>
 
+#include "core/bus/batch_codec.h"
 #include "core/bus/channels.h"
 #include "core/clock.h"
 #include "core/bus/policy_transfer.h"
@@ -260,6 +261,107 @@ TEST(Embedder, CountsCachedStepsAfterAStartUpScan) {
   e.restore(1, 10);
   e.count_cached_steps();
   EXPECT_EQ(e.env_steps(), 10);
+}
+
+// A scan page's tuple at step k carries o (step k - 1) but not the action that reached o: o is
+// cached only when it is a reset (step 0), so a later link never makes a transition of a zero
+// action. Tuples arriving out of order link up with their real actions (a resume's empty cache
+// fetching mid-episode tuples by rescan threw "action has 0 dims" before).
+TEST(Embedder, AddScanCachesMidEpisodeObservationsOnlyWithTheirAction) {
+  Embedder e(to_options(small_state_config()));
+  auto page = [](int step) {
+    Batch b;
+    b.action_dim = b.proprio_dim = 2;
+    b.resize(1);
+    b.ids[0] = 100 + step;
+    b.actor_id[0] = 0;
+    b.episode_id[0] = 7;
+    b.step[0] = step;
+    b.proprio = {0.1f * float(step - 1), 0};
+    b.next_proprio = {0.1f * float(step), 0};
+    b.actions = {float(step), -float(step)};
+    return b;
+  };
+  std::vector<int64_t> reached;
+  EXPECT_EQ(e.add_scan(page(3), &reached), 1) << "o' (step 3) only";
+  EXPECT_TRUE(e.cache().contains({0, 7, 3}));
+  EXPECT_FALSE(e.cache().contains({0, 7, 2}));
+  EXPECT_EQ(e.add_scan(page(2), &reached), 1);
+  EXPECT_FALSE(e.cache().contains({0, 7, 1}));
+  EXPECT_EQ(e.cache().n_transitions(), 1u) << "2 -> 3";
+  EXPECT_EQ(e.add_scan(page(1), &reached), 2) << "o is the reset: cached with o'";
+  EXPECT_EQ(e.cache().n_transitions(), 3u);
+  for (int step = 1; step <= 3; ++step) {
+    const int64_t r = e.cache().find({0, 7, step});
+    ASSERT_GE(r, 0);
+    EXPECT_EQ(e.cache().action(r)[0], float(step));
+    EXPECT_EQ(e.cache().action(r)[1], -float(step));
+    EXPECT_EQ(e.cache().record(r).prev, e.cache().find({0, 7, step - 1}));
+  }
+  EXPECT_EQ(reached, (std::vector<int64_t>{e.cache().find({0, 7, 3}), e.cache().find({0, 7, 2}),
+                                           e.cache().find({0, 7, 1})}));
+}
+
+// The embedder's node starts stepping the replay service only `after_s` seconds from now: a
+// replay still opening a large store when the embedder asks for its scan (a resume).
+class LateReplayTransport : public MemoryTransport {
+ public:
+  LateReplayTransport(std::shared_ptr<MemoryBus> bus, replay::ReplayService& replay, double after_s)
+      : MemoryTransport(std::move(bus)), replay_(replay), from_s_(mono_s() + after_s) {}
+  int handle(int timeout_ms) override {
+    if (mono_s() >= from_s_) replay_.step(0);
+    return MemoryTransport::handle(timeout_ms);
+  }
+
+ private:
+  replay::ReplayService& replay_;
+  double from_s_;
+};
+
+// The start-up scan asks until the replay answers (here after 2.5 s, past one request's 2 s) and
+// caches the whole store over several pages, demos included; it used to give up after one
+// unanswered request and train the next model on the live stream alone (a resume on stack: 575
+// transitions, 0 demos, epsilon 0).
+TEST(EmbedderService, StartUpScanWaitsForALateReplay) {
+  const std::string dir = ::testing::TempDir() + "lane_embedder_late_replay";
+  std::remove((dir + ".db").c_str());
+  auto bus = std::make_shared<MemoryBus>();
+  MemoryTransport tr(bus);
+  Node replay_node(tr, "replay");
+  replay::ReplayOptions ro;
+  ro.db_path = dir + ".db";
+  ro.commit_ms = 0;
+  ro.n_cameras = 1;
+  ro.height = ro.width = 4;
+  ro.action_dim = ro.proprio_dim = 2;
+  replay::ReplayStore store(ro);
+  replay::RecordShape shape{1, 4, 4, 2, 2};
+  int64_t seq = 0;
+  auto put = [&](int actor_id, int64_t ep, int step, bool demo) {
+    transition_t t = replay::make_record(actor_id, ep, step, replay::SyntheticEpisode{30, false, demo}, shape);
+    t.actor_epoch = 1;
+    t.record_seq = demo ? step : seq++;
+    store.submit(t);
+  };
+  for (int t = 0; t <= 4; ++t) put(-1, 0, t, true);
+  for (int ep = 1; ep <= 3; ++ep)
+    for (int t = 0; t <= 10; ++t) put(0, ep, t, false);
+  store.commit();
+  ASSERT_EQ(store.index().tuples(), 4u + 30u);
+  replay::ReplayService rs(replay_node, store);
+  LateReplayTransport te(bus, rs, 2.5);
+  Node emb_node(te, "embedder");
+  EmbedderConfig c = small_state_config();
+  c.db.clear();
+  c.scan_page = 8;  // several pages
+  EmbedderService svc(emb_node, c);
+  const double t0 = mono_s();
+  svc.start(true);
+  EXPECT_GE(mono_s() - t0, 2.5);
+  EXPECT_EQ(svc.embedder().cache().size(), 5u + 33u);
+  EXPECT_EQ(svc.embedder().cache().n_transitions(), 4u + 30u);
+  EXPECT_EQ(svc.embedder().cache().demos().size(), 1u);
+  std::remove((dir + ".db").c_str());
 }
 
 TEST(EmbedderService, RescanRecoversWhatTheBusLost) {

@@ -103,6 +103,11 @@ first_resume=$(grep -m1 -o "resumed from checkpoint [0-9]* (updates [0-9]*" "$ru
 [ "$first_resume" = "$updates1" ] || fail "the learner resumed at $first_resume updates, the checkpoint had $updates1"
 [ "$(q "SELECT MAX(updates) FROM learner_checkpoints")" -gt "$updates1" ] || fail "the learner did not train on after the resume"
 grep -q "resumed model version $model1" "$run/logs/embedder.log" || fail "the embedder did not resume model v$model1"
+# Each resume's start-up scan cached at least what was stored at the first kill (it used to give
+# up after one unanswered request to a replay still opening its store).
+scans=$(grep -o "replay scan: [0-9]* records cached in" "$run/logs/embedder.log" | grep -o "[0-9][0-9]*" | tail -n +2)
+[ "$(echo "$scans" | wc -w)" = 2 ] || fail "the embedder logged $(echo "$scans" | wc -w) resume scans, not 2"
+for n in $scans; do [ "$n" -ge "$part1" ] || fail "a resume's scan cached $n records, $part1 were stored"; done
 [ "$(q "SELECT group_concat(event, ',') FROM (SELECT event FROM run_events WHERE event != 'alive' ORDER BY utime)")" = \
   "start,resume,resume,end" ] || fail "run events: $(q "SELECT group_concat(event) FROM run_events")"
 [ "$(grep -c '"event": "start"' "$run/provenance.jsonl")" = 1 ] && [ "$(grep -c '"event": "resume"' "$run/provenance.jsonl")" = 2 ] ||
