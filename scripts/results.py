@@ -176,10 +176,10 @@ def main():
         for line in open(record):
             if line.strip():
                 e = json.loads(line)
-                entries[e["run"]] = e
+                entries[(e["run"], e["demos"], e["steps"])] = e  # a run name reused at another budget: its own row
     if a.recorded:
-        e = entries.get(a.recorded)
-        done = e and e["demos"] == a.demos and e["steps"] == a.steps and e["summary"]["final_success"] >= 0
+        e = entries.get((a.recorded, a.demos, a.steps))
+        done = e and e["summary"]["final_success"] >= 0
         sys.exit(0 if done else 1)
     for r in a.runs:
         m = re.search(r"bench-[^-]+-(.+)-s(\d+)$", r.rstrip("/"))
@@ -187,7 +187,7 @@ def main():
         if not m or not os.path.exists(db):
             continue
         name = os.path.basename(r.rstrip("/"))
-        entries[name] = {"run": name, "variant": m.group(1), "seed": int(m.group(2)), "demos": a.demos,
+        entries[(name, a.demos, a.steps)] = {"run": name, "variant": m.group(1), "seed": int(m.group(2)), "demos": a.demos,
                          "steps": a.steps, "summary": summary(db), "curve": eval_curve(db), **provenance(r)}
     with open(record, "w") as f:
         for e in sorted(entries.values(), key=lambda e: (e["variant"], e["seed"], e["steps"], e["demos"])):

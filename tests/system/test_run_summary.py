@@ -1,6 +1,7 @@
 #!/usr/bin/python3
 """`lane summary` (scripts/run_summary.py) and the results table (scripts/results.py) on a run
 database made by hand, every expected number worked out below."""
+import json
 import os
 import sqlite3
 import subprocess
@@ -196,4 +197,12 @@ with tempfile.TemporaryDirectory() as tmp:
     assert recorded("bench-toy-other-s7") == 1  # no final evaluation
     assert recorded("bench-toy-lane-s1") == 1  # never recorded
     assert recorded("bench-toy-lane-s0", [x if x != "1000" else "2000" for x in args]) == 1  # another budget
+    # The same run name recorded at another budget (a new campaign reusing bench-<task>-<v>-s<n>)
+    # is a row of its own: the older budget's row stays.
+    subprocess.run([x if x != "1000" else "2000" for x in args] + ["--record-only", runs[0]], check=True,
+                   stdout=subprocess.DEVNULL)
+    rows = [json.loads(l) for l in open(os.path.join(out2, "results", "toy_runs.jsonl"))]
+    assert sorted((r["run"], r["steps"]) for r in rows if r["run"] == "bench-toy-lane-s0") == \
+        [("bench-toy-lane-s0", 1000), ("bench-toy-lane-s0", 2000)], rows
+    assert recorded("bench-toy-lane-s0") == 0
 print("run summary and results table: ok")
