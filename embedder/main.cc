@@ -73,7 +73,7 @@ int run_project(const std::string& model_path, const std::string& records, const
 }
 
 // One JSON line of a NearReport (lane-embedder near --json; scripts/coverage.py reads it).
-void print_near_json(const NearReport& n, const LoadedModel& m, bool raw_features) {
+void print_near_json(const NearReport& n, const LoadedModel& m, bool raw_features, int64_t until_env_step) {
   auto arr = [](const auto& a) {
     std::string s = "[";
     for (size_t i = 0; i < a.size(); ++i) s += (i ? ", " : "") + std::to_string(a[i]);
@@ -84,12 +84,14 @@ void print_near_json(const NearReport& n, const LoadedModel& m, bool raw_feature
     for (size_t i = 0; i < a.size(); ++i) s += (i ? ", " : "") + arr(a[i]);
     return s + "]";
   };
-  std::printf("{\"model_version\": %lld, \"model_env_steps\": %lld, \"features\": \"%s\", \"raw_features\": %s, "
+  std::printf("{\"model_version\": %lld, \"model_env_steps\": %lld, \"until_env_step\": %lld, \"features\": \"%s\", "
+              "\"raw_features\": %s, "
               "\"epsilon\": %.6g, "
               "\"radii\": %s, \"states\": %lld, \"goal_episode_states\": %lld, \"median_ratio\": %.6g, "
               "\"rms_step_ratio\": %.6g, \"within\": %s, \"within_goal_episodes\": %s, \"phase\": %s, "
               "\"in_phase\": %s, \"goal_phase_states\": %s, \"phase_agreement\": %s}\n",
-              static_cast<long long>(m.version), static_cast<long long>(m.env_steps), m.features.kind.c_str(), raw_features ? "true" : "false", n.epsilon,
+              static_cast<long long>(m.version), static_cast<long long>(m.env_steps), static_cast<long long>(until_env_step),
+              m.features.kind.c_str(), raw_features ? "true" : "false", n.epsilon,
               arr(NearReport::kRadii).c_str(), static_cast<long long>(n.states),
               static_cast<long long>(n.goal_episode_states), n.median_ratio, n.rms_step_ratio, arr(n.within).c_str(),
               arr(n.within_goal_episodes).c_str(), arr2(n.phase).c_str(), arr2(n.in_phase).c_str(),
@@ -97,12 +99,12 @@ void print_near_json(const NearReport& n, const LoadedModel& m, bool raw_feature
 }
 
 int run_near(const std::string& model_path, int64_t model_version, const std::string& records, int64_t max_states,
-             bool raw_features, bool json) {
+             int64_t until_env_step, bool raw_features, bool json) {
   LoadedModel m = load_model(model_path, model_version);
   RecordDb db = open_records(records);
-  const NearReport n = near_report(embed_records(m, db, max_states, raw_features));
+  const NearReport n = near_report(embed_records(m, db, max_states, raw_features, until_env_step));
   if (json) {
-    print_near_json(n, m, raw_features);
+    print_near_json(n, m, raw_features, until_env_step);
     return 0;
   }
   if (raw_features)
@@ -222,6 +224,10 @@ int main(int argc, char** argv) {
                    "the kept model version to measure (-1: the newest; embedder.keep_every keeps a run's models)");
   near->add_option("--records", records, "RecordDb with demos and episodes (replay store)")->required();
   near->add_option("--max-states", max_states, "non-demo states used at most, evenly over the file (-1: all)");
+  int64_t until_env_step = -1;
+  near->add_option("--until-env-step", until_env_step,
+                   "only the records stored up to this many env steps (-1: all; the model's own age: the experience it "
+                   "saw)");
   bool raw_features = false;
   near->add_flag("--raw-features", raw_features,
                  "distances on the model's frozen features alone, no latent model (the paper's no-fine-tuning variant)");
@@ -270,7 +276,7 @@ int main(int argc, char** argv) {
       spdlog::warn("embedder.bf16: this build or CPU has no AVX-512 BF16 kernels; the fp32 ones run");
     if (distance->parsed()) return run_distance(model_path, pngs, states);
     if (project->parsed()) return run_project(model_path, records, out, max_points);
-    if (near->parsed()) return run_near(model_path, model_version, records, max_states, raw_features, near_json);
+    if (near->parsed()) return run_near(model_path, model_version, records, max_states, until_env_step, raw_features, near_json);
     if (fit->parsed()) return run_fit(ec, records, fit_out);
     if (maze->parsed()) {
       maze_opt.room = maze_layout == "room";

@@ -86,11 +86,15 @@ RecordDb open_records(const std::string& path) {
   return RecordDb(path);
 }
 
-EmbeddedRecords embed_records(const LoadedModel& m, RecordDb& db, int64_t max_others, bool raw_features) {
+EmbeddedRecords embed_records(const LoadedModel& m, RecordDb& db, int64_t max_others, bool raw_features,
+                              int64_t until_env_step) {
   EmbeddedRecords r;
   const Eigen::Index dim = m.extractor->dim(), latent = raw_features ? dim : m.spec.latent_dim;
   auto embed = [&](const nn::Matf& w) { return raw_features ? w : m.embed(w); };
-  const int64_t n_other = db.count() - db.count(true);
+  // The stride spreads max_others over the records used: with until_env_step, about that many
+  // steps plus one reset per 40 (the count is not known before the pass).
+  int64_t n_other = db.count() - db.count(true);
+  if (until_env_step >= 0) n_other = std::min(n_other, until_env_step + until_env_step / 40 + 1);
   const int64_t stride = max_others < 0 || n_other <= max_others ? 1 : (n_other + max_others - 1) / max_others;
   std::map<std::pair<int, int64_t>, std::vector<std::pair<int, std::vector<float>>>> demos;
   std::map<std::pair<int, int64_t>, int64_t> episode_index;
@@ -104,7 +108,7 @@ EmbeddedRecords embed_records(const LoadedModel& m, RecordDb& db, int64_t max_ot
     z.insert(z.end(), mu.data(), mu.data() + mu.size());
     filled = 0;
   };
-  int64_t k = 0;
+  int64_t k = 0, env_steps = 0;
   db.for_each([&](int64_t, const transition_t& t) {
     const ObservationView v{t.n_cameras, t.height, t.width, t.images.data(), t.proprio.data(), t.proprio_dim};
     if (t.is_demo) {
@@ -112,6 +116,13 @@ EmbeddedRecords embed_records(const LoadedModel& m, RecordDb& db, int64_t max_ot
       m.extractor->extract(v, nullptr, f.data());
       demos[{t.actor_id, t.episode_id}].push_back({t.step, std::move(f)});
       return true;
+    }
+    if (until_env_step >= 0) {  // past the limit: skipped, but read on (demos may follow)
+      if (t.step > 0) ++env_steps;
+      if (env_steps > until_env_step || (t.step == 0 && env_steps == until_env_step)) {
+        env_steps = until_env_step + 1;
+        return true;
+      }
     }
     const auto it = episode_index.emplace(std::make_pair(int(t.actor_id), int64_t(t.episode_id)),
                                           int64_t(episode_index.size())).first;

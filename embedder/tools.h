@@ -47,7 +47,9 @@ RecordDb open_records(const std::string& path);
 // non-demo states with their episode and whether they are goal states. At most max_others
 // non-demo records (< 0: all), taken evenly over the file. raw_features: the model's frozen
 // features w themselves stand for the latents (the paper's "no fine-tuning" distance; only the
-// model's feature spec is used).
+// model's feature spec is used). until_env_step >= 0: only the non-demo records stored while the
+// run had at most that many env steps (online records of step > 0, in file order), i.e. the
+// experience a model of that age saw; an episode cut there ends there.
 struct EmbeddedRecords {
   DemoLatents demos;
   nn::Matf others;                     // (latent_dim, n)
@@ -57,7 +59,8 @@ struct EmbeddedRecords {
   std::vector<int> episode_length;     // per non-demo episode: its last step
   std::vector<bool> episode_reached_goal;  // per non-demo episode, from all its records
 };
-EmbeddedRecords embed_records(const LoadedModel& m, RecordDb& db, int64_t max_others = -1, bool raw_features = false);
+EmbeddedRecords embed_records(const LoadedModel& m, RecordDb& db, int64_t max_others = -1, bool raw_features = false,
+                              int64_t until_env_step = -1);
 
 // How much of the experience the exploration bonus reaches (Eq. 11-13): the non-goal, non-demo
 // states' distances to their nearest demo state in units of epsilon, over all of them and over

@@ -123,5 +123,38 @@ TEST(EmbedRecords, RawFeaturesNeedNoModel) {
   EXPECT_DOUBLE_EQ(n.within[2], 1.0);
 }
 
+// --until-env-step: the records a model of that age saw. The file: a demo, episode 7 (steps 0-2),
+// episode 8 (steps 0-1), a demo after them; at 2 env steps only episode 7's steps 0-2 count (x =
+// 0.5, 4.5, 6), its length cut at 2; at 1 step, steps 0-1; at 0 none (a reset alone is not
+// experience); the late demo is read at every limit.
+TEST(EmbedRecords, UntilEnvStepKeepsTheExperienceOfThatAge) {
+  const std::string path = ::testing::TempDir() + "/embed_records_until.db";
+  std::remove(path.c_str());
+  {
+    RecordDb db(path);
+    for (int t = 0; t <= 2; ++t) db.insert(state_record(0, 0, t, float(t), true));
+    db.insert(state_record(1, 7, 0, 0.5f, false));
+    db.insert(state_record(1, 7, 1, 4.5f, false));
+    db.insert(state_record(1, 7, 2, 6.0f, false));
+    db.insert(state_record(1, 8, 0, 0.5f, false));
+    db.insert(state_record(1, 8, 1, 0.5f, false));
+    for (int t = 0; t <= 1; ++t) db.insert(state_record(0, 1, t, float(t), true));
+  }
+  LoadedModel m;
+  m.features.kind = "state", m.features.state_dim = 2, m.features.cameras = 0;
+  m.extractor = make_feature_extractor(m.features);
+  RecordDb db(path);
+  for (const auto& [until, states] : std::vector<std::pair<int64_t, int>>{{-1, 5}, {3, 5}, {2, 3}, {1, 2}, {0, 0}}) {
+    const EmbeddedRecords r = embed_records(m, db, -1, true, until);
+    EXPECT_EQ(r.others.cols(), states) << "until " << until;
+    EXPECT_EQ(r.demos.length.size(), 2u) << "until " << until;
+    if (until == 2) {
+      ASSERT_EQ(r.episode_length.size(), 1u);
+      EXPECT_EQ(r.episode_length[0], 2);
+      EXPECT_EQ(r.others(0, 2), 6.0f);
+    }
+  }
+}
+
 }  // namespace
 }  // namespace lane::embedder

@@ -139,5 +139,19 @@ out=$("$root/scripts/lane" train --resume "$run" 2>&1) || fail "resuming the fin
 echo "$out" | grep -q "is finished" || fail "resuming the finished run: $out"
 [ "$(q "SELECT COUNT(*) FROM run_events WHERE event='resume'")" = 2 ] || fail "the finished run was resumed again"
 pgrep -f "runs/$name/" >/dev/null && fail "processes left: $(pgrep -af "runs/$name/")"
+# The bonus's reach over the kept models (scripts/reach_by_phase.py): one line per model, each on
+# the records of its own age; a rerun measures nothing new.
+reach() { /usr/bin/python3 "$root/scripts/reach_by_phase.py" --run "$run" --max-states 500 --jsonl "$run/reach.jsonl" \
+  --png "$run/reach.png" "$@"; }
+reach >"$run/reach.out" 2>&1 || fail "reach_by_phase.py: $(tail -1 "$run/reach.out")"
+models=$(q "SELECT COUNT(*) FROM embedder_checkpoints")
+[ "$(wc -l <"$run/reach.jsonl")" = "$models" ] && [ -s "$run/reach.png" ] ||
+  fail "reach_by_phase.py: $(wc -l <"$run/reach.jsonl") lines for $models models"
+/usr/bin/python3 -c "
+import json, sys
+rows = [json.loads(l) for l in open('$run/reach.jsonl')]
+sys.exit(0 if all(r['until_env_step'] == r['model_env_steps'] and r['states'] > 0 for r in rows) else 1)" ||
+  fail "reach_by_phase.py: a measurement not on its model's records: $(head -c 300 "$run/reach.jsonl")"
+reach >"$run/reach.out" 2>&1 && [ "$(wc -l <"$run/reach.jsonl")" = "$models" ] || fail "reach_by_phase.py rerun measured again"
 echo "resume ok ($name): killed at $part1, resumed to $online/$steps, learner $updates1 -> $(q "SELECT MAX(updates) FROM learner_checkpoints") updates, wall_s $(val wall_s) of $((t2 - t0)) s"
 rm -rf "$run" "$root/runs/$name.out"
