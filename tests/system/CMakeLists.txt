@@ -51,6 +51,10 @@ add_test(NAME system_run_summary COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE
 set_tests_properties(system_run_summary PROPERTIES TIMEOUT 60 LABELS integration)
 add_test(NAME system_setup_outside_netns COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/setup_outside_netns.sh)
 set_tests_properties(system_setup_outside_netns PROPERTIES TIMEOUT 300 LABELS integration RUN_SERIAL TRUE)
+# bench-learning stops when its run is stopped by a signal (not on to the next variant), and resumes.
+add_test(NAME system_bench_stop COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/bench_stop.sh WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(system_bench_stop PROPERTIES TIMEOUT 300 LABELS integration RUN_SERIAL TRUE
+  ENVIRONMENT "LANE_BIN=${CMAKE_BINARY_DIR}/bin")
 # A run killed with SIGKILL (orchestrator and children) and resumed, with a hung learner
 # restarted by heartbeat supervision (issue 23).
 add_test(NAME system_resume_run COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/resume_run.sh WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
