@@ -175,6 +175,17 @@ TEST(EmbedderService, BonusesStatusRejectAndResume) {
   std::remove(db.c_str());
 }
 
+// A replay of 1 camera 4 x 4, 2-d actions and proprio, committing at once (the services' tests).
+replay::ReplayOptions small_replay_options(const std::string& db_path) {
+  replay::ReplayOptions ro;
+  ro.db_path = db_path;
+  ro.commit_ms = 0;
+  ro.n_cameras = 1;
+  ro.height = ro.width = 4;
+  ro.action_dim = ro.proprio_dim = 2;
+  return ro;
+}
+
 // The embedder's node steps the replay service before it handles its own messages, so the
 // embedder's blocking scans get answers on one thread.
 class ReplayPumpingTransport : public MemoryTransport {
@@ -328,13 +339,7 @@ TEST(EmbedderService, StartUpScanWaitsForALateReplay) {
   auto bus = std::make_shared<MemoryBus>();
   MemoryTransport tr(bus);
   Node replay_node(tr, "replay");
-  replay::ReplayOptions ro;
-  ro.db_path = dir + ".db";
-  ro.commit_ms = 0;
-  ro.n_cameras = 1;
-  ro.height = ro.width = 4;
-  ro.action_dim = ro.proprio_dim = 2;
-  replay::ReplayStore store(ro);
+  replay::ReplayStore store(small_replay_options(dir + ".db"));
   replay::RecordShape shape{1, 4, 4, 2, 2};
   int64_t seq = 0;
   auto put = [&](int actor_id, int64_t ep, int step, bool demo) {
@@ -377,13 +382,7 @@ TEST(EmbedderService, RescanRecoversWhatTheBusLost) {
   MemoryTransport tr(bus), ta(bus);
   ReplayPumpingTransport te(bus, replay_service);
   Node replay_node(tr, "replay"), emb_node(te, "embedder"), actor(ta, "actor");
-  replay::ReplayOptions ro;
-  ro.db_path = dir + ".db";
-  ro.commit_ms = 0;
-  ro.n_cameras = 1;
-  ro.height = ro.width = 4;
-  ro.action_dim = ro.proprio_dim = 2;
-  replay::ReplayStore store(ro);
+  replay::ReplayStore store(small_replay_options(dir + ".db"));
   replay::ReplayService rs(replay_node, store);
   replay_service = &rs;
   EmbedderService svc(emb_node, c);

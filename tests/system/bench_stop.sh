@@ -20,24 +20,29 @@ trap cleanup EXIT
 trap 'exit 143' TERM INT  # a ctest timeout: clean up too
 fail() { echo "BENCH STOP FAIL: $*" >&2; tail -n 20 "$out" >&2 || true; exit 1; }
 mkdir -p "$root/runs"
-wait_bench() {  # rc of the bench, which must end within 60 s of its run's stop
+# Once the first run's learner runs (lane train has its signal handler by then), SIGTERM to its
+# lane train: the bench ($pid) must exit 130 within 60 s, without starting the second variant.
+stop_run() {
+  for _ in $(seq 1 240); do
+    sleep 0.5
+    pgrep -f "lane-learner.*runs/bench-reach-lane-s$seed/" >/dev/null && break
+  done
+  local train
+  train=$(pgrep -f "scripts/lane train .*bench-reach-lane-s$seed" | head -1) || fail "the first run never started"
+  kill -TERM "$train"
   for _ in $(seq 1 120); do kill -0 "$pid" 2>/dev/null || break; sleep 0.5; done
   kill -0 "$pid" 2>/dev/null && fail "the bench still runs 60 s after its run was stopped"
-  rc=0; wait "$pid" || rc=$?
+  local rc=0
+  wait "$pid" || rc=$?
+  [ $rc = 130 ] || fail "the bench exited $rc after its run was stopped, not 130"
+  [ -e "$second" ] && fail "the bench went on to the second variant's run"
+  return 0
 }
 bench() { "$root/scripts/lane" bench-learning --task reach --demos 1 --steps 100000 --seeds 1 --first-seed $seed \
   --variants lane,no_bonus >>"$out" 2>&1; }
 
 bench & pid=$!
-for _ in $(seq 1 240); do
-  sleep 0.5
-  [ -f "$first/train.args" ] && pgrep -f "lane-learner.*runs/bench-reach-lane-s$seed/" >/dev/null && break
-done
-train=$(pgrep -f "scripts/lane train .*bench-reach-lane-s$seed" | head -1) || fail "the first run's lane train never started"
-kill -TERM "$train"
-wait_bench
-[ $rc = 130 ] || fail "the bench exited $rc after its run was stopped, not 130"
-[ -e "$second" ] && fail "the bench went on to the second variant's run"
+stop_run
 grep -q "stopped by a signal; the bench stops" "$out" || fail "no line saying why the bench stopped"
 pgrep -f "runs/bench-reach-lane-s$seed/" >/dev/null && fail "processes left: $(pgrep -af "runs/bench-reach-lane-s$seed/")"
 
@@ -48,13 +53,5 @@ for _ in $(seq 1 240); do
   grep -q "bench-reach-lane-s$seed stopped at .* env steps; resuming" "$out" && break
 done
 grep -q "bench-reach-lane-s$seed stopped at .* env steps; resuming" "$out" || fail "the rerun did not resume the run"
-for _ in $(seq 1 240); do
-  sleep 0.5
-  pgrep -f "lane-learner.*runs/bench-reach-lane-s$seed/" >/dev/null && break
-done
-train=$(pgrep -f "scripts/lane train --resume .*bench-reach-lane-s$seed" | head -1) || fail "the resumed run never started"
-kill -TERM "$train"
-wait_bench
-[ $rc = 130 ] || fail "the resumed bench exited $rc, not 130"
-[ -e "$second" ] && fail "the resumed bench went on to the second variant's run"
+stop_run
 echo "bench stop ok: stopped, exit 130, second variant never started; resumed and stopped again"
