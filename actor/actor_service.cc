@@ -34,6 +34,8 @@ void register_actor_config(Config& cfg, ActorConfig* c) {
   cfg.add("actor.seed_steps", &c->seed_steps, 0, int64_t(1) << 40,
           "MoDem seeding: the run's first env steps act with the (BC) policy's mean + Gaussian noise (0 = off)");
   cfg.add("actor.seed_noise", &c->seed_noise, 0.0, 10.0, "std of the seeding-phase action noise (MoDem 0.05)");
+  cfg.add("actor.seed_uniform", &c->seed_uniform,
+          "TD-MPC seeding: the seeding steps act uniformly at random in [-1, 1], not with a policy");
   register_planner_config(cfg, &c->planner, &c->plan, &c->plan_schedule, /*owner=*/true);
   cfg.add("actor.video_dir", &c->video_dir, "directory for evaluation videos (empty = none)");
   cfg.add("actor.eval_video_every", &c->eval_video_every, 0, int64_t(1) << 40,
@@ -217,8 +219,9 @@ void ActorService::wait_for_learner() {
   while (!stop_requested() && !shutdown_) {
     bool full = outbox_.full();
     const bool ahead = double(n_.env_steps) >= actor_step_limit(cfg_, learner_updates_, embedder_pace_);
-    // MoDem's seeding is acted by the (BC) policy only: no training step before one arrives.
-    const bool no_policy = cfg_.seed_steps > 0 && !has_policy();
+    // MoDem's seeding is acted by the (BC) policy only: no training step before one arrives
+    // (TD-MPC's, uniformly at random, needs none).
+    const bool no_policy = cfg_.seed_steps > 0 && !cfg_.seed_uniform && !has_policy();
     // After seeding with a phase-2 block: no planned step before the model the block produced.
     const bool await_block = cfg_.seed_updates > 0 && cfg_.seed_steps > 0 && n_.env_steps >= seed_share_ &&
                              (plan_from_version_ < 0 || policy_version_ < plan_from_version_);
@@ -245,7 +248,10 @@ Action ActorService::choose_action(const Observation& obs, bool eval, bool first
   // TD-MPC evaluates its schedules once per episode, at the run step the episode starts.
   if (first_step) episode_plan_ = scheduled_plan(cfg_.plan, cfg_.plan_schedule, run_steps_seen());
   const bool seeding = !eval && n_.env_steps < seed_share_;
-  if (model_) {
+  if ((seeding && cfg_.seed_uniform) || !has_policy()) {  // TD-MPC's seeding, or nothing held yet
+    std::uniform_real_distribution<float> u(-1.f, 1.f);
+    for (float& x : a) x = u(rng_);
+  } else if (model_) {
     const float* proprio = model_->spec().obs.proprio_dim > 0 ? obs.proprio.data() : nullptr;
     if (seeding) {  // MoDem phase 2: pi(z) + noise, no planning
       model_->act_policy(obs.images.data(), proprio, float(cfg_.seed_noise), rng_, a.data());
@@ -264,16 +270,13 @@ Action ActorService::choose_action(const Observation& obs, bool eval, bool first
     e2c_->act(observation_view(obs), o, first_step, rng_, a.data());
     n_.plan_s += mono_s() - t0;
     ++n_.planned_steps;
-  } else if (policy_) {
+  } else {
     const float* proprio = policy_->spec().proprio_dim > 0 ? obs.proprio.data() : nullptr;
     policy_->act(obs.images.data(), proprio, eval || seeding, rng_, a.data());
     if (seeding) {  // MoDem: BC policy + Gaussian noise
       std::normal_distribution<float> noise(0.f, static_cast<float>(cfg_.seed_noise));
       for (float& x : a) x = std::clamp(x + noise(rng_), -1.f, 1.f);
     }
-  } else {
-    std::uniform_real_distribution<float> u(-1.f, 1.f);
-    for (float& x : a) x = u(rng_);
   }
   return a;
 }

@@ -61,6 +61,8 @@ struct ActorConfig {
                                  // share this actor plans only with the model the block produced
   double seed_noise = 0.3;       // std of that Gaussian noise (actions clamped to [-1, 1]; for a
                                  // TD-MPC model clipped to +-0.3 first, as TD-MPC's pi(z, std))
+  bool seed_uniform = false;     // TD-MPC seeding instead: those steps act uniformly at random in
+                                 // [-1, 1] whatever policy is held, and none waits for one
   MppiOptions planner;           // planner.*: MPPI at each step with a TD-MPC model
   PlanOptions plan;              // the horizon and std floor at the end of their schedules
   PlanSchedule plan_schedule;    // TD-MPC's schedules of both, over the run's env steps

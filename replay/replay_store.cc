@@ -119,6 +119,7 @@ void ReplayStore::load() {
   while (a.step()) tracker_.restore(static_cast<int32_t>(a.col_int(0)), a.col_int(1), a.col_int(2));
   Stmt m = db.prepare("SELECT value FROM replay_meta WHERE key='online_ingested'");
   if (m.step()) online_ingested_ = m.col_int(0);
+  m.reset();  // no row held when the eviction below writes (see Transaction)
   Stmt per = db.prepare("SELECT key, value FROM replay_meta WHERE key LIKE 'online_steps_actor_%'");
   while (per.step()) {
     const std::string key = per.col_text(0);

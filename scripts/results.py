@@ -38,7 +38,7 @@ import sqlite3
 import sys
 
 sys.path.insert(0, os.path.dirname(__file__))
-from run_summary import eval_window, summary  # noqa: E402
+from run_summary import eval_rounds, eval_window, summary  # noqa: E402
 import current_results  # noqa: E402
 
 import matplotlib  # noqa: E402
@@ -106,6 +106,25 @@ def fewer_steps(x, y):  # steps to 80%: -1 (never) is the worst
 
 def missing_note(variants):
     return "No curve recorded for " + ", ".join(variants) + " (rows from before the record): not in the plot."
+
+
+def round_lines(by_variant, rounds):
+    """Each run's evaluation rounds: success in % of the round's episodes, ten rounds a line, each
+    line led by its first round's number and the run step (thousands) that round ended at."""
+    lines = ["", "Evaluation success per round, in % (round k: every actor's k-th evaluation; `k @ s`: round k "
+             "ended at s thousand env steps):", "", "```"]
+    for v, rs in by_variant.items():
+        for seed, _, _ in sorted(rs):
+            label = f"{v} s{seed}"
+            rr = rounds.get((v, seed))
+            if not rr:
+                lines.append(f"{label:<16}not recorded")
+                continue
+            for i in range(0, len(rr), 10):
+                chunk = rr[i:i + 10]
+                values = "".join(f"{100 * ok / n:5.0f}" for _, _, ok, n in chunk)
+                lines.append(f"{label if i == 0 else '':<16}{chunk[0][0]:>3} @ {chunk[0][1] / 1000:5.1f}k:{values}")
+    return lines + ["```"]
 
 
 def comparison(by_variant):
@@ -188,16 +207,18 @@ def main():
             continue
         name = os.path.basename(r.rstrip("/"))
         entries[(name, a.demos, a.steps)] = {"run": name, "variant": m.group(1), "seed": int(m.group(2)), "demos": a.demos,
-                         "steps": a.steps, "summary": summary(db), "curve": eval_curve(db), **provenance(r)}
+                         "steps": a.steps, "summary": summary(db), "curve": eval_curve(db), "rounds": eval_rounds(db),
+                         **provenance(r)}
     with open(record, "w") as f:
         for e in sorted(entries.values(), key=lambda e: (e["variant"], e["seed"], e["steps"], e["demos"])):
             f.write(json.dumps(e, sort_keys=True) + "\n")
     if a.record_only:
         return
-    by_variant = {}
+    by_variant, rounds = {}, {}
     for e in entries.values():
         if e["demos"] == a.demos and e["steps"] == a.steps and (wanted is None or e["variant"] in wanted):
             by_variant.setdefault(e["variant"], []).append((e["seed"], e["curve"], e["summary"]))
+            rounds[(e["variant"], e["seed"])] = e.get("rounds")
     # LaNE first, then LaNE with changes, then ablations and baselines.
     order = lambda v: (0 if v == "lane" else 1 if v.startswith("lane_") else 2, v)
     by_variant = {v: by_variant[v] for v in sorted(by_variant, key=order)}
@@ -245,7 +266,7 @@ def main():
         last_x = max((xs[-1] for xs, _ in curves if xs), default=0)
         if last_x > grid[-1]:
             grid.append(last_x)
-        mean_curve = []
+        per_seed = []  # at each grid step, every seed's value
         for g in grid:
             vals = []
             for xs, ys in curves:
@@ -254,15 +275,20 @@ def main():
                     if x <= g:
                         last = y
                 vals.append(last)
-            mean_curve.append(sum(vals) / len(vals))
-        ax.plot(grid, mean_curve, label=f"{v} ({len(curves)} seeds)")
-    ax.set(xlabel="env steps", ylabel="eval success (mean over seeds)", ylim=(-0.05, 1.05),
+            per_seed.append(vals)
+        mean_curve = [sum(vals) / len(vals) for vals in per_seed]
+        line, = ax.plot(grid, mean_curve, label=f"{v} ({len(curves)} seeds)")
+        if len(curves) > 1:  # the spread across seeds: lowest to highest
+            ax.fill_between(grid, [min(vals) for vals in per_seed], [max(vals) for vals in per_seed],
+                            color=line.get_color(), alpha=0.15, linewidth=0)
+    ax.set(xlabel="env steps", ylabel="eval success (mean; band: seeds' range)", ylim=(-0.05, 1.05),
            title=f"{a.task}, {a.demos} demo(s)")
     ax.grid(alpha=0.3)
     if ax.lines:
         ax.legend()
     fig.tight_layout()
     fig.savefig(os.path.join(a.out, png), dpi=100)
+    lines += round_lines(by_variant, rounds)
     lines += comparison(by_variant)
     if missing_curves:
         lines += ["", missing_note(missing_curves)]

@@ -12,6 +12,7 @@ wall_s (running time: the sum over the run's segments, each from its start or re
 sign of life, the monitor's alive mark or the end; the gaps between a stop and a resume are not
 counted), best_policy_version and best_policy_success (the best-evaluated stored policy; -1 if
 none), eval_steps (env steps of the evaluation episodes, which env_steps does not count).
+eval_rounds() lists every evaluation round's successes (not printed here).
 `window` is one evaluation round of the run, actor.count x actor.eval_episodes from the config.yaml
 and overrides.txt beside lane.db (10 where they are missing).
 Usage: run_summary.py lane.db [window]"""
@@ -42,30 +43,51 @@ def eval_window(db_path, default=10):
         return default
 
 
-def summary(db_path, window=None):
-    window = window or eval_window(db_path)
-    db = sqlite3.connect(db_path)
-    has = lambda t: db.execute("SELECT 1 FROM sqlite_master WHERE type='table' AND name=?", (t,)).fetchone()
+def has_table(db, name):
+    return db.execute("SELECT 1 FROM sqlite_master WHERE type='table' AND name=?", (name,)).fetchone() is not None
+
+
+def episodes(db):
+    """The run's episodes in time order as (run step, success, eval, utime, actor, actor steps), and
+    its evaluation episodes as (run step, success, round). An episode's run step is at least the
+    actors' own steps so far (the monitor's stored count lagged at a run's start before 2026-12-17:
+    a success 37 steps in was recorded at step 0). An actor's evaluation round: its eval episodes
+    at one actor_env_steps value (it does not step the env for training while it evaluates);
+    rounds numbered 1, 2, ... per actor."""
     eps = db.execute("SELECT run_env_steps, success, eval, utime, actor_id, actor_env_steps FROM episodes "
-                     "ORDER BY utime").fetchall() if has("episodes") else []
-    eval_steps = db.execute("SELECT COALESCE(SUM(length), 0) FROM episodes WHERE eval=1").fetchone()[0] \
-        if has("episodes") else 0
-    # An episode's run step is at least the actors' own steps so far (the monitor's stored count
-    # lagged at a run's start before 2026-12-17: a success 37 steps in was recorded at step 0).
+                     "ORDER BY utime").fetchall() if has_table(db, "episodes") else []
     latest, bounded = {}, []
     for s, ok, ev, t, actor, actor_steps in eps:
         latest[actor] = max(latest.get(actor, 0), actor_steps)
         bounded.append((max(s, sum(latest.values())), ok, ev, t, actor, actor_steps))
-    eps = bounded
-    first = next((s for s, ok, ev, *_ in eps if ok), -1)
-    # An actor's evaluation round: its eval episodes at one actor_env_steps value (it does not step
-    # the env for training while it evaluates); rounds numbered 1, 2, ... per actor.
     round_steps = {}
-    for _, _, ev, _, actor, actor_steps in eps:
+    for _, _, ev, _, actor, actor_steps in bounded:
         if ev:
             round_steps.setdefault(actor, set()).add(actor_steps)
     round_of = {a: {v: i + 1 for i, v in enumerate(sorted(vs))} for a, vs in round_steps.items()}
-    evals = [(s, ok, round_of[a][st]) for s, ok, ev, _, a, st in eps if ev]
+    evals = [(s, ok, round_of[a][st]) for s, ok, ev, _, a, st in bounded if ev]
+    return bounded, evals
+
+
+def eval_rounds(db_path):
+    """Every evaluation round of the run as [round, run step, successes, episodes]: round k pools
+    every actor's k-th round, at the run step of its last episode."""
+    _, evals = episodes(sqlite3.connect(db_path))
+    rounds = {}
+    for s, ok, k in evals:
+        r = rounds.setdefault(k, [k, 0, 0, 0])
+        r[1], r[2], r[3] = max(r[1], s), r[2] + ok, r[3] + 1
+    return [rounds[k] for k in sorted(rounds)]
+
+
+def summary(db_path, window=None):
+    window = window or eval_window(db_path)
+    db = sqlite3.connect(db_path)
+    has = lambda t: has_table(db, t)
+    eps, evals = episodes(db)
+    eval_steps = db.execute("SELECT COALESCE(SUM(length), 0) FROM episodes WHERE eval=1").fetchone()[0] \
+        if has("episodes") else 0
+    first = next((s for s, ok, ev, *_ in eps if ok), -1)
     to80, rounds80 = -1, -1
     for i in range(window - 1, len(evals)):
         w = evals[i - window + 1:i + 1]

@@ -208,6 +208,7 @@ void RunMonitor::update_best() {
   q.bind(1, int64_t(best_min_episodes_));
   if (!q.step()) return;
   BestPolicy b{q.col_int(0), q.col_double(1), q.col_int(2)};
+  q.reset();  // its read snapshot closed before the write (see Transaction)
   if (best_ && best_->policy_version == b.policy_version && best_->episodes == b.episodes) return;
   if (mark_best_policy(*db_, b)) best_ = b;
 }

@@ -157,7 +157,17 @@ void Db::check_integrity() {
                      "); restore it from a copy, or move it away to start afresh");
 }
 
-Transaction::Transaction(Db& db) : db_(db) { db_.exec("BEGIN IMMEDIATE"); }
+Transaction::Transaction(Db& db) : db_(db) {
+  // A statement of this connection that still holds a row keeps a read transaction open, and
+  // SQLite upgrades that to a write without calling the busy handler: while any other connection
+  // writes, BEGIN IMMEDIATE fails at once with "database is locked", a race that shows only
+  // under load. Refused here on every call, so that a test finds it.
+  for (sqlite3_stmt* s = sqlite3_next_stmt(db_.raw(), nullptr); s; s = sqlite3_next_stmt(db_.raw(), s))
+    if (sqlite3_stmt_busy(s))
+      throw std::logic_error(std::string("a write transaction began while a statement still reads (reset it first): ") +
+                             std::string(sqlite3_sql(s)).substr(0, 80));
+  db_.exec("BEGIN IMMEDIATE");
+}
 Transaction::~Transaction() {
   if (!done_) {
     try {

@@ -108,7 +108,8 @@ class BlobReader {
   sqlite3_blob* blob_ = nullptr;
 };
 
-// BEGIN IMMEDIATE ... COMMIT; rolls back when destroyed uncommitted.
+// BEGIN IMMEDIATE ... COMMIT; rolls back when destroyed uncommitted. Throws std::logic_error when
+// a statement of the connection still holds a row (reset it first: see the constructor).
 class Transaction {
  public:
   explicit Transaction(Db& db);

@@ -248,6 +248,54 @@ TEST(ActorService, SeedsWithTheModelsPolicyThenPlans) {
   EXPECT_EQ(actor.counters().planned_steps, 30);
 }
 
+// TD-MPC's seeding (actor.seed_uniform): the seeding share acts uniformly at random in [-1, 1]
+// without waiting for a policy, and a model held meanwhile changes none of those actions (the same
+// actor with and without one takes the same steps); past the share every step is planned.
+TEST(ActorService, UniformSeedingActsAtRandomWhateverIsHeldThenPlans) {
+  const int proprio = make_env(state_env())->proprio_dim();
+  ActorConfig cfg = quick_actor();
+  cfg.count = 2;
+  cfg.seed_steps = 60;  // this actor's share: 30, one reach episode
+  cfg.seed_uniform = true;
+  cfg.planner.samples = 16, cfg.planner.elites = 4, cfg.planner.iterations = 1;
+  cfg.plan.horizon = 2;
+  auto seeding_actions = [&](bool with_model) {
+    Peer peer;
+    MemoryTransport t(peer.bus);
+    Node node(t, "actor-1", peer.key);
+    ActorService actor(node, make_env(state_env()), cfg);
+    if (with_model) {
+      peer.publish_policy(3, tdmpc_model_bytes(proprio));
+      actor.pump(0);
+      EXPECT_EQ(actor.policy_version(), 3);
+    }
+    actor.run_episode(false);  // no policy needed: nothing waits
+    EXPECT_EQ(actor.counters().env_steps, 30);
+    EXPECT_EQ(actor.counters().planned_steps, 0);
+    if (with_model) {
+      actor.run_episode(false);
+      EXPECT_EQ(actor.counters().planned_steps, 30);
+    }
+    peer.node.spin_once(0);
+    std::vector<float> out;
+    for (auto& r : peer.records)
+      if (r.step > 0 && r.step <= 30 && r.episode_id == peer.records.front().episode_id)
+        out.insert(out.end(), r.action.begin(), r.action.end());
+    return out;
+  };
+  const std::vector<float> without = seeding_actions(false), with = seeding_actions(true);
+  ASSERT_EQ(without.size(), 30u * 7u);
+  EXPECT_EQ(with, without);
+  float lo = 1, hi = -1;
+  for (float x : without) {
+    EXPECT_LE(std::abs(x), 1.f);
+    lo = std::min(lo, x), hi = std::max(hi, x);
+  }
+  // 210 uniform draws: all inside +-0.9 with chance 0.9^210 < 1e-9.
+  EXPECT_LT(lo, -0.9f);
+  EXPECT_GT(hi, 0.9f);
+}
+
 // MoDem's phase-2 block (learner.seed_updates > 0): past its seeding share an actor takes no
 // planned step until it holds the model the block produced (the learner's plan_from_version);
 // the first planned episode is that version's.

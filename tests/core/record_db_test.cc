@@ -1,6 +1,8 @@
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <filesystem>
+#include <thread>
 
 #include "core/store/record_db.h"
 #include "tests/core/lcm_samples.h"
@@ -59,6 +61,40 @@ TEST(RecordDb, RolledBackTransactionLeavesNothing) {
     db.insert(testing::sample_transition());
   }
   EXPECT_EQ(db.count(), 0);
+}
+
+// A statement that still holds a row keeps its read snapshot open, and SQLite upgrades that to a
+// write without the busy timeout: while another connection writes, BEGIN IMMEDIATE fails at once.
+// Transaction refuses to begin then, every time; once the statement is reset, it waits for the
+// other writer and goes on.
+TEST(Transaction, RefusesWhileAStatementStillReadsAndWaitsForAWriterOnceReset) {
+  std::string path = fresh("snapshot.db");
+  Db a(path), b(path);
+  a.exec("CREATE TABLE t(x INTEGER)");
+  a.exec("INSERT INTO t VALUES(1)");
+  Stmt q = a.prepare("SELECT x FROM t");
+  ASSERT_TRUE(q.step());
+  b.exec("BEGIN IMMEDIATE");
+  EXPECT_THROW(a.exec("BEGIN IMMEDIATE"), StorageError);  // SQLite's own behaviour: "database is locked"
+  b.exec("COMMIT");
+  EXPECT_THROW(Transaction tx(a), std::logic_error);  // no other writer now: refused all the same
+  q.reset();
+  b.exec("BEGIN IMMEDIATE");
+  std::thread writer([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    b.exec("INSERT INTO t VALUES(2)");
+    b.exec("COMMIT");
+  });
+  {
+    Transaction tx(a);  // waits for b's commit (busy timeout 10 s)
+    a.exec("INSERT INTO t VALUES(3)");
+    tx.commit();
+  }
+  writer.join();
+  Stmt n = a.prepare("SELECT COUNT(*), SUM(x) FROM t");
+  ASSERT_TRUE(n.step());
+  EXPECT_EQ(n.col_int(0), 3);
+  EXPECT_EQ(n.col_int(1), 6);
 }
 
 TEST(BlobReader, ReadsRowsByIdAndSaysWhichAreMissing) {

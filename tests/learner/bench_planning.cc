@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "core/cli.h"
+#include "core/nn/conv_kernels.h"
 #include "core/nn/optim.h"
 #include "core/policy/policy.h"
 #include "core/policy/tdmpc_policy.h"
@@ -90,7 +91,8 @@ int main(int argc, char** argv) {
       int samples, iterations, horizon;
       const char* label;
     };
-    const Setting settings[] = {{512, 6, 5, "modem"}, {256, 4, 5, "mid"}, {128, 4, 3, "small"}};
+    // modem.sets plans with 4 iterations (MoDem's Meta-World setting); 6 is MoDem's default.
+    const Setting settings[] = {{512, 4, 5, "modem"}, {512, 6, 5, "modem_i6"}, {256, 4, 5, "mid"}, {128, 4, 3, "small"}};
     for (int mlp : {512, 256}) {
       lane::TdmpcSpec s;  // 2 x 64x64 cameras, filters 32, strides {2,2,2,2}, latent 50, enc 256
       s.obs.proprio_dim = proprio;
@@ -101,6 +103,7 @@ int main(int argc, char** argv) {
       fill_params(model.params(), rng);  // nonzero R and Q, as a trained model has
       const std::vector<uint8_t> bytes = lane::encode_tdmpc_model(s, model);
       std::vector<float> a(7);
+      double fp32_ms = 0;  // the last fp32 setting's, the baseline of its bf16 run
 
       {  // MoDem's seeding phase: pi(z) plus noise, no planning
         lane::TdmpcPolicy p = lane::TdmpcPolicy::from_bytes(bytes);
@@ -114,29 +117,44 @@ int main(int argc, char** argv) {
         std::fflush(stdout);
       }
       for (const Setting& st : settings) {
-        lane::MppiOptions o;
-        o.samples = st.samples;
-        o.iterations = st.iterations;
-        o.horizon = st.horizon;
-        o.elites = std::min(64, st.samples);
-        lane::TdmpcPolicy p = lane::TdmpcPolicy::from_bytes(bytes, o);
-        lane::PlanOptions po;
-        po.horizon = st.horizon;
-        bool first = true;
-        int n = 0;
-        const double ms = median_ms(
-            [&] {
-              p.act(images.data(), prop.data(), po, first, rng, a.data());
-              first = false;
-            },
-            budget_s, min_calls, max_calls, n);
-        std::printf("{\"bench\": \"planning\", \"name\": \"tdmpc_plan_act_ms_mlp%d_s%d_i%d_h%d\", \"value\": %.3f, "
-                    "\"unit\": \"ms\", \"n\": %d, \"baseline\": %.4f, \"ratio\": %.1f, \"config\": \"%s: mlp %d, "
-                    "samples %d (+%d pi), elites %d, iterations %d, horizon %d, proprio %d\"}\n",
-                    mlp, st.samples, st.iterations, st.horizon, ms, n, sac_ms, ms / sac_ms, st.label, mlp,
-                    st.samples, int(o.policy_fraction * float(st.samples)), o.elites, st.iterations, st.horizon,
-                    proprio);
-        std::fflush(stdout);
+        for (bool bf16 : {false, true}) {
+          // bf16 (the wide Linear layers in bfloat16 with fp32 sums, as learner.bf16) at MoDem's
+          // scale only, against fp32 of the same setting just before.
+          if (bf16 && !(mlp == 512 && std::string(st.label) == "modem")) continue;
+          if (bf16 && !lane::nn::kernels::set_bf16(true)) continue;  // no AVX512-BF16 here
+          lane::MppiOptions o;
+          o.samples = st.samples;
+          o.iterations = st.iterations;
+          o.horizon = st.horizon;
+          o.elites = std::min(64, st.samples);
+          lane::TdmpcPolicy p = lane::TdmpcPolicy::from_bytes(bytes, o);
+          lane::PlanOptions po;
+          po.horizon = st.horizon;
+          bool first = true;
+          int n = 0;
+          const double ms = median_ms(
+              [&] {
+                p.act(images.data(), prop.data(), po, first, rng, a.data());
+                first = false;
+              },
+              budget_s, min_calls, max_calls, n);
+          if (bf16) {
+            lane::nn::kernels::set_bf16(false);
+            std::printf("{\"bench\": \"planning\", \"name\": \"tdmpc_plan_act_ms_mlp%d_s%d_i%d_h%d_bf16\", "
+                        "\"value\": %.3f, \"unit\": \"ms\", \"n\": %d, \"baseline\": %.3f, \"ratio\": %.3f, "
+                        "\"config\": \"%s in bf16 (wide Linear layers), baseline: the same in fp32\"}\n",
+                        mlp, st.samples, st.iterations, st.horizon, ms, n, fp32_ms, ms / fp32_ms, st.label);
+          } else {
+            fp32_ms = ms;
+            std::printf("{\"bench\": \"planning\", \"name\": \"tdmpc_plan_act_ms_mlp%d_s%d_i%d_h%d\", \"value\": %.3f, "
+                        "\"unit\": \"ms\", \"n\": %d, \"baseline\": %.4f, \"ratio\": %.1f, \"config\": \"%s: mlp %d, "
+                        "samples %d (+%d pi), elites %d, iterations %d, horizon %d, proprio %d\"}\n",
+                        mlp, st.samples, st.iterations, st.horizon, ms, n, sac_ms, ms / sac_ms, st.label, mlp,
+                        st.samples, int(o.policy_fraction * float(st.samples)), o.elites, st.iterations, st.horizon,
+                        proprio);
+          }
+          std::fflush(stdout);
+        }
       }
     }
     return 0;

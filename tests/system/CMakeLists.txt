@@ -49,6 +49,8 @@ set_tests_properties(system_smoke_e2c_kill9_embedder PROPERTIES TIMEOUT 600 LABE
   ENVIRONMENT "LANE_BIN=${CMAKE_BINARY_DIR}/bin")
 add_test(NAME system_run_summary COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_run_summary.py)
 set_tests_properties(system_run_summary PROPERTIES TIMEOUT 60 LABELS integration)
+add_test(NAME system_run_diagnostics COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_run_diagnostics.py)
+set_tests_properties(system_run_diagnostics PROPERTIES TIMEOUT 60 LABELS integration)
 add_test(NAME system_setup_outside_netns COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/setup_outside_netns.sh)
 set_tests_properties(system_setup_outside_netns PROPERTIES TIMEOUT 300 LABELS integration RUN_SERIAL TRUE)
 # bench-learning stops when its run is stopped by a signal (not on to the next variant), and resumes.

@@ -10,7 +10,7 @@ import tempfile
 
 root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path.insert(0, os.path.join(root, "scripts"))
-from run_summary import summary  # noqa: E402
+from run_summary import eval_rounds, summary  # noqa: E402
 from results import fewer_steps, higher, rank_test  # noqa: E402
 
 
@@ -62,6 +62,9 @@ with tempfile.TemporaryDirectory() as tmp:
     # 5 x 30 + 5 x 80 = 550, round 2 10 x 80 = 800 -> 1,350 (the training episodes' 160 not counted).
     check(summary(os.path.join(tmp, "a.db")), {"first_success_step": 200, "steps_to_80pct": 1008, "rounds_to_80pct": 2,
           "final_success": 1.0, "train_success": 0.5, "env_steps": 1200, "wall_s": 60.0, "eval_steps": 1350})
+    # Its rounds: round 1's 10 episodes at run step max(500, 400 + 250) = 650 (actor 0 trained to
+    # 400, actor 1 at 250 of its own), 5 succeeding; round 2 ends at 1010 with 10 of 10.
+    assert eval_rounds(os.path.join(tmp, "a.db")) == [[1, 650, 5, 10], [2, 1010, 10, 10]]
     # The same round 2 at other run steps (the other actor trained on meanwhile): same round count.
     make_db(os.path.join(tmp, "c.db"), 10, 1201)
     check(summary(os.path.join(tmp, "c.db")), {"steps_to_80pct": 1208, "rounds_to_80pct": 2})
@@ -130,6 +133,9 @@ with tempfile.TemporaryDirectory() as tmp:
                  # holding lane's 2: U = 3 (3 of 6), others U = 1 -> p = 1/2.
                  "- lane vs other: train success: U = 2 of 4, p = 1.000; eval >= 80% in rounds: U = 3 of 4, p = 0.500"]:
         assert line in text, f"missing table row: {line}\n{text}"
+    # Each run's rounds in %, led by the first round's number and the step it ended at (0.65k).
+    for line in ["lane s0           1 @   0.7k:   50  100", "lane s1           1 @   0.7k:   50   70"]:
+        assert line in text, f"missing round line: {line}\n{text}"
     # A LaNE variant (lane_*) is compared with lane and with the non-LaNE variants, not ranked as ref
     # against lane; train success all 0.5: lane vs lane_x is 2 ties = 1 of 2.
     assert "- lane vs lane_x: train success: U = 1 of 2" in text, text

@@ -1,5 +1,6 @@
 // lane-monitor's episode rows: the run step an episode is recorded at, before and after the
-// replay's stored count is known (on an in-process bus and a real SQLite file); the run's config
+// replay's stored count is known (on an in-process bus and a real SQLite file); the best policy
+// marked from evaluation episodes; the run's config
 // as a TensorBoard text summary, once over monitor restarts and again when a resume changed it.
 #include <gtest/gtest.h>
 
@@ -8,11 +9,13 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <optional>
 #include <string>
 #include <thread>
 
 #include "core/bus/channels.h"
 #include "core/bus/node.h"
+#include "core/store/policy_store.h"
 #include "core/store/sqlite.h"
 #include "core/bus/transport.h"
 #include "tools/run_monitor.h"
@@ -59,6 +62,38 @@ TEST(RunMonitor, RecordsEpisodesAtTheActorsCountsUntilTheStoredCountIsAhead) {
   monitor.poll_db();
   send(actor1, episode(1, 2, 80));
   EXPECT_EQ(run_step_of(db, 1, 2), 500);
+}
+
+// An evaluation episode of a stored policy version marks it best. The query that finds it is
+// reset before the write: a row still held would make the write fail at once whenever the replay
+// was committing (lane-monitor's "'BEGIN IMMEDIATE': database is locked" exits on stack, issue 54),
+// and Transaction now refuses it every time.
+TEST(RunMonitor, MarksTheBestPolicyFromEvaluationEpisodes) {
+  const std::string path = ::testing::TempDir() + "/run_monitor_best.db";
+  std::remove(path.c_str());
+  auto bus = std::make_shared<MemoryBus>();
+  MemoryTransport tm(bus), ta(bus);
+  Node monitor_node(tm, "monitor"), actor(ta, "actor-0");
+  RunMonitor monitor(monitor_node, path, /*eval_window=*/10, /*best_min_episodes=*/2);
+  Db db(path);
+  save_policy(db, PolicyRow{3, 1, 10, 100, {1, 2, 3}}, 5);
+  save_policy(db, PolicyRow{4, 2, 20, 200, {4, 5, 6}}, 5);
+  auto send_eval = [&](int64_t id, int64_t version, bool success) {
+    episode_t e = episode(0, id, 100 * id);
+    e.eval = true, e.policy_version = version, e.success = success;
+    actor.publish(channel::kEpisode, e);
+    monitor_node.spin_once(0);
+  };
+  send_eval(1, 3, true);
+  EXPECT_FALSE(load_best_policy(db).has_value());  // one episode: fewer than 2
+  send_eval(2, 3, true);
+  send_eval(3, 4, true);
+  send_eval(4, 4, false);
+  std::optional<BestPolicy> best = load_best_policy(db);
+  ASSERT_TRUE(best.has_value());
+  EXPECT_EQ(best->policy_version, 3);  // 2/2 against version 4's 1/2
+  EXPECT_DOUBLE_EQ(best->success, 1.0);
+  EXPECT_EQ(best->episodes, 2);
 }
 
 // Every run/config text summary of the run's tb/ files.
