@@ -19,14 +19,13 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from run_summary import has_table  # noqa: E402
+
 PANELS = [("embedder", "embedder_epsilon", "gate epsilon (embedder)"),
           ("embedder", "embedder_near_fraction", "states within the gate (embedder)"),
           ("learner", "mean_bonus", "mean bonus of the learner's batches"),
           ("learner", "q1_mean", "mean Q1 of the learner's batches")]
-
-
-def has_table(db, name):
-    return db.execute("SELECT 1 FROM sqlite_master WHERE type='table' AND name=?", (name,)).fetchone() is not None
 
 
 def step_map(db):
