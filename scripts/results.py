@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """Writes one block of docs/RESULTS.md from the run databases of `lane bench-learning`: a table
-(first success step, step at which eval success >= 80%, final success, training-episode success,
-wall time; per seed and mean per variant) and the mean learning curves per variant as a PNG.
+(first success step, step at which eval success >= 80%, final success, the success of the last
+five evaluation rounds pooled, training-episode success, wall time; per seed and mean per variant) and the mean learning curves per variant as a PNG.
 Every run's summary and evaluation curve is also kept in docs/results/<task>_runs.jsonl (one JSON
 object per run, replaced when the run is given again), and the section is written from that
 record: variants and seeds of earlier benches stay in the table when their run directories are
@@ -104,6 +104,17 @@ def fewer_steps(x, y):  # steps to 80%: -1 (never) is the worst
     return higher(never_last(y), never_last(x))
 
 
+LAST_ROUNDS = 5
+
+
+def last_rounds_success(rounds, k=LAST_ROUNDS):
+    """The success of a run's last k evaluation rounds pooled (their successes over their episodes;
+    the final round included), or None when the record has no rounds (runs recorded before them)."""
+    last = (rounds or [])[-k:]
+    episodes = sum(n for _, _, _, n in last)
+    return sum(ok for _, _, ok, _ in last) / episodes if episodes else None
+
+
 def missing_note(variants):
     return "No curve recorded for " + ", ".join(variants) + " (rows from before the record): not in the plot."
 
@@ -144,7 +155,8 @@ def comparison(by_variant):
                 continue
             parts = []
             for k, name, better in [("train_success", "train success", higher),
-                                    ("rounds_to_80pct", "eval >= 80% in rounds", fewer_steps)]:
+                                    ("rounds_to_80pct", "eval >= 80% in rounds", fewer_steps),
+                                    ("last_rounds_success", f"last {LAST_ROUNDS} rounds", higher)]:
                 a, b = values(ref, k), values(v, k)
                 if None in a or None in b:
                     parts.append(f"{name}: not recorded for every run")
@@ -217,7 +229,8 @@ def main():
     by_variant, rounds = {}, {}
     for e in entries.values():
         if e["demos"] == a.demos and e["steps"] == a.steps and (wanted is None or e["variant"] in wanted):
-            by_variant.setdefault(e["variant"], []).append((e["seed"], e["curve"], e["summary"]))
+            s = dict(e["summary"], last_rounds_success=last_rounds_success(e.get("rounds")))
+            by_variant.setdefault(e["variant"], []).append((e["seed"], e["curve"], s))
             rounds[(e["variant"], e["seed"])] = e.get("rounds")
     # LaNE first, then LaNE with changes, then ablations and baselines.
     order = lambda v: (0 if v == "lane" else 1 if v.startswith("lane_") else 2, v)
@@ -242,21 +255,27 @@ def main():
                                f"--demos {a.demos} --steps {a.steps}{variants_arg}`") +
              f" on {datetime.date.today().isoformat()} (this 2-core machine, all processes included). Steps "
              "are env steps of the whole run (2 actors); -1 = never. Train success: the fraction of training "
-             "episodes (exploring policy) that reached the goal over the whole run.",
+             f"episodes (exploring policy) that reached the goal over the whole run. Last {LAST_ROUNDS} rounds: the "
+             f"evaluation success of the run's last {LAST_ROUNDS} rounds pooled (- = not recorded).",
              "",
-             "| variant | seed | first success | eval >= 80% at | final success | train success | wall s |",
-             "| --- | --- | --- | --- | --- | --- | --- |"]
+             f"| variant | seed | first success | eval >= 80% at | final success | last {LAST_ROUNDS} rounds | train success | "
+             "wall s |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    fmt = lambda x: "-" if x is None else f"{x:.2f}"
     for v, rs in by_variant.items():
         rs.sort()
         for seed, _, s in rs:
             lines.append(f"| {v} | {seed} | {s['first_success_step']} | {s['steps_to_80pct']} | "
-                         f"{s['final_success']:.2f} | {s['train_success']:.2f} | {s['wall_s']:.0f} |")
+                         f"{s['final_success']:.2f} | {fmt(s['last_rounds_success'])} | {s['train_success']:.2f} | "
+                         f"{s['wall_s']:.0f} |")
         n = len(rs)
         reached = [s["steps_to_80pct"] for _, _, s in rs if s["steps_to_80pct"] >= 0]
         mean = lambda k: sum(s[k] for _, _, s in rs) / n
+        last = [s["last_rounds_success"] for _, _, s in rs]
         lines.append(f"| **{v} mean** | {n} seeds | {mean('first_success_step'):.0f} | "
                      f"{(sum(reached) / len(reached)) if reached else -1:.0f} ({len(reached)}/{n} reached) | "
-                     f"**{mean('final_success'):.2f}** | {mean('train_success'):.2f} | {mean('wall_s'):.0f} |")
+                     f"**{mean('final_success'):.2f}** | {fmt(None if None in last else sum(last) / n)} | "
+                     f"{mean('train_success'):.2f} | {mean('wall_s'):.0f} |")
         # Mean curve on a common grid of env steps, ending at the final evaluation (taken a few
         # steps past the budget, when the actors stop).
         curves = [c for _, c, _ in rs if c is not None]

@@ -11,7 +11,7 @@ import tempfile
 root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path.insert(0, os.path.join(root, "scripts"))
 from run_summary import eval_rounds, summary  # noqa: E402
-from results import fewer_steps, higher, rank_test  # noqa: E402
+from results import fewer_steps, higher, last_rounds_success, rank_test  # noqa: E402
 
 
 def make_db(path, second_round_ok, second_round_at=1001):
@@ -65,6 +65,11 @@ with tempfile.TemporaryDirectory() as tmp:
     # Its rounds: round 1's 10 episodes at run step max(500, 400 + 250) = 650 (actor 0 trained to
     # 400, actor 1 at 250 of its own), 5 succeeding; round 2 ends at 1010 with 10 of 10.
     assert eval_rounds(os.path.join(tmp, "a.db")) == [[1, 650, 5, 10], [2, 1010, 10, 10]]
+    # The last 5 rounds pooled: both rounds here, 15 of 20; of six rounds with k of 10 in round k,
+    # rounds 2-6: 20 of 50; a record without rounds has none.
+    assert last_rounds_success(eval_rounds(os.path.join(tmp, "a.db"))) == 0.75
+    assert last_rounds_success([[k, 100 * k, k, 10] for k in range(1, 7)]) == 0.4
+    assert last_rounds_success(None) is None and last_rounds_success([]) is None
     # The same round 2 at other run steps (the other actor trained on meanwhile): same round count.
     make_db(os.path.join(tmp, "c.db"), 10, 1201)
     check(summary(os.path.join(tmp, "c.db")), {"steps_to_80pct": 1208, "rounds_to_80pct": 2})
@@ -126,12 +131,15 @@ with tempfile.TemporaryDirectory() as tmp:
     subprocess.run([sys.executable, os.path.join(root, "scripts", "results.py"), "--task", "toy", "--demos", "1",
                     "--steps", "1000", "--out", out] + runs, check=True, stdout=subprocess.DEVNULL)
     text = open(os.path.join(out, "RESULTS.md")).read()
-    for line in ["| lane | 0 | 200 | 1008 | 1.00 | 0.50 | 60 |", "| lane | 1 | 200 | -1 | 0.70 | 0.50 | 60 |",
-                 "| **lane mean** | 2 seeds | 200 | 1008 (1/2 reached) | **0.85** | 0.50 | 60 |",
+    # Last 5 rounds: lane s0 (5 + 10) / 20 = 0.75, s1 and other (5 + 7) / 20 = 0.60; mean 0.675.
+    for line in ["| lane | 0 | 200 | 1008 | 1.00 | 0.75 | 0.50 | 60 |", "| lane | 1 | 200 | -1 | 0.70 | 0.60 | 0.50 | 60 |",
+                 "| **lane mean** | 2 seeds | 200 | 1008 (1/2 reached) | **0.85** | 0.68 | 0.50 | 60 |",
                  # Train success all 0.5: U = 4 ties x 1/2 = 2, every split ties too -> p = 1.
                  # Rounds to 80%: lane [2, -1] vs other [-1, -1]: 1 + 1 + 0.5 + 0.5 = 3 of 4; splits
-                 # holding lane's 2: U = 3 (3 of 6), others U = 1 -> p = 1/2.
-                 "- lane vs other: train success: U = 2 of 4, p = 1.000; eval >= 80% in rounds: U = 3 of 4, p = 0.500"]:
+                 # holding lane's 2: U = 3 (3 of 6), others U = 1 -> p = 1/2. Last 5 rounds: lane [0.75,
+                 # 0.60] vs other [0.60, 0.60]: 1 + 1 + 0.5 + 0.5 = 3; the 3 splits holding 0.75 give 3 -> 1/2.
+                 "- lane vs other: train success: U = 2 of 4, p = 1.000; eval >= 80% in rounds: U = 3 of 4, p = 0.500; "
+                 "last 5 rounds: U = 3 of 4, p = 0.500"]:
         assert line in text, f"missing table row: {line}\n{text}"
     # Each run's rounds in %, led by the first round's number and the step it ended at (0.65k).
     for line in ["lane s0           1 @   0.7k:   50  100", "lane s1           1 @   0.7k:   50   70"]:
@@ -153,8 +161,9 @@ with tempfile.TemporaryDirectory() as tmp:
                     "--steps", "1000", "--out", out] + [d for d in runs if "-lane-" in d], check=True,
                    stdout=subprocess.DEVNULL)
     again = open(os.path.join(out, "RESULTS.md")).read()
-    for line in ["| other | 0 | 200 | -1 | 0.70 | 0.50 | 60 |", "| **lane_x mean** | 1 seeds",
-                 "- lane vs other: train success: U = 2 of 4, p = 1.000; eval >= 80% in rounds: U = 3 of 4, p = 0.500"]:
+    for line in ["| other | 0 | 200 | -1 | 0.70 | 0.60 | 0.50 | 60 |", "| **lane_x mean** | 1 seeds",
+                 "- lane vs other: train success: U = 2 of 4, p = 1.000; eval >= 80% in rounds: U = 3 of 4, p = 0.500; "
+                 "last 5 rounds: U = 3 of 4, p = 0.500"]:
         assert line in again, f"lost on a partial rerun: {line}\n{again}"
     subprocess.run([sys.executable, os.path.join(root, "scripts", "results.py"), "--task", "toy", "--demos", "1",
                     "--steps", "2000", "--out", out], check=True, stdout=subprocess.DEVNULL)
