@@ -200,7 +200,7 @@ int run_maze(MazeTrainOptions o, int seeds, const std::string& png) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"lane-embedder: LaNE representation learning and exploration bonuses (run | distance | project | near | fit)", "lane-embedder"};
+  CLI::App app{"lane-embedder: LaNE representation learning and exploration bonuses (run | distance | project | near | fit | maze)", "lane-embedder"};
   CommonOptions common;
   add_common_options(app, common);
   auto* distance = app.add_subcommand("distance", "pairwise latent distances of observations under a saved model");
@@ -244,6 +244,7 @@ int main(int argc, char** argv) {
               "Table 2 (latent and pixel d(a,b), d(a,c), ratio; truth 3) per model seed, write Fig. 9's heat map");
   MazeTrainOptions maze_opt;
   maze_opt.interactions = 10000;  // the paper's count
+  maze_opt.train_steps = 10000;   // Table 2's ratio comes near the paper's at 10,000, not 2,500 (docs/EMBEDDER.md)
   int maze_seeds = 3;
   std::string maze_layout = "room", maze_decoder = "broadcast", maze_png = "maze_distance.png";
   maze->add_option("--layout", maze_layout, "room (7 x 7 around a 3 x 3 block) | corridor (S-shaped)")
@@ -274,14 +275,19 @@ int main(int argc, char** argv) {
     nn::set_num_threads(ec.threads);
     if (ec.bf16 && !nn::kernels::set_bf16(true))
       spdlog::warn("embedder.bf16: this build or CPU has no AVX-512 BF16 kernels; the fp32 ones run");
-    if (distance->parsed()) return run_distance(model_path, pngs, states);
-    if (project->parsed()) return run_project(model_path, records, out, max_points);
-    if (near->parsed()) return run_near(model_path, model_version, records, max_states, until_env_step, raw_features, near_json);
-    if (fit->parsed()) return run_fit(ec, records, fit_out);
-    if (maze->parsed()) {
-      maze_opt.room = maze_layout == "room";
-      maze_opt.broadcast = maze_decoder == "broadcast";
-      return run_maze(maze_opt, maze_seeds, maze_png);
+    // --check-config / --print-config start nothing, after a tool's subcommand as after the service
+    // (`maze --print-config` used to train three mazes).
+    if (!common.check_config && !common.print_config) {
+      if (distance->parsed()) return run_distance(model_path, pngs, states);
+      if (project->parsed()) return run_project(model_path, records, out, max_points);
+      if (near->parsed())
+        return run_near(model_path, model_version, records, max_states, until_env_step, raw_features, near_json);
+      if (fit->parsed()) return run_fit(ec, records, fit_out);
+      if (maze->parsed()) {
+        maze_opt.room = maze_layout == "room";
+        maze_opt.broadcast = maze_decoder == "broadcast";
+        return run_maze(maze_opt, maze_seeds, maze_png);
+      }
     }
     try {  // config and features (e.g. an ONNX file that does not load) checked before any LCM I/O
       make_feature_extractor(to_options(ec).features);

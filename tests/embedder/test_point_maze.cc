@@ -73,7 +73,9 @@ MazeResult train_and_score(bool room, bool broadcast, int steps, uint32_t seed) 
 // latent orders states by geodesic distance ~3x better than raw pixels (seed 3 at 2,500 steps:
 // 0.70 vs 0.24, 0.92 at 5,000; other model seeds in docs/EMBEDDER.md); the paper's MLP decoder
 // there is mostly refused as collapsed. 2,500 steps (~7 min here) keep the suite in its budget.
-// The same model gives Table 2's ratio d(a,c)/d(a,b) (truth 3) nearer the truth than pixels.
+// The same model gives Table 2's ratio d(a,c)/d(a,b) (truth 3) nearer the truth than pixels, not
+// the paper's 2.935: that takes the paper's training length (`lane-embedder maze`, 10,000 steps:
+// 2.55-2.90 on seeds 1-3, docs/EMBEDDER.md), too long for the suite.
 TEST(PointMaze, LatentDistanceOrdersByGeodesicFarBetterThanPixels) {
   const MazeResult r = train_and_score(true, true, 2500, 3);
   EXPECT_GT(r.scores.latent, 2.0 * r.scores.pixels);

@@ -47,6 +47,12 @@ check lane-embedder 2 near --model "$tmp/none.db" --records "$tmp/none.db"
 check lane-embedder 2 project --model "$tmp/none.db" --records "$tmp/none.db"
 check lane-embedder 2 maze --layout nowhere
 check lane-embedder 2 maze --seeds 0
+# After a tool's subcommand too, --print-config prints and starts nothing (no maze trained, no file).
+abs_bin=$(cd "$bin" && pwd)
+(cd "$tmp" && "$abs_bin/lane-embedder" maze --steps 1 --print-config >"$tmp/out" 2>"$tmp/err")
+rc=$?
+{ [ "$rc" = 0 ] && grep -q "^embedder.embed_every: " "$tmp/out" && ! grep -q maze_table2 "$tmp/out" \
+  && [ ! -e "$tmp/maze_distance.png" ]; } || { echo "FAIL lane-embedder maze --print-config: exit $rc"; cat "$tmp/err"; fail=1; }
 check lane-data 1 import "$tmp/bad.yaml" --out "$tmp/x.db"  # not HDF5: refused, nothing created
 [ -e "$tmp/x.db" ] && { echo "FAIL lane-data created $tmp/x.db"; fail=1; }
 check lane-export-policy 2 --db "$tmp/none.db" --out "$tmp/p.onnx"
