@@ -1,7 +1,8 @@
 #!/usr/bin/python3
 """Writes one block of docs/RESULTS.md from the run databases of `lane bench-learning`: a table
 (first success step, step at which eval success >= 80%, final success, the success of the last
-five evaluation rounds pooled, training-episode success, wall time; per seed and mean per variant) and the mean learning curves per variant as a PNG.
+five evaluation rounds pooled, training-episode success, wall time; per seed and mean per
+variant) and the mean learning curves per variant as a PNG.
 Every run's summary and evaluation curve is also kept in docs/results/<task>_runs.jsonl (one JSON
 object per run, replaced when the run is given again), and the section is written from that
 record: variants and seeds of earlier benches stay in the table when their run directories are
