@@ -107,24 +107,24 @@ UpdateInfo SacAgent::update(const TrainBatch& b) {
   UpdateInfo info;
   info.temperature = alpha;
 
-  // --- inputs: augmented o and o' (DrQ), encoded by the online encoder (with grad for o) and
-  // the target encoder (o', for the target critics).
+  // --- inputs: augmented o and o' (DrQ), encoded by the online encoder (with grad for o) and,
+  // with learner.target_encoder, o' again by the target encoder for the target critics.
   if (s.pixels()) {
     augment(b.obs, n, aug_o_);
     augment(b.next_obs, n, aug_o2_);
   }
   encode(enc_, aug_o_, b.proprio, n, px_o_, ws_enc_, h_);
   encode(enc_, aug_o2_, b.next_proprio, n, px_o2_, ws_enc2_, h2_);     // actor's view of o' (no grad)
-  if (s.pixels())  // target critics' view of o': the same scaled pixels through the target encoder
+  const bool target_enc = s.pixels() && c_.target_encoder;
+  if (target_enc)  // target critics' view of o': the same scaled pixels through the target encoder
     stack_rows(enc_t_.forward(px_o2_, ws_enc2t_), b.next_proprio, h2t_);
-  else
-    h2t_ = b.next_proprio;
+  const nn::Matf& h2t = target_enc ? h2t_ : h2_;  // from state, h2_ is next_proprio
 
   // --- TD target: y = r_dense + gamma (1 - terminal) (min(Q1', Q2')(o', a') - T log pi(a'|o')),
   // a' ~ pi(.|o'); clipped to [r_live/(1-gamma), r_done] (paper 4.4). Truncated ends bootstrap.
   const nn::Matf& out2 = actor_.forward(h2_, ws_pi2_);
   head_.sample(out2, rng_, a2_, logp2_, tg2_);
-  stack_rows(h2t_, a2_, qin_t_);
+  stack_rows(h2t, a2_, qin_t_);
   const nn::Matf& qt1 = q1_t_.forward(qin_t_, ws_q1t_);
   const nn::Matf& qt2 = q2_t_.forward(qin_t_, ws_q2t_);
   y_.resize(1, n);
@@ -201,7 +201,7 @@ UpdateInfo SacAgent::update(const TrainBatch& b) {
   if (updates_ % c_.target_every == 0) {
     nn::polyak_update(q1_t_.params(), q1_.params(), c_.critic_tau);
     nn::polyak_update(q2_t_.params(), q2_.params(), c_.critic_tau);
-    if (s.pixels()) nn::polyak_update(enc_t_.params(), enc_.params(), c_.encoder_tau);
+    if (target_enc) nn::polyak_update(enc_t_.params(), enc_.params(), c_.encoder_tau);
   }
   return info;
 }

@@ -14,6 +14,9 @@ void register_sac_config(Config& cfg, SacConfig& c, int64_t* seed, bool* render)
   cfg.add("learner.gamma", &c.gamma, 0.0, 0.9999, "discount");
   cfg.add("learner.critic_tau", &c.critic_tau, 0.0, 1.0, "Polyak rate of the target critics");
   cfg.add("learner.encoder_tau", &c.encoder_tau, 0.0, 1.0, "Polyak rate of the target encoder");
+  cfg.add("learner.target_encoder", &c.target_encoder,
+          "the target critics read o' through a Polyak-averaged target encoder (RAD, the paper); false: "
+          "through the online encoder's detached features, as the actor does (DrQ-v2): one conv forward fewer an update");
   cfg.add("learner.actor_every", &c.actor_every, 1, 1000, "actor and temperature update period (updates)");
   cfg.add("learner.target_every", &c.target_every, 1, 1000, "target network update period (updates)");
   cfg.add("learner.critic_lr", &c.critic_lr, 0.0, 1.0, "critic + encoder Adam learning rate");

@@ -16,6 +16,8 @@ struct SacConfig {
   float gamma = 0.99f;
   float critic_tau = 0.01f;         // Polyak rate of the target critic heads
   float encoder_tau = 0.05f;        // ... and of the target encoder
+  bool target_encoder = true;       // target critics read o' through the target encoder (RAD);
+                                    // false: the online encoder's detached features (DrQ-v2)
   int actor_every = 2;              // actor + temperature update period (updates)
   int target_every = 2;             // target network update period (updates)
   float critic_lr = 1e-3f, actor_lr = 1e-3f;

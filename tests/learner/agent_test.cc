@@ -160,6 +160,34 @@ TEST(SacAgent, CheckpointResumeGivesTheSameNextUpdate) {
   EXPECT_EQ(a.save_state(), b.save_state());
 }
 
+TEST(SacAgent, WithoutTargetEncoderTheTargetCriticsReadTheOnlineFeatures) {
+  // learner.target_encoder=false reads o' through the online encoder. A target encoder that
+  // copies the online one before every update (encoder_tau 1, targets every update) must then
+  // give the same bits, update by update; the critic targets are Polyak-averaged in both.
+  SacConfig online = pixel_config();
+  online.target_every = 1;
+  online.target_encoder = false;
+  SacConfig copied = online;
+  copied.target_encoder = true;
+  copied.encoder_tau = 1.f;
+  SacAgent a(online), b(copied);
+  TrainBatch tb = prepared(random_batch(online.spec, 16, 8), online.spec);
+  for (int i = 0; i < 4; ++i) {
+    UpdateInfo ia = a.update(tb), ib = b.update(tb);
+    EXPECT_EQ(ia.target_mean, ib.target_mean) << "update " << i;
+    EXPECT_EQ(ia.critic_loss, ib.critic_loss) << "update " << i;
+  }
+  EXPECT_EQ(a.policy_bytes(), b.policy_bytes());
+  // With the paper's slow target encoder (tau 0.05) the targets differ from the first update
+  // on which the online encoder has moved: the switch is not a no-op.
+  SacConfig slow = copied;
+  slow.encoder_tau = 0.05f;
+  SacAgent c(online), d(slow);
+  c.update(tb);
+  d.update(tb);
+  EXPECT_NE(c.update(tb).target_mean, d.update(tb).target_mean);
+}
+
 TEST(SacAgent, LoadStateRejectsAnotherArchitecture) {
   SacConfig c = pixel_config();
   SacAgent a(c);
