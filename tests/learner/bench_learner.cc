@@ -3,6 +3,8 @@
 // Run inside a private network namespace: scripts/netns build-x/bin/lane-bench-learner
 // It starts lane-replay (temp DB) and fills it with lane-replay-testactor (2 x 64x64 cameras, 7-d
 // actions, demos + online episodes), then measures. Figures: one JSON object per line.
+// --online-target also times the pure update with learner.target_encoder=false in each round,
+// beside the default's, on the same batch: pure_update_online_target_ms with its baseline.
 #include <fcntl.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -50,7 +52,7 @@ double cpu_s(pid_t pid) {
 
 }  // namespace
 
-int run(const char* argv0, int n, int rounds, int hidden, bool critic_layernorm);
+int run(const char* argv0, int n, int rounds, int hidden, bool critic_layernorm, bool online_target);
 
 int main(int argc, char** argv) {
   CLI::App app{"Learner updates/s end to end (batches from lane-replay over LCM) vs the pure update",
@@ -63,16 +65,19 @@ int main(int argc, char** argv) {
   app.add_flag("--critic-layernorm", critic_layernorm, "critics with LayerNorm (learner.critic_layernorm)");
   bool bf16 = false;
   app.add_flag("--bf16", bf16, "bfloat16 conv kernels (learner.bf16)");
+  bool online_target = false;
+  app.add_flag("--online-target", online_target,
+               "also time the pure update with learner.target_encoder=false, alternated with the default's");
   return lane::run_cli(app, argc, argv, [&] {
     if (bf16 && !lane::nn::kernels::set_bf16(true)) {
       std::fprintf(stderr, "lane-bench-learner: --bf16: this build or CPU has no AVX-512 BF16 kernels\n");
       return 2;
     }
-    return run(argv[0], n, rounds, hidden, critic_layernorm);
+    return run(argv[0], n, rounds, hidden, critic_layernorm, online_target);
   });
 }
 
-int run(const char* argv0, int n, int rounds, int hidden, bool critic_layernorm) {
+int run(const char* argv0, int n, int rounds, int hidden, bool critic_layernorm, bool online_target) {
   if (!std::getenv("LANE_IN_NETNS")) {
     std::fprintf(stderr, "lane-bench-learner: run inside scripts/netns (it publishes LCM)\n");
     return 2;
@@ -125,15 +130,26 @@ int run(const char* argv0, int n, int rounds, int hidden, bool critic_layernorm)
     kill(replay, SIGTERM);
     return 1;
   }
-  for (int i = 0; i < 2; ++i) agent.update(tb);  // warm-up
+  lane::learner::SacConfig co = c;
+  co.target_encoder = false;
+  lane::learner::SacAgent agent_online(co);
+  for (int i = 0; i < 2; ++i) {  // warm-up
+    agent.update(tb);
+    if (online_target) agent_online.update(tb);
+  }
   // Rounds of (pure phase, end-to-end phase) so that drift in machine speed hits both alike.
   const lane::learner::TrainBatch fixed = tb;
-  double pure_s = 0, e2e_s = 0, take_s = 0, convert_s = 0, update_s = 0, replay_cpu = 0, self_cpu = 0;
+  double pure_s = 0, online_s = 0, e2e_s = 0, take_s = 0, convert_s = 0, update_s = 0, replay_cpu = 0, self_cpu = 0;
   int lost = 0;
   for (int round = 0; round < rounds; ++round) {
     double t0 = lane::mono_s();
     for (int i = 0; i < n; ++i) agent.update(fixed);  // pure: the same prepared batch, no transport
     pure_s += lane::mono_s() - t0;
+    if (online_target) {
+      t0 = lane::mono_s();
+      for (int i = 0; i < n; ++i) agent_online.update(fixed);
+      online_s += lane::mono_s() - t0;
+    }
     const double replay_cpu0 = cpu_s(replay), self_cpu0 = cpu_s(getpid());
     t0 = lane::mono_s();
     for (int i = 0; i < n; ++i) {  // end to end: take (wait + reassembly + decode), convert, update
@@ -164,6 +180,10 @@ int run(const char* argv0, int n, int rounds, int hidden, bool critic_layernorm)
                           " rounds of " + std::to_string(n / rounds) + "\"";
   std::printf("{\"bench\": \"learner\", \"name\": \"pure_update_ms\", \"value\": %.2f, \"unit\": \"ms\", \"n\": %d, %s}\n",
               pure * 1e3, n, cfg.c_str());
+  if (online_target)
+    std::printf("{\"bench\": \"learner\", \"name\": \"pure_update_online_target_ms\", \"value\": %.2f, \"unit\": \"ms\", "
+                "\"baseline\": %.2f, \"ratio\": %.4f, \"n\": %d, %s}\n",
+                online_s / n * 1e3, pure * 1e3, pure / (online_s / n), n, cfg.c_str());
   std::printf("{\"bench\": \"learner\", \"name\": \"updates_per_s\", \"value\": %.3f, \"unit\": \"1/s\", \"baseline\": %.3f, \"n\": %d, %s}\n",
               1.0 / e2e, 1.0 / pure, n, cfg.c_str());
   std::printf("{\"bench\": \"learner\", \"name\": \"wire_overhead_fraction\", \"value\": %.4f, \"unit\": \"1\", \"ratio\": %.4f, \"n\": %d, \"lost\": %d, %s}\n",
