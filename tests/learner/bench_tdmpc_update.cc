@@ -2,7 +2,8 @@
 // rollout, consistency / reward / TD losses, BPTT, policy update, EMA) on lift-sized sequences
 // (2 x 64x64 cameras, proprio 8, 7 actions) at MoDem's sizes and the scaled-down ones of
 // configs/variants/modem.sets, against SAC's pure update at configs/lift.yaml's sizes measured in
-// the same run. Two threads, as the learner runs. Figures: one JSON object per line.
+// the same run. Two threads, as the learner runs; --bf16 as learner.bf16 (both agents). Figures:
+// one JSON object per line.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -10,6 +11,7 @@
 #include <vector>
 
 #include "core/cli.h"
+#include "core/nn/conv_kernels.h"
 #include "core/nn/optim.h"
 #include "learner/sac_agent.h"
 #include "learner/tdmpc_agent.h"
@@ -45,7 +47,14 @@ int main(int argc, char** argv) {
   int n = 10, threads = 2;
   app.add_option("--updates", n, "timed updates per setting")->check(CLI::Range(1, 10000));
   app.add_option("--threads", threads, "kernel threads (the learner's learner.threads)")->check(CLI::Range(1, 64));
+  bool bf16 = false;
+  app.add_flag("--bf16", bf16, "bfloat16 conv and wide Linear kernels, for both agents (learner.bf16)");
   return lane::run_cli(app, argc, argv, [&]() -> int {
+    if (bf16 && !lane::nn::kernels::set_bf16(true)) {
+      std::fprintf(stderr, "lane-bench-tdmpc: --bf16: this build or CPU has no AVX-512 BF16 kernels\n");
+      return 2;
+    }
+    const char* numerics = bf16 ? "bf16" : "fp32";
     lane::nn::set_num_threads(threads);
     std::mt19937 rng(1);
     std::uniform_real_distribution<float> u(-1.f, 1.f);
@@ -72,8 +81,8 @@ int main(int argc, char** argv) {
       b.weight = lane::nn::Matf::Ones(1, b.size);
       sac_ms = median_ms([&] { agent.update(b); }, n);
       std::printf("{\"bench\": \"tdmpc\", \"name\": \"sac_update_ms\", \"value\": %.2f, \"unit\": \"ms\", \"n\": %d, "
-                  "\"config\": \"configs/lift.yaml: hidden 256, critic LayerNorm, batch 128, %d threads\"}\n",
-                  sac_ms, n, threads);
+                  "\"config\": \"configs/lift.yaml: hidden 256, critic LayerNorm, batch 128, %d threads, %s\"}\n",
+                  sac_ms, n, threads, numerics);
       std::fflush(stdout);
     }
 
@@ -107,8 +116,8 @@ int main(int argc, char** argv) {
       const double ms = median_ms([&] { agent.update(b); }, reps);
       std::printf("{\"bench\": \"tdmpc\", \"name\": \"tdmpc_update_ms_%s\", \"value\": %.2f, \"unit\": \"ms\", "
                   "\"n\": %d, \"baseline\": %.2f, \"ratio\": %.2f, \"config\": \"mlp %d, latent 50, enc 256, %d "
-                  "windows of %d, %d threads\"}\n",
-                  st.label, ms, reps, sac_ms, ms / sac_ms, st.mlp, st.batch, st.horizon, threads);
+                  "windows of %d, %d threads, %s\"}\n",
+                  st.label, ms, reps, sac_ms, ms / sac_ms, st.mlp, st.batch, st.horizon, threads, numerics);
       std::fflush(stdout);
     }
     return 0;
