@@ -13,6 +13,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <optional>
 #include <random>
 #include <string>
 
@@ -130,12 +131,15 @@ int run(const char* argv0, int n, int rounds, int hidden, bool critic_layernorm,
     kill(replay, SIGTERM);
     return 1;
   }
-  lane::learner::SacConfig co = c;
-  co.target_encoder = false;
-  lane::learner::SacAgent agent_online(co);
+  std::optional<lane::learner::SacAgent> agent_online;  // only with --online-target
+  if (online_target) {
+    lane::learner::SacConfig co = c;
+    co.target_encoder = false;
+    agent_online.emplace(co);
+  }
   for (int i = 0; i < 2; ++i) {  // warm-up
     agent.update(tb);
-    if (online_target) agent_online.update(tb);
+    if (agent_online) agent_online->update(tb);
   }
   // Rounds of (pure phase, end-to-end phase) so that drift in machine speed hits both alike.
   const lane::learner::TrainBatch fixed = tb;
@@ -147,7 +151,7 @@ int run(const char* argv0, int n, int rounds, int hidden, bool critic_layernorm,
     pure_s += lane::mono_s() - t0;
     if (online_target) {
       t0 = lane::mono_s();
-      for (int i = 0; i < n; ++i) agent_online.update(fixed);
+      for (int i = 0; i < n; ++i) agent_online->update(fixed);
       online_s += lane::mono_s() - t0;
     }
     const double replay_cpu0 = cpu_s(replay), self_cpu0 = cpu_s(getpid());
